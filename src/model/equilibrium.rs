@@ -1,0 +1,138 @@
+//! The upright equilibrium (Sect. 2.3): theta = omega = 0, equal activations `a_co` and CE
+//! lengths in both muscles, set by `u` and `kf` only (length and velocity feedback vanish
+//! at theta = omega = 0).
+//!
+//! At rest the CE velocity is zero, so `Fv = 1`: the SE spring carries `c5 a Fl(l)`, and the
+//! activation equals its clipped excitation `a = clamp(u + kf F_se, a_min, 1)`. Eliminating
+//! `a` leaves one equation in the normalised CE length `l`,
+//!
+//! ```text
+//! g(l) = spring(l) / (c5 Fl(l)) - clamp(u + kf spring(l), a_min, 1) = 0,   0 < l < 1 - c1,
+//! ```
+//! where `spring(l) > 0` requires `l < 1 - c1` (taut tendon). `g` is negative at the slack
+//! limit and, for physiological constants, hugely positive at `l = 0`. With positive force
+//! feedback `g` can have several roots; we take the one at the largest `l` (lowest force and
+//! co-contraction), which is the branch that continues from `kf = 0`.
+//! Solved by a grid scan for the bracket, then safeguarded Newton (exact derivative from a
+//! dual number) with bisection fallback.
+
+use super::rhs::{Muscle, StanceModel, A_SOL, A_TA, L_SOL, L_TA, N_STATES, OMEGA, THETA};
+use num_dual::Dual64;
+
+/// Why no upright equilibrium was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EquilibriumError {
+    #[error("no upright equilibrium: the CE length equation has no root in (0, {l_slack:.6}) l_m0 for u = {u}, kf = {kf} 1/N")]
+    NoRoot { u: f64, kf: f64, l_slack: f64 },
+    #[error("no upright equilibrium: the tendon slack length l_t >= l_m0 leaves no room for the CE")]
+    NoRoom,
+}
+
+/// The upright equilibrium of the muscles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Equilibrium {
+    /// Co-contraction level: activation of both muscles, [-].
+    pub activation: f64,
+    /// CE length normalised on l_m0, [-] (the paper's equations use this).
+    pub l_ce_normalised: f64,
+    /// CE length, [m].
+    pub l_ce: f64,
+    /// SE force of each muscle (per leg), [N].
+    pub force: f64,
+}
+
+impl Equilibrium {
+    /// The full state with the muscles at this equilibrium and the given angle and velocity.
+    pub fn state(&self, theta: f64, omega: f64) -> [f64; N_STATES] {
+        let mut x = [0.0; N_STATES];
+        x[A_TA] = self.activation;
+        x[A_SOL] = self.activation;
+        x[L_TA] = self.l_ce_normalised;
+        x[L_SOL] = self.l_ce_normalised;
+        x[THETA] = theta;
+        x[OMEGA] = omega;
+        x
+    }
+}
+
+const SCAN_POINTS: usize = 512;
+
+impl StanceModel {
+    fn equilibrium_residual(&self, l: Dual64) -> Dual64 {
+        let p = &self.params;
+        let zero = Dual64::from(0.0);
+        let spring = self.se_spring(Muscle::Soleus, l, zero);
+        let a_needed = spring / (self.force_length(l) * self.c.c5);
+        let drive = spring * p.kf + p.u;
+        let a_clipped = if drive.re < p.a_min {
+            Dual64::from(p.a_min)
+        } else if drive.re > 1.0 {
+            Dual64::from(1.0)
+        } else {
+            drive
+        };
+        a_needed - a_clipped
+    }
+
+    /// The upright equilibrium for the current `u` and `kf`.
+    pub fn equilibrium(&self) -> Result<Equilibrium, EquilibriumError> {
+        let l_slack = 1.0 - self.c.c1;
+        if l_slack <= 0.0 {
+            return Err(EquilibriumError::NoRoom);
+        }
+        let g = |l: f64| self.equilibrium_residual(Dual64::from(l).derivative());
+        let no_root = EquilibriumError::NoRoot { u: self.params.u, kf: self.params.kf, l_slack };
+
+        // Scan from the slack end towards l = 0 for the first sign change.
+        let mut hi = l_slack;
+        let mut g_hi = g(hi).re;
+        let mut bracket = None;
+        for k in 1..=SCAN_POINTS {
+            let lo = l_slack * (1.0 - k as f64 / SCAN_POINTS as f64);
+            let g_lo = g(lo).re;
+            if !g_lo.is_finite() {
+                break;
+            }
+            if g_lo == 0.0 {
+                bracket = Some((lo, lo));
+                break;
+            }
+            if g_lo.signum() != g_hi.signum() {
+                bracket = Some((lo, hi));
+                break;
+            }
+            hi = lo;
+            g_hi = g_lo;
+        }
+        let (mut lo, mut hi) = bracket.ok_or(no_root.clone())?;
+        let sign_lo = g(lo).re.signum();
+
+        let mut l = 0.5 * (lo + hi);
+        for _ in 0..200 {
+            let r = g(l);
+            if r.re == 0.0 {
+                break;
+            }
+            if r.re.signum() == sign_lo { lo = l } else { hi = l }
+            let newton = l - r.re / r.eps;
+            let converged = (newton - l).abs() <= 1e-15 * l_slack;
+            l = if newton.is_finite() && newton >= lo && newton <= hi { newton } else { 0.5 * (lo + hi) };
+            if converged || hi - lo <= 2.0 * f64::EPSILON * l_slack {
+                break;
+            }
+        }
+        let residual = g(l).re;
+        if !residual.is_finite() || residual.abs() > 1e-8 {
+            return Err(no_root);
+        }
+        let p = &self.params;
+        let spring = self.se_spring(Muscle::Soleus, l, 0.0);
+        let activation = (p.u + p.kf * spring).clamp(p.a_min, 1.0);
+        Ok(Equilibrium {
+            activation,
+            l_ce_normalised: l,
+            l_ce: l * p.l_m0,
+            force: spring,
+        })
+    }
+}

@@ -1,0 +1,13 @@
+//! The stance model: an inverted pendulum held by two Hill-type muscles (tibialis anterior,
+//! soleus) with delayed reflex feedback of muscle length, velocity and force
+//! (Verdaasdonk et al., Appendix A). Pure equations: no FMI, no integrator.
+
+pub mod equilibrium;
+pub mod linearization;
+pub mod params;
+pub mod rhs;
+
+pub use equilibrium::{Equilibrium, EquilibriumError};
+pub use linearization::Linearization;
+pub use params::{Constants, ParamError, Params};
+pub use rhs::{Inputs, Muscle, Scalar, StanceModel, N_STATES};

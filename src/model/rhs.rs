@@ -1,0 +1,201 @@
+//! The right-hand side of the stance DDE, x'(t) = f(x(t), x(t - tau), inputs, params).
+//!
+//! # Equations (Appendix A, read as MODEL-NOTES.md says)
+//!
+//! State `x = [a_ta, a_sol, l_ta, l_sol, theta, omega]` (the paper's order), CE lengths
+//! normalised on `l_m0`. For each muscle `m` with stretch sign `s_ta = -1`, `s_sol = +1`
+//! (`dl_mus = s r theta`, `v_mus = s r omega`):
+//!
+//! ```text
+//! Fl   = exp(-(c2 l - c3)^2)                                      force-length
+//! F_se = max(0, min(c10 a Fl, c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)))   SE spring (MN 2, 6)
+//! Fv   = F_se / (c5 a Fl)                                         force-velocity value
+//! vmax = c14 (1 - c15 (1 - a Fl))
+//! v_con = c4 vmax (Fv - 1)/(Fv + c4),  v_len = -c6 vmax (Fv - 1)/(Fv - c17)
+//! l'   = (1 - w(Fv - 1)) v_con + w(Fv - 1) v_len                  (MN 5)
+//! e    = clamp(u + du + s (kp r theta_d + kv r omega_d) + kf F_se,d, a_min, 1)   excitation
+//! a'   = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)      (MN 5)
+//! theta' = omega
+//! omega' = c11 M_p + n_legs c12 (F_se,ta - F_se,sol) + c13 sin theta        (MN 1)
+//! ```
+//! with `w(x) = (1 + tanh(SC x))/2` (Appendix B) and `_d` marking values at `t - tau`.
+//!
+//! # Singularities and guards
+//! * `a Fl -> 0` (a muscle switched off, or a CE far from its optimum length): `Fv` divides
+//!   by it. The product is floored at `a_min * FL_FLOOR` and the active-force cap
+//!   `c10 a Fl` uses the same floored value, so `0 <= Fv <= mv_ml < c17` always holds and
+//!   `v_len`'s pole at `Fv = c17` is never reached.
+//! * `l = 0`: no further CE shortening (MN 6): `l' = max(l', 0)` there.
+//! * The excitation is clipped to `[a_min, 1]`, so `a` stays in that interval.
+
+use super::params::{Constants, Params};
+use num_dual::DualNum;
+
+/// The number types the equations are written for: `f64`, and dual numbers for exact
+/// Jacobians (num-dual).
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+pub const N_STATES: usize = 6;
+pub const A_TA: usize = 0;
+pub const A_SOL: usize = 1;
+pub const L_TA: usize = 2;
+pub const L_SOL: usize = 3;
+pub const THETA: usize = 4;
+pub const OMEGA: usize = 5;
+
+/// Smallest value of `Fl` used in the floor of `a Fl` (relative to `a_min`).
+const FL_FLOOR: f64 = 1e-6;
+
+/// Exogenous inputs, held constant over a communication step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Inputs {
+    /// Perturbation moment about the ankle, [N.m] (Eq. 1). Positive tilts forward.
+    pub m_p: f64,
+    /// Neural input fluctuation added to u of the tibialis anterior, [-].
+    pub du_ta: f64,
+    /// Neural input fluctuation added to u of the soleus, [-].
+    pub du_sol: f64,
+}
+
+/// Which muscle; its sign is that of its stretch for a positive (forward) angle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Muscle {
+    TibialisAnterior,
+    Soleus,
+}
+
+impl Muscle {
+    pub fn stretch_sign(self) -> f64 {
+        match self {
+            Muscle::TibialisAnterior => -1.0,
+            Muscle::Soleus => 1.0,
+        }
+    }
+    fn indices(self) -> (usize, usize) {
+        match self {
+            Muscle::TibialisAnterior => (A_TA, L_TA),
+            Muscle::Soleus => (A_SOL, L_SOL),
+        }
+    }
+}
+
+/// The model: parameters plus their derived constants, evaluated many times.
+#[derive(Clone, Debug)]
+pub struct StanceModel {
+    pub params: Params,
+    pub c: Constants,
+}
+
+/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B).
+fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
+    ((x * sc).tanh() + 1.0) * 0.5
+}
+
+fn max_re<T: Scalar>(a: T, b: T) -> T {
+    if a.re() >= b.re() { a } else { b }
+}
+
+fn min_re<T: Scalar>(a: T, b: T) -> T {
+    if a.re() <= b.re() { a } else { b }
+}
+
+impl StanceModel {
+    pub fn new(params: Params) -> Self {
+        let c = params.constants();
+        StanceModel { params, c }
+    }
+
+    /// CE force-length value `Fl` for the normalised CE length `l`, [-].
+    pub fn force_length<T: Scalar>(&self, l: T) -> T {
+        let z = l * self.c.c2 - self.c.c3;
+        (-(z * z)).exp()
+    }
+
+    /// `a Fl`, floored so that a switched-off muscle keeps a finite CE equation.
+    fn active_fraction<T: Scalar>(&self, a: T, l: T) -> T {
+        let afl = a * self.force_length(l);
+        max_re(afl, T::from(self.params.a_min * FL_FLOOR))
+    }
+
+    /// Passive SE spring force for normalised CE length `l` and ankle angle `theta`, [N].
+    /// Negative when the tendon is slack (the caller clips).
+    pub fn se_spring<T: Scalar>(&self, muscle: Muscle, l: T, theta: T) -> T {
+        let c = &self.c;
+        let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
+        (stretch.exp() - 1.0) * c.c7
+    }
+
+    /// Series-elastic (= muscle) force of one muscle of one leg, [N].
+    pub fn se_force<T: Scalar>(&self, muscle: Muscle, x: &[T; N_STATES]) -> T {
+        let (ia, il) = muscle.indices();
+        let afl = self.active_fraction(x[ia], x[il]);
+        let spring = self.se_spring(muscle, x[il], x[THETA]);
+        max_re(min_re(afl * self.c.c10, spring), T::from(0.0))
+    }
+
+    /// CE shortening/lengthening velocity, [l_m0/s], given the SE force.
+    fn ce_velocity<T: Scalar>(&self, a: T, l: T, f_se: T) -> T {
+        let c = &self.c;
+        let afl = self.active_fraction(a, l);
+        let fv = f_se / (afl * c.c5);
+        let vmax = ((-afl + 1.0) * (-c.c15) + 1.0) * c.c14;
+        let v_con = vmax * c.c4 * (fv - 1.0) / (fv + c.c4);
+        let v_len = -vmax * c.c6 * (fv - 1.0) / (fv - c.c17);
+        let w = smooth_step(fv - 1.0, self.params.sc);
+        let v = (-w + 1.0) * v_con + w * v_len;
+        if l.re() <= 0.0 { max_re(v, T::from(0.0)) } else { v }
+    }
+
+    /// Reflex-driven excitation of one muscle, clipped to `[a_min, 1]`.
+    fn excitation<T: Scalar>(
+        &self,
+        muscle: Muscle,
+        xd: &[T; N_STATES],
+        du: f64,
+    ) -> T {
+        let p = &self.params;
+        let s = muscle.stretch_sign();
+        let reflex = (xd[THETA] * p.kp + xd[OMEGA] * p.kv) * (s * self.c.c16);
+        let e = reflex + self.se_force(muscle, xd) * p.kf + (p.u + du);
+        min_re(max_re(e, T::from(p.a_min)), T::from(1.0))
+    }
+
+    fn activation_rate<T: Scalar>(&self, e: T, a: T) -> T {
+        let p = &self.params;
+        let w = smooth_step(e - a, p.sc);
+        let tau_act = w * p.tau_ac + (-w + 1.0) * p.tau_da;
+        (e - a) / tau_act
+    }
+
+    /// Net muscle moment about the ankle of both legs, [N.m] (positive tilts forward).
+    pub fn muscle_moment<T: Scalar>(&self, x: &[T; N_STATES]) -> T {
+        let f_ta = self.se_force(Muscle::TibialisAnterior, x);
+        let f_sol = self.se_force(Muscle::Soleus, x);
+        (f_ta - f_sol) * (self.params.n_legs * self.params.r)
+    }
+
+    /// `x'(t)` from the current state `x`, the delayed state `xd = x(t - tau)` and inputs.
+    pub fn rhs<T: Scalar>(
+        &self,
+        x: &[T; N_STATES],
+        xd: &[T; N_STATES],
+        inputs: &Inputs,
+    ) -> [T; N_STATES] {
+        let c = &self.c;
+        let f_ta = self.se_force(Muscle::TibialisAnterior, x);
+        let f_sol = self.se_force(Muscle::Soleus, x);
+        let e_ta = self.excitation(Muscle::TibialisAnterior, xd, inputs.du_ta);
+        let e_sol = self.excitation(Muscle::Soleus, xd, inputs.du_sol);
+        let mut dx = [T::from(0.0); N_STATES];
+        dx[A_TA] = self.activation_rate(e_ta, x[A_TA]);
+        dx[A_SOL] = self.activation_rate(e_sol, x[A_SOL]);
+        dx[L_TA] = self.ce_velocity(x[A_TA], x[L_TA], f_ta);
+        dx[L_SOL] = self.ce_velocity(x[A_SOL], x[L_SOL], f_sol);
+        dx[THETA] = x[OMEGA];
+        dx[OMEGA] = (f_ta - f_sol) * (self.params.n_legs * c.c12)
+            + x[THETA].sin() * c.c13
+            + T::from(c.c11 * inputs.m_p);
+        dx
+    }
+}
