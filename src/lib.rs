@@ -2,11 +2,23 @@
 //!
 //! Human stance held by delayed stretch reflexes (Verdaasdonk et al., "Bifurcation and
 //! stability analysis in musculoskeletal systems: a study in human stance") as
-//! * an FMI 2.0 Co-Simulation FMU (`fmi2` module, the only place with `unsafe`), and
-//! * a native stability and bifurcation analysis of the delay differential equation.
+//! * an FMI 2.0 Co-Simulation FMU ([`fmi2`], the only module with `unsafe`), and
+//! * a native stability and bifurcation analysis of the delay differential equation
+//!   ([`analysis`]).
 //!
-//! Layers: [`model`] holds the equations and knows nothing of FMI; [`dde`] integrates any
-//! delay differential equation and knows nothing of muscles; `analysis` uses the model;
-//! `fmi2` is a thin C ABI over [`simulation`].
+//! Layers, each knowing only those below it:
+//! * [`model`]: the equations, parameters, equilibrium and Jacobians (no FMI, no solver);
+//! * [`dde`]: a DDE integrator for any system (no muscles);
+//! * [`analysis`]: characteristic roots, fold and Hopf curves, charts (uses [`model`]);
+//! * [`simulation`]: model + solver stepped between communication points;
+//! * [`variables`] and [`model_description`]: the one variable table and the XML from it;
+//! * [`fmi2`]: thin C ABI over [`simulation`].
 
+pub mod analysis;
+pub mod cli;
+pub mod dde;
+pub mod fmi2;
 pub mod model;
+pub mod model_description;
+pub mod simulation;
+pub mod variables;

@@ -32,6 +32,16 @@ pub struct Params {
     /// (MODEL-NOTES 6), [-]. Default: 1e-5.
     pub a_min: f64,
 
+    // --- initial state and limits (simulation) ---
+    /// Initial ankle angle, forward positive, [rad]. The muscles start at their upright
+    /// equilibrium; the constant initial function (MODEL-NOTES 8) uses this state. Default: 0.
+    pub theta_0: f64,
+    /// Initial angular velocity, [rad/s]. Default: 0.
+    pub omega_0: f64,
+    /// |theta| beyond which the body counts as fallen, [rad]. Default: 0.5 (28.6 deg): a
+    /// person has lost balance long before; the model is only integrated up to here.
+    pub theta_fall: f64,
+
     // --- segment (Appendix A) ---
     /// Body mass, [kg]. Default: 80.
     pub mass: f64,
@@ -86,6 +96,9 @@ impl Default for Params {
             sc: 1000.0,
             n_legs: 2.0,
             a_min: 1e-5,
+            theta_0: 0.0,
+            omega_0: 0.0,
+            theta_fall: 0.5,
             mass: 80.0,
             inertia: 121.6,
             l_com: 1.0,
@@ -154,6 +167,13 @@ impl Params {
         ] {
             check(name, value, value > 0.0, "must be > 0")?;
         }
+        check("theta_fall", self.theta_fall, self.theta_fall > 0.0, "theta_fall > 0 rad")?;
+        check(
+            "theta_0",
+            self.theta_0,
+            self.theta_0.abs() < self.theta_fall,
+            "|theta_0| < theta_fall",
+        )?;
         check("l_com", self.l_com, self.l_com >= 0.0, "l_com >= 0 m")?;
         check("g", self.g, self.g >= 0.0, "g >= 0 m/s2")?;
         check("l_t", self.l_t, self.l_t < self.l_m0, "l_t < l_m0 (the CE needs room)")?;
@@ -162,8 +182,11 @@ impl Params {
         Ok(())
     }
 
-    fn named_values(&self) -> [(&'static str, f64); 27] {
+    fn named_values(&self) -> [(&'static str, f64); 30] {
         [
+            ("theta_0", self.theta_0),
+            ("omega_0", self.omega_0),
+            ("theta_fall", self.theta_fall),
             ("u", self.u),
             ("kp", self.kp),
             ("kv", self.kv),

@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    reflex_stance::cli::main(std::env::args().collect())
+}

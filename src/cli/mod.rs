@@ -1,0 +1,51 @@
+//! The `reflex-stance` command line. Each subcommand lives in its own module; this one only
+//! dispatches.
+
+pub mod analysis;
+pub mod pack;
+
+use std::process::ExitCode;
+
+const USAGE: &str = "reflex-stance <command> [options]
+
+commands:
+  pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`)
+  model-description    print modelDescription.xml generated from the variable table
+  pulse                run the reference pulse experiment on the simulation, write CSV and SVG
+  roots                rightmost characteristic roots of the upright equilibrium
+  chart                fold and Hopf curves in the (kp, kv) plane
+  figures              regenerate all figures of the paper into a directory
+
+`reflex-stance <command> --help` for options.";
+
+/// Runs the command line; errors are printed to stderr with a non-zero exit.
+pub fn main(args: Vec<String>) -> ExitCode {
+    let Some(command) = args.get(1) else {
+        eprintln!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let rest = &args[2..];
+    let result = match command.as_str() {
+        "pack" => pack::run_pack(rest),
+        "model-description" => {
+            print!("{}", crate::model_description::generate());
+            Ok(())
+        }
+        "pulse" => pack::run_pulse(rest),
+        "roots" => analysis::run_roots(rest),
+        "chart" => analysis::run_chart(rest),
+        "figures" => analysis::run_figures(rest),
+        "-h" | "--help" | "help" => {
+            println!("{USAGE}");
+            Ok(())
+        }
+        other => Err(format!("unknown command `{other}`\n\n{USAGE}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}

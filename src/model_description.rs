@@ -1,0 +1,166 @@
+//! `modelDescription.xml`, generated from the variable table.
+//!
+//! The GUID is a hash of the document itself (with the GUID left out), so it changes exactly
+//! when the interface changes. The committed `modelDescription.xml` at the repository root
+//! is this function's output (a test checks it); `build.rs` reads the GUID from that file
+//! into [`GUID`], which `fmi2Instantiate` checks.
+
+use crate::variables::{Binding, Causality, Variability, Variable, UNITS, VARIABLES};
+use std::fmt::Write;
+
+/// Model identifier: name of the shared library inside the FMU and prefix of nothing
+/// (the functions are exported with their standard names).
+pub const MODEL_IDENTIFIER: &str = "ReflexStance";
+
+/// The GUID of the committed modelDescription.xml (read by build.rs).
+pub const GUID: &str = env!("REFLEXSTANCE_GUID");
+
+const GUID_PLACEHOLDER: &str = "@GUID@";
+
+/// Escapes text for an XML attribute value.
+pub fn xml_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for ch in text.chars() {
+        match ch {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// Formats a start value so that it parses back to the same `f64`.
+fn format_real(value: f64) -> String {
+    let text = format!("{value:?}");
+    text
+}
+
+/// FNV-1a, 128 bit: a stable content hash with no dependency.
+fn fnv1a_128(bytes: &[u8]) -> u128 {
+    const OFFSET: u128 = 0x6c62272e07bb014262b821756295c58d;
+    const PRIME: u128 = 0x0000000001000000000000000000013B;
+    bytes.iter().fold(OFFSET, |hash, &b| (hash ^ b as u128).wrapping_mul(PRIME))
+}
+
+fn guid_of(body: &str) -> String {
+    let h = format!("{:032x}", fnv1a_128(body.as_bytes()));
+    format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])
+}
+
+fn causality_name(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+    }
+}
+
+fn variability_name(v: Variability) -> &'static str {
+    match v {
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn scalar_variable(out: &mut String, v: &Variable) {
+    let vr = v.value_reference();
+    let _ = write!(
+        out,
+        "    <!-- {vr} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
+        xml_escape(v.name),
+        xml_escape(v.description),
+        causality_name(v.causality),
+        variability_name(v.variability),
+    );
+    let initial = match v.causality {
+        Causality::CalculatedParameter | Causality::Output => Some("calculated"),
+        _ => None,
+    };
+    if let Some(initial) = initial {
+        let _ = write!(out, " initial=\"{initial}\"");
+    }
+    out.push_str(">\n      <Real");
+    if !v.unit.is_empty() {
+        let _ = write!(out, " unit=\"{}\"", xml_escape(v.unit));
+    }
+    if !v.display_unit.is_empty() {
+        let _ = write!(out, " displayUnit=\"{}\"", xml_escape(v.display_unit));
+    }
+    if let (Some(start), Binding::Param(_) | Binding::Input(_)) = (v.start(), v.binding) {
+        let _ = write!(out, " start=\"{}\"", format_real(start));
+    }
+    out.push_str("/>\n    </ScalarVariable>\n");
+}
+
+fn document(guid: &str) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = write!(
+        out,
+        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  guid=\"{guid}\"\n  \
+         description=\"Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)\"\n  \
+         version=\"{}\"\n  generationTool=\"reflex-stance {}\"\n  variableNamingConvention=\"flat\"\n  numberOfEventIndicators=\"0\">\n\n",
+        env!("CARGO_PKG_VERSION"),
+        env!("CARGO_PKG_VERSION"),
+    );
+    let _ = write!(
+        out,
+        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
+         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
+         canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"/>\n\n",
+    );
+    out.push_str("  <UnitDefinitions>\n");
+    for unit in UNITS {
+        let _ = write!(out, "    <Unit name=\"{}\">\n      <BaseUnit", xml_escape(unit.name));
+        for (name, exp) in [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)] {
+            if exp != 0 {
+                let _ = write!(out, " {name}=\"{exp}\"");
+            }
+        }
+        out.push_str("/>\n");
+        for (name, factor) in unit.display {
+            let _ = writeln!(out, "      <DisplayUnit name=\"{}\" factor=\"{}\"/>", xml_escape(name), format_real(*factor));
+        }
+        out.push_str("    </Unit>\n");
+    }
+    out.push_str("  </UnitDefinitions>\n\n");
+    out.push_str(
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-6\" stepSize=\"0.001\"/>\n\n",
+    );
+    out.push_str("  <ModelVariables>\n");
+    for v in VARIABLES {
+        scalar_variable(&mut out, v);
+    }
+    out.push_str("  </ModelVariables>\n\n  <ModelStructure>\n    <Outputs>\n");
+    // Co-simulation outputs are functions of the state only: no direct feedthrough.
+    for v in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+        let _ = writeln!(out, "      <Unknown index=\"{}\" dependencies=\"\"/>", v.value_reference() + 1);
+    }
+    out.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    // In initialization they depend on the parameters: left as "all knowns".
+    for v in VARIABLES
+        .iter()
+        .filter(|v| matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
+    {
+        let _ = writeln!(out, "      <Unknown index=\"{}\"/>", v.value_reference() + 1);
+    }
+    out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
+    out
+}
+
+/// The complete modelDescription.xml for the current variable table.
+pub fn generate() -> String {
+    let body = document(GUID_PLACEHOLDER);
+    document(&guid_of(&body))
+}
+
+/// The GUID `generate()` writes.
+pub fn generated_guid() -> String {
+    guid_of(&document(GUID_PLACEHOLDER))
+}

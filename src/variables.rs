@@ -1,0 +1,251 @@
+//! The one table of model variables. Value references, names, causality, units, start
+//! values and descriptions are declared here once; the FMI getters and setters and
+//! `modelDescription.xml` (see [`crate::model_description`]) are derived from it.
+//!
+//! All variables are `Real`. Value references are the index in [`VARIABLES`].
+
+use crate::model::params::Params;
+use crate::model::rhs::Inputs;
+
+/// FMI causality of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+}
+
+/// FMI variability of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Continuous,
+}
+
+/// Values the simulation computes and the FMU reports (outputs and calculated parameters).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reported {
+    pub theta: f64,
+    pub omega: f64,
+    pub a_ta: f64,
+    pub a_sol: f64,
+    pub l_ce_ta: f64,
+    pub l_ce_sol: f64,
+    pub f_ta: f64,
+    pub f_sol: f64,
+    pub m_mus: f64,
+    pub lambda_re: f64,
+    pub lambda_im: f64,
+    pub kp_min: f64,
+    pub k_ankle: f64,
+}
+
+/// Where a variable's value lives.
+#[derive(Clone, Copy)]
+pub enum Binding {
+    Param(fn(&mut Params) -> &mut f64),
+    Input(fn(&mut Inputs) -> &mut f64),
+    Reported(fn(&Reported) -> f64),
+}
+
+/// One row of the table.
+#[derive(Clone, Copy)]
+pub struct Variable {
+    pub name: &'static str,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Unit name from [`UNITS`], or "" for dimensionless.
+    pub unit: &'static str,
+    pub display_unit: &'static str,
+    pub description: &'static str,
+    pub binding: Binding,
+}
+
+impl Variable {
+    /// Value reference of this row.
+    pub fn value_reference(&self) -> u32 {
+        VARIABLES.iter().position(|v| v.name == self.name).expect("row is in the table") as u32
+    }
+
+    /// Start value for parameters and inputs, from [`Params::default`] and [`Inputs::default`].
+    pub fn start(&self) -> Option<f64> {
+        match self.binding {
+            Binding::Param(field) => Some(*field(&mut Params::default())),
+            Binding::Input(field) => Some(*field(&mut Inputs::default())),
+            Binding::Reported(_) => None,
+        }
+    }
+
+    /// Whether the value may be set in the given phase.
+    pub fn settable_before_init(&self) -> bool {
+        matches!(self.causality, Causality::Parameter | Causality::Input)
+    }
+
+    pub fn settable_after_init(&self) -> bool {
+        self.causality == Causality::Input || self.variability == Variability::Tunable
+    }
+}
+
+/// A unit: name, SI base exponents (kg, m, s, rad), and display units `(name, factor)`
+/// where display value = factor * value.
+pub struct UnitDef {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub rad: i32,
+    pub display: &'static [(&'static str, f64)],
+}
+
+const RAD_TO_DEG: f64 = 57.295_779_513_082_32;
+
+pub const UNITS: &[UnitDef] = &[
+    UnitDef { name: "rad", kg: 0, m: 0, s: 0, rad: 1, display: &[("deg", RAD_TO_DEG)] },
+    UnitDef { name: "rad/s", kg: 0, m: 0, s: -1, rad: 1, display: &[("deg/s", RAD_TO_DEG)] },
+    UnitDef { name: "m", kg: 0, m: 1, s: 0, rad: 0, display: &[("mm", 1000.0)] },
+    UnitDef { name: "s", kg: 0, m: 0, s: 1, rad: 0, display: &[("ms", 1000.0)] },
+    UnitDef { name: "N", kg: 1, m: 1, s: -2, rad: 0, display: &[] },
+    UnitDef { name: "N.m", kg: 1, m: 2, s: -2, rad: 0, display: &[] },
+    UnitDef { name: "N.m/rad", kg: 1, m: 2, s: -2, rad: -1, display: &[("N.m/deg", 1.0 / RAD_TO_DEG)] },
+    UnitDef { name: "kg", kg: 1, m: 0, s: 0, rad: 0, display: &[] },
+    UnitDef { name: "kg.m2", kg: 1, m: 2, s: 0, rad: 0, display: &[] },
+    UnitDef { name: "m/s2", kg: 0, m: 1, s: -2, rad: 0, display: &[] },
+    UnitDef { name: "1/m", kg: 0, m: -1, s: 0, rad: 0, display: &[] },
+    UnitDef { name: "s/m", kg: 0, m: -1, s: 1, rad: 0, display: &[] },
+    UnitDef { name: "1/N", kg: -1, m: -1, s: 2, rad: 0, display: &[] },
+    UnitDef { name: "1/s", kg: 0, m: 0, s: -1, rad: 0, display: &[] },
+];
+
+macro_rules! param {
+    ($name:literal, $field:ident, $var:ident, $unit:literal, $desc:literal) => {
+        Variable {
+            name: $name,
+            causality: Causality::Parameter,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: "",
+            description: $desc,
+            binding: Binding::Param(|p| &mut p.$field),
+        }
+    };
+}
+
+macro_rules! input {
+    ($name:literal, $field:ident, $unit:literal, $desc:literal) => {
+        Variable {
+            name: $name,
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            unit: $unit,
+            display_unit: "",
+            description: $desc,
+            binding: Binding::Input(|i| &mut i.$field),
+        }
+    };
+}
+
+macro_rules! reported {
+    ($name:literal, $field:ident, $causality:ident, $var:ident, $unit:literal, $display:literal, $desc:literal) => {
+        Variable {
+            name: $name,
+            causality: Causality::$causality,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: $display,
+            description: $desc,
+            binding: Binding::Reported(|r| r.$field),
+        }
+    };
+}
+
+/// The variables, in value-reference order. Append only: a reordering changes the GUID.
+pub const VARIABLES: &[Variable] = &[
+    // tunable neural drive and reflex gains
+    param!("u", u, Tunable, "", "Neural input of both muscles (co-contraction level), 0..1"),
+    param!("kp", kp, Tunable, "1/m", "Reflex gain on muscle length (stretch reflex)"),
+    param!("kv", kv, Tunable, "s/m", "Reflex gain on muscle velocity"),
+    param!("kf", kf, Tunable, "1/N", "Reflex gain on muscle (SE) force, positive = positive feedback"),
+    param!("tau", tau, Fixed, "s", "Reflex time delay; history before the start time is the initial state"),
+    param!("SC", sc, Fixed, "", "Steepness of the tanh smoothing of the activation and force-velocity switches (Appendix B)"),
+    param!("n_legs", n_legs, Fixed, "", "Number of legs whose muscle pair acts on the pendulum"),
+    param!("a_min", a_min, Fixed, "", "Floor of activation and excitation that keeps the CE equation finite"),
+    Variable {
+        name: "theta_0",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        unit: "rad",
+        display_unit: "deg",
+        description: "Initial ankle angle (forward positive), muscles at their upright equilibrium",
+        binding: Binding::Param(|p| &mut p.theta_0),
+    },
+    Variable {
+        name: "omega_0",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        unit: "rad/s",
+        display_unit: "deg/s",
+        description: "Initial angular velocity of the body about the ankle",
+        binding: Binding::Param(|p| &mut p.omega_0),
+    },
+    Variable {
+        name: "theta_fall",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        unit: "rad",
+        display_unit: "deg",
+        description: "Angle beyond which the body counts as fallen: the step ends with fmi2Discard",
+        binding: Binding::Param(|p| &mut p.theta_fall),
+    },
+    // segment
+    param!("mass", mass, Fixed, "kg", "Body mass"),
+    param!("inertia", inertia, Fixed, "kg.m2", "Mass moment of inertia of the body about the ankles"),
+    param!("l_com", l_com, Fixed, "m", "Distance from the ankles to the centre of mass"),
+    param!("g", g, Fixed, "m/s2", "Gravitational acceleration"),
+    param!("r", r, Fixed, "m", "Moment arm of both muscles about the ankle"),
+    // muscle (per leg)
+    param!("l_m0", l_m0, Fixed, "m", "Rest length of the muscle (CE plus SE)"),
+    param!("l_t", l_t, Fixed, "m", "Tendon (SE slack) length"),
+    param!("l_ce0", l_ce0, Fixed, "", "Optimum CE length, normalised on l_m0"),
+    param!("l_cesh", l_cesh, Fixed, "", "Width of the CE force-length curve, normalised on l_m0"),
+    param!("F_max", f_max, Fixed, "N", "Maximum isometric force of one muscle"),
+    param!("mv_er", mv_er, Fixed, "", "Scaling of the maximum contraction velocity with activation"),
+    param!("mv_vm", mv_vm, Fixed, "1/s", "Maximum contraction velocity of the unloaded CE, in l_m0 per second"),
+    param!("mv_sh", mv_sh, Fixed, "", "Curvature of the force-velocity relation"),
+    param!("mv_shl", mv_shl, Fixed, "", "Shape of the lengthening part of the force-velocity relation"),
+    param!("mv_ml", mv_ml, Fixed, "", "Maximum force gain of a lengthening muscle"),
+    param!("se_sh", se_sh, Fixed, "", "Curvature of the exponential SE spring"),
+    param!("se_xm", se_xm, Fixed, "", "SE extension at F_max, normalised on l_m0"),
+    param!("tau_ac", tau_ac, Fixed, "s", "Activation time constant (rising activation)"),
+    param!("tau_da", tau_da, Fixed, "s", "Deactivation time constant (falling activation)"),
+    // inputs
+    input!("M_p", m_p, "N.m", "Perturbation moment about the ankle (Eq. 1), positive tilts forward"),
+    input!("du_ta", du_ta, "", "Neural input fluctuation added to u of the tibialis anterior"),
+    input!("du_sol", du_sol, "", "Neural input fluctuation added to u of the soleus"),
+    // outputs
+    reported!("theta", theta, Output, Continuous, "rad", "deg", "Ankle angle of the body from vertical, forward positive"),
+    reported!("omega", omega, Output, Continuous, "rad/s", "deg/s", "Angular velocity of the body about the ankle"),
+    reported!("a_ta", a_ta, Output, Continuous, "", "", "Active state of the tibialis anterior"),
+    reported!("a_sol", a_sol, Output, Continuous, "", "", "Active state of the soleus"),
+    reported!("l_ce_ta", l_ce_ta, Output, Continuous, "m", "mm", "CE length of the tibialis anterior"),
+    reported!("l_ce_sol", l_ce_sol, Output, Continuous, "m", "mm", "CE length of the soleus"),
+    reported!("F_ta", f_ta, Output, Continuous, "N", "", "SE force of the tibialis anterior of one leg"),
+    reported!("F_sol", f_sol, Output, Continuous, "N", "", "SE force of the soleus of one leg"),
+    reported!("M_mus", m_mus, Output, Continuous, "N.m", "", "Net muscle moment of both legs about the ankle, positive tilts forward"),
+    // stability of the upright equilibrium for the current parameters
+    reported!("lambda_re", lambda_re, CalculatedParameter, Tunable, "1/s", "", "Real part of the rightmost characteristic root of the linearised DDE (negative = stable)"),
+    reported!("lambda_im", lambda_im, CalculatedParameter, Tunable, "rad/s", "", "Imaginary part (>= 0) of the rightmost characteristic root"),
+    reported!("kp_min", kp_min, CalculatedParameter, Tunable, "1/m", "", "Fold gain: the smallest kp giving positive ankle stiffness at the current u and kf"),
+    reported!("K_ankle", k_ankle, CalculatedParameter, Tunable, "N.m/rad", "N.m/deg", "Total static ankle stiffness, muscles plus gravity"),
+];
+
+/// The row with the given value reference.
+pub fn by_value_reference(vr: u32) -> Option<&'static Variable> {
+    VARIABLES.get(vr as usize)
+}
+
+/// The row with the given name.
+pub fn by_name(name: &str) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.name == name)
+}
