@@ -2,7 +2,9 @@
 //! dispatches.
 
 pub mod analysis;
+pub mod importer;
 pub mod pack;
+pub mod pulse;
 
 use std::process::ExitCode;
 
@@ -11,7 +13,7 @@ const USAGE: &str = "reflex-stance <command> [options]
 commands:
   pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`)
   model-description    print modelDescription.xml generated from the variable table
-  pulse                run the reference pulse experiment on the simulation, write CSV and SVG
+  pulse                pack the FMU, run the reference pulse experiment on it, write CSV and SVG
   roots                rightmost characteristic roots of the upright equilibrium
   chart                fold and Hopf curves in the (kp, kv) plane
   figures              regenerate all figures of the paper into a directory
@@ -31,7 +33,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
             print!("{}", crate::model_description::generate());
             Ok(())
         }
-        "pulse" => pack::run_pulse(rest),
+        "pulse" => pulse::run_pulse(rest),
         "roots" => analysis::run_roots(rest),
         "chart" => analysis::run_chart(rest),
         "figures" => analysis::run_figures(rest),

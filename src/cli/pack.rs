@@ -1,9 +1,177 @@
-//! `pack` and `pulse`.
+//! `pack`: builds `target/fmu/ReflexStance.fmu` from the release cdylib next to this
+//! executable, the generated modelDescription.xml, the repository's `resources/` and a
+//! generated `documentation/index.html`.
 
-pub fn run_pack(_args: &[String]) -> Result<(), String> {
-    Err("`pack` is not implemented yet".into())
+use crate::model_description::{self, xml_escape, MODEL_IDENTIFIER};
+use crate::variables::{Binding, Causality, VARIABLES};
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use zip::write::SimpleFileOptions;
+
+/// Where the repository's `resources/` folder is (packed into the FMU).
+const RESOURCES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/resources");
+
+/// The cargo profile directory this executable runs from (e.g. `target/release`).
+fn profile_dir() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
+    let dir = exe.parent().ok_or("executable has no parent directory")?;
+    // `cargo test` runs binaries from target/<profile>/deps.
+    Ok(if dir.ends_with("deps") { dir.parent().unwrap_or(dir).to_path_buf() } else { dir.to_path_buf() })
 }
 
-pub fn run_pulse(_args: &[String]) -> Result<(), String> {
-    Err("`pulse` is not implemented yet".into())
+/// Default location of the packed FMU: `target/fmu/ReflexStance.fmu`.
+pub fn default_fmu_path() -> Result<PathBuf, String> {
+    let profile = profile_dir()?;
+    let target = profile.parent().ok_or("profile directory has no parent")?;
+    Ok(target.join("fmu").join(format!("{MODEL_IDENTIFIER}.fmu")))
+}
+
+fn shared_library() -> Result<PathBuf, String> {
+    let path = profile_dir()?.join("libreflex_stance.so");
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(format!(
+            "{} not found: build the library first (`cargo run --release -- pack` does)",
+            path.display()
+        ))
+    }
+}
+
+/// Lists files under `dir` recursively, sorted, as paths relative to `dir`.
+fn files_under(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut out = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(current) = pending.pop() {
+        let entries = std::fs::read_dir(&current).map_err(|e| format!("{}: {e}", current.display()))?;
+        for entry in entries {
+            let path = entry.map_err(|e| e.to_string())?.path();
+            if path.is_dir() {
+                pending.push(path);
+            } else {
+                out.push(path.strip_prefix(dir).map_err(|e| e.to_string())?.to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// `documentation/index.html`: what the model is, every variable with its unit, how to run it.
+pub fn documentation_html() -> String {
+    let mut rows = String::new();
+    for v in VARIABLES {
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculated parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        };
+        let start = match (v.binding, v.start()) {
+            (Binding::Param(_) | Binding::Input(_), Some(s)) => format!("{s}"),
+            _ => String::new(),
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{:?}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            xml_escape(v.name),
+            causality,
+            v.variability,
+            xml_escape(if v.unit.is_empty() { "1" } else { v.unit }),
+            start,
+            xml_escape(v.description)
+        ));
+    }
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{id}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:2px 8px;border-bottom:1px solid #ddd;text-align:left}}</style>
+</head><body>
+<h1>{id} {version}</h1>
+<p>Human stance as an inverted pendulum held by a tibialis anterior and a soleus Hill-type muscle
+in each leg, with reflex feedback of muscle length (gain <code>kp</code>, 1/m), velocity
+(<code>kv</code>, s/m) and force (<code>kf</code>, 1/N) through a time delay <code>tau</code> (s):
+Verdaasdonk, Koopman, van Gils, van der Helm, "Bifurcation and stability analysis in
+musculoskeletal systems: a study in human stance", Biological Cybernetics (2004), Appendix A,
+with the tanh smoothing of Appendix B (steepness <code>SC</code>). The model is a delay
+differential equation with six states; the FMU integrates it with an L-stable linearly implicit
+Rosenbrock method with error control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6).</p>
+<p>At initialization the muscles start at the upright equilibrium for <code>u</code> and
+<code>kf</code> (the angle at <code>theta_0</code>, the velocity at <code>omega_0</code>); the history
+before the start time is this initial state. Drive the perturbation moment <code>M_p</code> (N.m)
+and read the sway <code>theta</code> (rad). <code>kp</code>, <code>kv</code>, <code>kf</code>,
+<code>u</code> are tunable during the run. The calculated parameters <code>lambda_re</code>,
+<code>lambda_im</code> report the rightmost characteristic root of the upright equilibrium,
+<code>kp_min</code> the fold gain, <code>K_ankle</code> the total static ankle stiffness.
+When |theta| reaches <code>theta_fall</code> the body has fallen: <code>fmi2DoStep</code> returns
+<code>fmi2Discard</code> and <code>fmi2Terminated</code> is true.</p>
+<h2>Example (fmpy)</h2>
+<pre>from fmpy import simulate_fmu
+import numpy as np
+sig = np.array([(0.0, 0.0), (1.0, 10.0), (1.1, 0.0)], dtype=[('time', float), ('M_p', float)])
+res = simulate_fmu('{id}.fmu', fmi_type='CoSimulation', stop_time=10, output_interval=1e-3,
+                   start_values={{'kp': 50, 'kv': 10}}, input=sig, output=['theta', 'omega', 'F_sol'])</pre>
+<h2>Variables</h2>
+<table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}</table>
+</body></html>
+"#,
+        id = MODEL_IDENTIFIER,
+        version = env!("CARGO_PKG_VERSION"),
+        rows = rows
+    )
+}
+
+/// Writes the FMU to `out` and returns its path.
+pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
+    let xml = model_description::generate();
+    if model_description::generated_guid() != model_description::GUID {
+        return Err(format!(
+            "modelDescription.xml at the repository root is stale (GUID {} compiled in, {} generated): \
+             run `cargo run --release -- model-description > modelDescription.xml` and rebuild",
+            model_description::GUID,
+            model_description::generated_guid()
+        ));
+    }
+    let library = std::fs::read(shared_library()?).map_err(|e| format!("reading the library: {e}"))?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", xml.as_bytes())?;
+    add(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &library)?;
+    add("documentation/index.html", documentation_html().as_bytes())?;
+    let resources = Path::new(RESOURCES_DIR);
+    if resources.is_dir() {
+        for relative in files_under(resources)? {
+            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
+            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
+        }
+    }
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(out.to_path_buf())
+}
+
+fn parse_out(args: &[String]) -> Result<PathBuf, String> {
+    match args {
+        [] => default_fmu_path(),
+        [flag, path] if flag == "-o" || flag == "--out" => Ok(PathBuf::from(path)),
+        [flag] if flag == "-h" || flag == "--help" => {
+            Err("usage: reflex-stance pack [-o PATH]   (default target/fmu/ReflexStance.fmu)".into())
+        }
+        other => Err(format!("pack: unexpected arguments {other:?}; usage: reflex-stance pack [-o PATH]")),
+    }
+}
+
+pub fn run_pack(args: &[String]) -> Result<(), String> {
+    let out = parse_out(args)?;
+    let path = pack_fmu(&out)?;
+    println!("packed {}", path.display());
+    Ok(())
 }

@@ -1,0 +1,211 @@
+//! A minimal FMI 2.0 Co-Simulation importer: opens a packed `.fmu`, loads its Linux
+//! binary with `dlopen` and drives it through the standard C API, the way any importer
+//! would. It reads value references from the FMU's own modelDescription.xml, not from this
+//! crate's variable table, so it exercises exactly what users get.
+
+use std::collections::HashMap;
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+type Component = *mut c_void;
+type Status = c_int;
+const STATUS_NAMES: [&str; 6] = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"];
+
+/// The C logger type (variadic in C). The FMU formats its messages itself and passes no
+/// variadic arguments, so the non-variadic [`print_log`] behind this pointer type is sound
+/// on the SysV x86_64 and AArch64 ABIs for the calls it receives.
+type Logger = unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char);
+
+#[repr(C)]
+struct CallbackFunctions {
+    logger: Logger,
+    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, Status)>,
+    component_environment: *mut c_void,
+}
+
+unsafe extern "C" fn print_log(
+    _env: *mut c_void,
+    instance: *const c_char,
+    status: Status,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    let text = |p: *const c_char| if p.is_null() { String::new() } else { CStr::from_ptr(p).to_string_lossy().into_owned() };
+    let status = STATUS_NAMES.get(status as usize).copied().unwrap_or("?");
+    eprintln!("[{}] {} {}: {}", text(instance), status, text(category), text(message).replace("%%", "%"));
+}
+
+struct Api {
+    instantiate: unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int) -> Component,
+    free_instance: unsafe extern "C" fn(Component),
+    setup_experiment: unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
+    enter_initialization_mode: unsafe extern "C" fn(Component) -> Status,
+    exit_initialization_mode: unsafe extern "C" fn(Component) -> Status,
+    terminate: unsafe extern "C" fn(Component) -> Status,
+    set_real: unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
+    get_real: unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
+    do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+}
+
+/// A loaded FMU: its unpacked directory, library handle, variables and one instance.
+pub struct LoadedFmu {
+    _dir: TempDir,
+    handle: *mut c_void,
+    api: Api,
+    component: Component,
+    callbacks: Box<CallbackFunctions>,
+    value_references: HashMap<String, u32>,
+}
+
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let start = tag.find(&key)? + key.len();
+    let end = start + tag[start..].find('"')?;
+    Some(&tag[start..end])
+}
+
+/// Value references by name, from the `<ScalarVariable ...>` tags of a model description.
+fn value_references(xml: &str) -> HashMap<String, u32> {
+    xml.split("<ScalarVariable")
+        .skip(1)
+        .filter_map(|chunk| {
+            let tag = &chunk[..chunk.find('>')?];
+            Some((attribute(tag, "name")?.to_string(), attribute(tag, "valueReference")?.parse().ok()?))
+        })
+        .collect()
+}
+
+fn symbol<T>(handle: *mut c_void, name: &str) -> Result<T, String> {
+    let cname = CString::new(name).expect("symbol names have no NUL");
+    // SAFETY: dlsym on a live handle; the caller names the C type of the symbol.
+    let ptr = unsafe { libc::dlsym(handle, cname.as_ptr()) };
+    if ptr.is_null() {
+        return Err(format!("symbol {name} not found in the FMU binary"));
+    }
+    // SAFETY: T is a function pointer type of the same size as a data pointer.
+    Ok(unsafe { std::mem::transmute_copy::<*mut c_void, T>(&ptr) })
+}
+
+fn check(status: Status, what: &str) -> Result<Status, String> {
+    if status <= 1 {
+        Ok(status)
+    } else {
+        Err(format!("{what} returned fmi2{}", STATUS_NAMES.get(status as usize).copied().unwrap_or("?")))
+    }
+}
+
+impl LoadedFmu {
+    /// Unpacks `fmu`, loads `binaries/linux64/<modelIdentifier>.so` and instantiates it for
+    /// co-simulation.
+    pub fn open(fmu: &Path, instance_name: &str) -> Result<Self, String> {
+        let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+        let mut archive = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", fmu.display()))?;
+        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+        let dir = TempDir(std::env::temp_dir().join(format!("reflexstance-{}-{stamp}", std::process::id())));
+        archive.extract(&dir.0).map_err(|e| format!("unpacking {}: {e}", fmu.display()))?;
+        let mut xml = String::new();
+        std::fs::File::open(dir.0.join("modelDescription.xml"))
+            .and_then(|mut f| f.read_to_string(&mut xml))
+            .map_err(|e| format!("modelDescription.xml: {e}"))?;
+        let guid = attribute(&xml, "guid").ok_or("modelDescription.xml has no guid")?.to_string();
+        let identifier = attribute(&xml, "modelIdentifier").ok_or("no CoSimulation modelIdentifier")?.to_string();
+        let library = dir.0.join("binaries").join("linux64").join(format!("{identifier}.so"));
+        let clib = CString::new(library.to_string_lossy().as_bytes()).map_err(|e| e.to_string())?;
+        // SAFETY: dlopen of a file we just unpacked; RTLD_LOCAL keeps instances of different FMUs apart.
+        let handle = unsafe { libc::dlopen(clib.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+        if handle.is_null() {
+            // SAFETY: dlerror returns a static C string or null.
+            let reason = unsafe { libc::dlerror() };
+            let reason = if reason.is_null() { "unknown".into() } else { unsafe { CStr::from_ptr(reason) }.to_string_lossy().into_owned() };
+            return Err(format!("dlopen {}: {reason}", library.display()));
+        }
+        let api = Api {
+            instantiate: symbol(handle, "fmi2Instantiate")?,
+            free_instance: symbol(handle, "fmi2FreeInstance")?,
+            setup_experiment: symbol(handle, "fmi2SetupExperiment")?,
+            enter_initialization_mode: symbol(handle, "fmi2EnterInitializationMode")?,
+            exit_initialization_mode: symbol(handle, "fmi2ExitInitializationMode")?,
+            terminate: symbol(handle, "fmi2Terminate")?,
+            set_real: symbol(handle, "fmi2SetReal")?,
+            get_real: symbol(handle, "fmi2GetReal")?,
+            do_step: symbol(handle, "fmi2DoStep")?,
+        };
+        let callbacks = Box::new(CallbackFunctions {
+            logger: print_log,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut(),
+        });
+        let name = CString::new(instance_name).map_err(|e| e.to_string())?;
+        let cguid = CString::new(guid).map_err(|e| e.to_string())?;
+        let resources = CString::new(format!("file://{}", dir.0.join("resources").display())).map_err(|e| e.to_string())?;
+        // SAFETY: all pointers are valid C strings / a live callbacks struct for the call.
+        let component = unsafe { (api.instantiate)(name.as_ptr(), 1, cguid.as_ptr(), resources.as_ptr(), &*callbacks, 0, 0) };
+        if component.is_null() {
+            // SAFETY: handle is live and no instance exists.
+            unsafe { libc::dlclose(handle) };
+            return Err("fmi2Instantiate returned NULL".into());
+        }
+        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml) })
+    }
+
+    pub fn value_reference(&self, name: &str) -> Result<u32, String> {
+        self.value_references.get(name).copied().ok_or_else(|| format!("the FMU has no variable `{name}`"))
+    }
+
+    pub fn set_real(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let vr = self.value_reference(name)?;
+        // SAFETY: live component, one value.
+        check(unsafe { (self.api.set_real)(self.component, &vr, 1, &value) }, &format!("fmi2SetReal({name})")).map(|_| ())
+    }
+
+    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: live component, buffers of matching length.
+        check(unsafe { (self.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }, "fmi2GetReal").map(|_| ())
+    }
+
+    pub fn initialize(&mut self, start_time: f64, tolerance: Option<f64>) -> Result<(), String> {
+        // SAFETY: live component.
+        unsafe {
+            check((self.api.setup_experiment)(self.component, tolerance.is_some() as c_int, tolerance.unwrap_or(0.0), start_time, 0, 0.0), "fmi2SetupExperiment")?;
+            check((self.api.enter_initialization_mode)(self.component), "fmi2EnterInitializationMode")?;
+            check((self.api.exit_initialization_mode)(self.component), "fmi2ExitInitializationMode")?;
+        }
+        Ok(())
+    }
+
+    /// One communication step; returns the status (Discard is not an error here).
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<Status, String> {
+        // SAFETY: live component.
+        let status = unsafe { (self.api.do_step)(self.component, t, h, 1) };
+        if status == 2 { Ok(status) } else { check(status, "fmi2DoStep") }
+    }
+}
+
+impl Drop for LoadedFmu {
+    fn drop(&mut self) {
+        // SAFETY: component and handle are live; the callbacks outlive the instance.
+        unsafe {
+            (self.api.terminate)(self.component);
+            (self.api.free_instance)(self.component);
+            libc::dlclose(self.handle);
+        }
+        let _ = &self.callbacks;
+    }
+}
+
+/// Status value of fmi2Discard.
+pub const DISCARD: Status = 2;

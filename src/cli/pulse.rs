@@ -1,0 +1,225 @@
+//! `pulse`: the reference perturbation experiment, run on the packed FMU.
+//!
+//! Packs `target/fmu/ReflexStance.fmu`, loads it through the C API ([`super::importer`]),
+//! pushes the body with a rectangular moment pulse and writes the sway as CSV and SVG.
+//! Peak sway is the largest |theta|; the settling time is measured from the pulse onset to
+//! the last time |theta| exceeds 5 % of the peak.
+
+use super::importer::{LoadedFmu, DISCARD};
+use super::pack::{default_fmu_path, pack_fmu};
+use plotters::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Settings of the experiment (SI units).
+#[derive(Clone, Debug)]
+pub struct PulseExperiment {
+    pub amplitude: f64,
+    pub onset: f64,
+    pub duration: f64,
+    pub stop_time: f64,
+    pub step: f64,
+    pub parameters: Vec<(String, f64)>,
+    pub out_dir: PathBuf,
+}
+
+impl Default for PulseExperiment {
+    fn default() -> Self {
+        PulseExperiment {
+            amplitude: 10.0,
+            onset: 1.0,
+            duration: 0.1,
+            stop_time: 10.0,
+            step: 1e-3,
+            parameters: vec![("kp".into(), 50.0), ("kv".into(), 10.0)],
+            out_dir: PathBuf::from("out"),
+        }
+    }
+}
+
+const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
+
+const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
+                           [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
+defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
+
+fn parse(args: &[String]) -> Result<PulseExperiment, String> {
+    let mut e = PulseExperiment::default();
+    let mut it = args.iter();
+    while let Some(flag) = it.next() {
+        if flag == "-h" || flag == "--help" {
+            return Err(USAGE.into());
+        }
+        let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
+        let number = || value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number"));
+        match flag.as_str() {
+            "--amplitude" => e.amplitude = number()?,
+            "--onset" => e.onset = number()?,
+            "--duration" => e.duration = number()?,
+            "--stop-time" => e.stop_time = number()?,
+            "--step" => e.step = number()?,
+            "--out-dir" => e.out_dir = PathBuf::from(value),
+            "--set" => {
+                let (name, v) = value.split_once('=').ok_or(format!("--set expects NAME=VALUE, got `{value}`"))?;
+                let v = v.parse::<f64>().map_err(|_| format!("--set {name}: `{v}` is not a number"))?;
+                e.parameters.retain(|(n, _)| n != name);
+                e.parameters.push((name.to_string(), v));
+            }
+            other if other.starts_with("--") => {
+                let name = &other[2..];
+                let v = number()?;
+                e.parameters.retain(|(n, _)| n != name);
+                e.parameters.push((name.to_string(), v));
+            }
+            other => return Err(format!("unexpected argument `{other}`\n{USAGE}")),
+        }
+    }
+    for (name, v) in [("--amplitude", e.amplitude), ("--onset", e.onset), ("--duration", e.duration)] {
+        if !v.is_finite() || (name != "--amplitude" && v < 0.0) {
+            return Err(format!("{name} = {v} must be a finite, non-negative number"));
+        }
+    }
+    if !(e.step.is_finite() && e.step > 0.0 && e.stop_time.is_finite() && e.stop_time > e.step) {
+        return Err(format!("need 0 < step < stop-time, got step = {} s, stop-time = {} s", e.step, e.stop_time));
+    }
+    Ok(e)
+}
+
+/// The recorded run: time and outputs per communication point.
+pub struct PulseRun {
+    pub time: Vec<f64>,
+    pub moment: Vec<f64>,
+    pub outputs: Vec<[f64; OUTPUTS.len()]>,
+    pub fell_at: Option<f64>,
+    pub root: Option<(f64, f64)>,
+}
+
+impl PulseRun {
+    pub fn peak_sway(&self) -> (f64, f64) {
+        self.time
+            .iter()
+            .zip(&self.outputs)
+            .map(|(&t, o)| (t, o[0].abs()))
+            .fold((0.0, 0.0), |best, (t, v)| if v > best.1 { (t, v) } else { best })
+    }
+
+    pub fn settling_time(&self, onset: f64) -> Option<f64> {
+        let (_, peak) = self.peak_sway();
+        let last_outside = self.time.iter().zip(&self.outputs).rev().find(|(_, o)| o[0].abs() > 0.05 * peak)?;
+        let t_last = *last_outside.0;
+        if self.fell_at.is_some() || t_last >= *self.time.last()? {
+            None
+        } else {
+            Some(t_last - onset)
+        }
+    }
+}
+
+/// Runs the experiment on the FMU at `fmu`.
+pub fn run_on_fmu(fmu: &std::path::Path, e: &PulseExperiment) -> Result<PulseRun, String> {
+    let mut instance = LoadedFmu::open(fmu, "pulse")?;
+    for (name, value) in &e.parameters {
+        instance.set_real(name, *value)?;
+    }
+    instance.initialize(0.0, None)?;
+    let vrs: Vec<u32> = OUTPUTS.iter().map(|n| instance.value_reference(n)).collect::<Result<_, _>>()?;
+    let root_vrs = [instance.value_reference("lambda_re")?, instance.value_reference("lambda_im")?];
+    let mut root = [0.0; 2];
+    let root = instance.get_reals(&root_vrs, &mut root).ok().map(|_| (root[0], root[1]));
+    let steps = (e.stop_time / e.step).round() as usize;
+    let mut run = PulseRun { time: Vec::with_capacity(steps + 1), moment: Vec::new(), outputs: Vec::new(), fell_at: None, root };
+    let mut values = [0.0; OUTPUTS.len()];
+    for k in 0..=steps {
+        let t = k as f64 * e.step;
+        let moment = if t >= e.onset - 1e-12 && t < e.onset + e.duration - 1e-12 { e.amplitude } else { 0.0 };
+        instance.get_reals(&vrs, &mut values)?;
+        run.time.push(t);
+        run.moment.push(moment);
+        run.outputs.push(values);
+        if k == steps {
+            break;
+        }
+        instance.set_real("M_p", moment)?;
+        if instance.do_step(t, e.step)? == DISCARD {
+            run.fell_at = Some(t);
+            break;
+        }
+    }
+    Ok(run)
+}
+
+fn write_csv(path: &std::path::Path, run: &PulseRun) -> Result<(), String> {
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?);
+    let header = format!("time,M_p,{}\n", OUTPUTS.join(","));
+    out.write_all(header.as_bytes()).map_err(|e| e.to_string())?;
+    for ((t, m), o) in run.time.iter().zip(&run.moment).zip(&run.outputs) {
+        let row: Vec<String> = o.iter().map(|v| format!("{v:e}")).collect();
+        writeln!(out, "{t},{m},{}", row.join(",")).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn write_svg(path: &std::path::Path, run: &PulseRun, e: &PulseExperiment) -> Result<(), String> {
+    let deg: Vec<(f64, f64)> = run.time.iter().zip(&run.outputs).map(|(&t, o)| (t, o[0].to_degrees())).collect();
+    let (_, peak) = run.peak_sway();
+    let ymax = (peak.to_degrees() * 1.15).max(1e-3);
+    let t_end = *run.time.last().unwrap_or(&e.stop_time);
+    let area = SVGBackend::new(path, (900, 500)).into_drawing_area();
+    area.fill(&WHITE).map_err(|e| e.to_string())?;
+    let title = format!("Sway after a {} N.m push of {} s", e.amplitude, e.duration);
+    let mut chart = ChartBuilder::on(&area)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, -ymax..ymax)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("theta [deg]")
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(e.onset, -ymax), (e.onset + e.duration, ymax)],
+            RGBColor(255, 200, 120).mix(0.4).filled(),
+        )))
+        .map_err(|e| e.to_string())?
+        .label("push M_p")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], RGBColor(255, 200, 120).filled()));
+    chart
+        .draw_series(LineSeries::new(deg, &BLUE))
+        .map_err(|e| e.to_string())?
+        .label("theta (forward positive)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], BLUE));
+    chart.configure_series_labels().border_style(BLACK).background_style(WHITE).draw().map_err(|e| e.to_string())?;
+    area.present().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+pub fn run_pulse(args: &[String]) -> Result<(), String> {
+    let experiment = parse(args)?;
+    let fmu = pack_fmu(&default_fmu_path()?)?;
+    println!("packed {}", fmu.display());
+    let run = run_on_fmu(&fmu, &experiment)?;
+    std::fs::create_dir_all(&experiment.out_dir).map_err(|e| format!("{}: {e}", experiment.out_dir.display()))?;
+    let csv = experiment.out_dir.join("pulse.csv");
+    let svg = experiment.out_dir.join("pulse.svg");
+    write_csv(&csv, &run)?;
+    write_svg(&svg, &run, &experiment)?;
+    let params: Vec<String> = experiment.parameters.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+    println!("pulse of {} N.m at {} s for {} s; {}", experiment.amplitude, experiment.onset, experiment.duration, params.join(", "));
+    let (t_peak, peak) = run.peak_sway();
+    println!("peak sway: {:.4} deg at t = {:.3} s", peak.to_degrees(), t_peak);
+    match (run.fell_at, run.settling_time(experiment.onset)) {
+        (Some(t), _) => println!("the body fell at t = {t:.3} s"),
+        (None, Some(ts)) => println!("settling time (to 5 % of peak, from onset): {ts:.3} s"),
+        (None, None) => println!("settling time: not settled within {} s", experiment.stop_time),
+    }
+    if let Some((re, im)) = run.root {
+        println!("rightmost root reported by the FMU: {re:.4} ± {im:.4}j 1/s");
+    }
+    println!("wrote {} and {}", csv.display(), svg.display());
+    Ok(())
+}

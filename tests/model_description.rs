@@ -1,0 +1,57 @@
+//! The committed modelDescription.xml is exactly what the variable table generates, and the
+//! table is consistent with itself and the model's defaults.
+
+use reflex_stance::model::Params;
+use reflex_stance::model_description::{generate, generated_guid, GUID};
+use reflex_stance::variables::{by_name, Causality, Variability, UNITS, VARIABLES};
+
+#[test]
+fn committed_model_description_is_the_generated_one() {
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription.xml")).unwrap();
+    assert!(
+        committed == generate(),
+        "modelDescription.xml is stale: run `cargo run --release -- model-description > modelDescription.xml`"
+    );
+    assert_eq!(GUID, generated_guid(), "build.rs read a GUID that the table does not generate");
+}
+
+#[test]
+fn every_variable_is_declared_once_with_a_known_unit() {
+    for (i, v) in VARIABLES.iter().enumerate() {
+        assert_eq!(v.value_reference() as usize, i, "{} is declared twice", v.name);
+        assert!(v.unit.is_empty() || UNITS.iter().any(|u| u.name == v.unit), "{}: unknown unit {}", v.name, v.unit);
+        if !v.display_unit.is_empty() {
+            let unit = UNITS.iter().find(|u| u.name == v.unit).unwrap();
+            assert!(unit.display.iter().any(|(d, _)| *d == v.display_unit), "{}: display unit", v.name);
+        }
+        assert!(!v.description.is_empty(), "{} has no description", v.name);
+    }
+}
+
+#[test]
+fn the_issue_names_the_interface() {
+    for name in ["u", "kp", "kv", "kf"] {
+        let v = by_name(name).unwrap();
+        assert_eq!((v.causality, v.variability), (Causality::Parameter, Variability::Tunable), "{name}");
+    }
+    for (name, unit) in [("kp", "1/m"), ("kv", "s/m"), ("kf", "1/N"), ("tau", "s"), ("theta_0", "rad"), ("omega_0", "rad/s")] {
+        assert_eq!(by_name(name).unwrap().unit, unit, "{name}");
+    }
+    for name in ["SC", "n_legs", "a_min", "mass", "inertia", "l_com", "g", "r", "l_m0", "l_t", "F_max", "tau_ac", "tau_da"] {
+        assert_eq!(by_name(name).unwrap().causality, Causality::Parameter, "{name}");
+    }
+    for (name, unit) in [("M_p", "N.m"), ("du_ta", ""), ("du_sol", "")] {
+        let v = by_name(name).unwrap();
+        assert_eq!((v.causality, v.unit), (Causality::Input, unit), "{name}");
+    }
+    for (name, unit) in [("theta", "rad"), ("omega", "rad/s"), ("a_ta", ""), ("a_sol", ""), ("l_ce_ta", "m"), ("l_ce_sol", "m"), ("F_ta", "N"), ("F_sol", "N"), ("M_mus", "N.m")] {
+        let v = by_name(name).unwrap();
+        assert_eq!((v.causality, v.unit), (Causality::Output, unit), "{name}");
+    }
+    assert_eq!(by_name("theta").unwrap().display_unit, "deg");
+    let p = Params::default();
+    for (name, value) in [("u", 0.1), ("kp", 50.0), ("kv", 10.0), ("kf", 0.0), ("tau", 0.05), ("SC", 1000.0), ("n_legs", 2.0)] {
+        assert_eq!(by_name(name).unwrap().start(), Some(value), "{name}");
+    }
+    assert_eq!(by_name("F_max").unwrap().start(), Some(p.f_max));
+}
