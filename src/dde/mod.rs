@@ -1,12 +1,68 @@
 //! A delay differential equation integrator that knows nothing of muscles.
 //!
-//! Solves `x'(t) = f(t, x(t), x(t - tau))` for a constant delay `tau >= 0` with a constant
-//! initial function `x(t) = x0` for `t <= t0`.
+//! # Problem
+//! `x'(t) = f(t, x(t), x(t - tau))` for `t > t0`, one constant delay `tau >= 0` [s] (from
+//! [`DdeSystem::delay`]), and the **constant initial function** `x(t) = x0` for `t <= t0`
+//! (the paper states no initial function; MODEL-NOTES.md item 8: a model started at an
+//! equilibrium then stays there exactly until it is perturbed).
 //!
-//! (Implementation lands with the integrator work: see the module's README in the crate docs
-//! once it is there.)
+//! # Method: ROS34PW2, a linearly implicit Rosenbrock-W method
+//! The stance model is mildly stiff near its equilibrium and far stiffer when a muscle switches
+//! off during clonus: the activation falls to its floor `a_min` (1e-5), the contractile element
+//! stiffness grows like `1/a`, and the `tanh` switches (steepness 1000) sharpen. An explicit
+//! method is then limited by stability, not accuracy, and needs thousands of steps per simulated
+//! second; a fully implicit method needs Newton iterations. A Rosenbrock method is implicit
+//! through one linear solve per stage with the same matrix `I - h gamma J`, with no iteration,
+//! so its cost per step is fixed and its step size is set by accuracy alone.
+//!
+//! ROS34PW2 (Rang & Angermann 2005; [`rosenbrock`]) is
+//! * **L-stable and stiffly accurate**: very stiff components are damped, not left ringing;
+//! * **a W-method of order 3**: it keeps its order with *any* matrix `W` in place of the exact
+//!   Jacobian. That is what lets the integrator (a) reuse a Jacobian for several steps
+//!   ([`SolverOptions::jacobian_max_age`]; refreshed on a rejected step, after a discontinuity,
+//!   and at that age), (b) reuse the LU factorisation of `I - h gamma W` while the step size
+//!   stays within a few percent, (c) use `df/dx` with the delayed argument held fixed (the
+//!   `x(t - tau)` and explicit `t` dependence are left out of `W`), and (d) still converge with
+//!   order 3 when `tau = 0`, where `x(t - tau) = x(t)` and the true Jacobian would be
+//!   `df/dx + df/dx_delayed`. The tests show order 3 with a deliberately wrong Jacobian;
+//! * embedded order 2 for the error estimate (4 stages, 4 right-hand sides per step, plus one
+//!   at the step end for the dense output, which is the next step's first stage).
+//!
+//! # Delays: method of steps
+//! For `tau > 0` the step is restricted to `h <= tau`, so every delayed argument
+//! `t_n + c_i h - tau <= t_n` lies in the stored, accepted history and each step is an ODE step
+//! (no iteration). The communication step of a caller is independent of this: it may be shorter
+//! or longer than `tau`. The price is at most `1/tau` steps per second (20/s at the stance
+//! model's 50 ms); a tiny positive delay makes the solver slow, not wrong. `tau = 0` is an ODE:
+//! the delayed argument is the current (stage) state.
+//!
+//! # History and breaking points
+//! Accepted steps are kept as `(t, x, x')` in a ring buffer spanning at least `max_delay`
+//! behind the current time ([`history`]); values in between come from the cubic Hermite
+//! interpolant (local error `O(h^4)`), found by binary search. The solver lands exactly on the
+//! derivative breaking points `t0 + k tau` and, after [`Solver::mark_discontinuity`]`(s)`, on
+//! `s + k tau`, `k <= 4` ([`breakpoints`]), and exactly on the stop time.
+//!
+//! # Error control
+//! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, a PI
+//! step-size controller (Gustafsson; exponents 0.7/3 and 0.4/3), step change bounded to
+//! [0.2, 5] (no growth right after a rejection), Hairer & Wanner's initial step estimate.
+//! On any error the solver stays at its last accepted step, and the call can be repeated.
+//!
+//! # State
+//! [`Solver`] is `Clone + Serialize + Deserialize`; a restored solver continues bit-identically
+//! (the LU factorisation is not stored: it is recomputed from the stored `W` and step, which
+//! gives the same bits). No randomness, no hash maps.
 
-use nalgebra::SMatrix;
+mod breakpoints;
+pub(crate) mod history;
+pub(crate) mod rosenbrock;
+
+use breakpoints::Breakpoints;
+use history::{History, HistoryPoint, Lookup};
+use nalgebra::{SMatrix, SVector};
+use rosenbrock::{AttemptFailure, Factorization};
+use serde::{Deserialize, Serialize};
 
 /// A DDE with one constant delay and `N` states.
 pub trait DdeSystem<const N: usize> {
@@ -18,26 +74,45 @@ pub trait DdeSystem<const N: usize> {
     fn jacobian(&self, t: f64, x: &[f64; N], x_delayed: &[f64; N]) -> SMatrix<f64, N, N>;
 }
 
-use serde::{Deserialize, Serialize};
-
 /// Solver settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverOptions {
     /// Relative tolerance of the local error estimate.
     pub rtol: f64,
-    /// Absolute tolerance of the local error estimate (state units).
+    /// Absolute tolerance of the local error estimate (state units), `> 0`.
     pub atol: f64,
-    /// Largest internal step, [s].
+    /// Largest internal step, [s]. `f64::INFINITY` means unlimited (stored as `f64::MAX`).
     pub h_max: f64,
-    /// Smallest internal step before giving up, [s].
+    /// Smallest internal step before giving up, [s]. Steps shortened to land on a breaking
+    /// point or the stop time may be shorter.
     pub h_min: f64,
-    /// Largest number of internal steps in one `solve_to` call.
+    /// Largest number of internal steps towards one stop time (one `solve_to` call, or the
+    /// `step` calls after one `set_stop_time`).
     pub max_steps: usize,
+    /// Accepted steps one Jacobian is used for before it is re-evaluated (1 = every step).
+    #[serde(default = "default_jacobian_max_age")]
+    pub jacobian_max_age: u32,
+    /// Fixed step size [s] without error control (convergence tests). Steps are still
+    /// shortened to land on breaking points and the stop time, and limited to `tau`.
+    #[serde(default)]
+    pub fixed_step: Option<f64>,
+}
+
+fn default_jacobian_max_age() -> u32 {
+    8
 }
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        SolverOptions { rtol: 1e-6, atol: 1e-9, h_max: f64::INFINITY, h_min: 1e-12, max_steps: 1_000_000 }
+        SolverOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_max: f64::INFINITY,
+            h_min: 1e-12,
+            max_steps: 1_000_000,
+            jacobian_max_age: default_jacobian_max_age(),
+            fixed_step: None,
+        }
     }
 }
 
@@ -75,40 +150,523 @@ pub enum SolverError {
     DelayTooLarge { delay: f64, span: f64 },
     #[error("t = {t} s is outside the stored history [{oldest}, {newest}] s")]
     OutsideHistory { t: f64, oldest: f64, newest: f64 },
+    #[error("solver setting {name} = {value} is invalid: expected {expected}")]
+    InvalidSetting { name: &'static str, value: f64, expected: &'static str },
+}
+
+/// The approximate Jacobian `W` in use and how many accepted steps it has served.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct JacobianState<const N: usize> {
+    w: SMatrix<f64, N, N>,
+    age: u32,
 }
 
 /// Integrator state: current point, dense history and step-size controller.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Solver<const N: usize> {
     t: f64,
+    x: SVector<f64, N>,
+    options: SolverOptions,
+    max_delay: f64,
+    history: History<N>,
+    breakpoints: Breakpoints,
+    t_stop: Option<f64>,
+    /// Accepted steps since the stop time was set (bounded by `max_steps`).
+    steps_towards_stop: usize,
+    /// Whether the newest history point's right derivative is `f` at the current point for the
+    /// current system (false at the start and after a discontinuity).
+    derivative_current: bool,
+    jacobian: Option<JacobianState<N>>,
+    /// Step size the controller proposes next (`None`: not yet estimated).
+    h_next: Option<f64>,
+    /// Last accepted step size.
+    h_last: f64,
+    /// Error norm of the last accepted step (PI controller memory).
+    err_last: f64,
+    /// The last step was rejected (no growth on the next one).
+    rejected_last: bool,
+    /// LU of `I - h*gamma*W` with its `h`; recomputed on demand (same bits) after restore.
+    #[serde(skip)]
+    factorization: Option<(f64, Factorization<N>)>,
+    stats: SolverStats,
+}
+
+/// Controller constants.
+const SAFETY: f64 = 0.9;
+const FACTOR_MIN: f64 = 0.2;
+const FACTOR_MAX: f64 = 5.0;
+const PI_BETA1: f64 = 0.7 / (rosenbrock::ORDER_EMBEDDED as f64 + 1.0);
+const PI_BETA2: f64 = 0.4 / (rosenbrock::ORDER_EMBEDDED as f64 + 1.0);
+/// Reuse an LU while the step is within this ratio of the one it was factorised with.
+const LU_REUSE_RATIO: f64 = 1.05;
+/// Consecutive non-finite attempts (each with a step a quarter of the last) before giving up.
+const MAX_NON_FINITE_RETRIES: u32 = 8;
+
+/// Times closer than this are the same time (a few ulps of their magnitude).
+fn time_tolerance(a: f64, b: f64) -> f64 {
+    4.0 * f64::EPSILON * a.abs().max(b.abs())
+}
+
+fn to_array<const N: usize>(v: &SVector<f64, N>) -> [f64; N] {
+    let mut a = [0.0; N];
+    a.copy_from_slice(v.as_slice());
+    a
 }
 
 impl<const N: usize> Solver<N> {
-    pub fn new(_t0: f64, _x0: [f64; N], _max_delay: f64, _options: SolverOptions) -> Self {
-        unimplemented!("integrator lands with the DDE integrator work")
+    /// A solver at `(t0, x0)` with the constant initial function `x(t) = x0` for `t <= t0`,
+    /// keeping `max_delay` [s] of history. Invalid settings are reported by the first `step`.
+    pub fn new(t0: f64, x0: [f64; N], max_delay: f64, options: SolverOptions) -> Self {
+        let mut options = options;
+        if options.h_max == f64::INFINITY {
+            options.h_max = f64::MAX; // serialisable, same meaning
+        }
+        let x = SVector::<f64, N>::from(x0);
+        let mut breakpoints = Breakpoints::default();
+        breakpoints.add(t0);
+        Solver {
+            t: t0,
+            x,
+            options,
+            max_delay,
+            history: History::new(t0, x, max_delay.max(0.0)),
+            breakpoints,
+            t_stop: None,
+            steps_towards_stop: 0,
+            derivative_current: false,
+            jacobian: None,
+            h_next: None,
+            h_last: 0.0,
+            err_last: 1.0,
+            rejected_last: false,
+            factorization: None,
+            stats: SolverStats::default(),
+        }
     }
+
+    /// Current time [s] (the last accepted step).
     pub fn t(&self) -> f64 {
         self.t
     }
+
+    /// Current state.
     pub fn x(&self) -> [f64; N] {
-        unimplemented!()
+        to_array(&self.x)
     }
-    pub fn set_stop_time(&mut self, _t_stop: f64) -> Result<(), SolverError> {
-        unimplemented!()
+
+    /// The settings in use.
+    pub fn options(&self) -> &SolverOptions {
+        &self.options
     }
-    pub fn step<S: DdeSystem<N>>(&mut self, _system: &S) -> Result<StopReason, SolverError> {
-        unimplemented!()
+
+    /// Size of the last accepted step [s] (0 before the first).
+    pub fn h_last(&self) -> f64 {
+        self.h_last
     }
-    pub fn solve_to<S: DdeSystem<N>>(&mut self, _system: &S, _t_end: f64) -> Result<(), SolverError> {
-        unimplemented!()
+
+    /// Number of points held in the dense history.
+    pub fn history_len(&self) -> usize {
+        self.history.len()
     }
-    pub fn interpolate(&self, _t: f64) -> Result<[f64; N], SolverError> {
-        unimplemented!()
+
+    /// Sets the time `step` stops at exactly. A stop time within a few ulps of the current time
+    /// counts as reached; one before it is an error (nothing changes).
+    pub fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        if !t_stop.is_finite() {
+            return Err(SolverError::InvalidSetting { name: "stop time", value: t_stop, expected: "a finite time" });
+        }
+        if t_stop < self.t - time_tolerance(self.t, t_stop) {
+            return Err(SolverError::StopTimeInPast { time: self.t, stop: t_stop });
+        }
+        self.t_stop = Some(t_stop);
+        self.steps_towards_stop = 0;
+        Ok(())
     }
-    pub fn mark_discontinuity(&mut self, _t: f64) {
-        unimplemented!()
+
+    fn at_stop(&self) -> bool {
+        self.t_stop.is_some_and(|s| (s - self.t).abs() <= time_tolerance(s, self.t) || s <= self.t)
     }
+
+    /// Integrates to `t_end` exactly.
+    pub fn solve_to<S: DdeSystem<N>>(&mut self, system: &S, t_end: f64) -> Result<(), SolverError> {
+        self.set_stop_time(t_end)?;
+        while self.step(system)? == StopReason::InternalStep {}
+        Ok(())
+    }
+
+    /// The solution at `t` within the stored history (`t <= t0` gives `x0`).
+    pub fn interpolate(&self, t: f64) -> Result<[f64; N], SolverError> {
+        match self.history.value(t) {
+            Lookup::Value(v) => Ok(to_array(&v)),
+            Lookup::TooOld { oldest } => Err(SolverError::OutsideHistory { t, oldest, newest: self.t }),
+            Lookup::TooNew { newest } => {
+                Err(SolverError::OutsideHistory { t, oldest: self.history.oldest_time(), newest })
+            }
+        }
+    }
+
+    /// Declares that the right-hand side jumps at `t` (inputs or gains change there). At or
+    /// before the current time the next step starts afresh (new `f`, new Jacobian); later
+    /// times become breaking points; `t + k tau` are breaking points in every case.
+    pub fn mark_discontinuity(&mut self, t: f64) {
+        if !t.is_finite() {
+            return;
+        }
+        self.breakpoints.add(t);
+        if t <= self.t + time_tolerance(t, self.t) {
+            self.invalidate_derivative();
+        }
+    }
+
+    fn invalidate_derivative(&mut self) {
+        self.derivative_current = false;
+        self.jacobian = None;
+        self.factorization = None;
+        self.err_last = 1.0;
+    }
+
+    /// Work counters.
     pub fn stats(&self) -> SolverStats {
-        unimplemented!()
+        self.stats
+    }
+
+    fn validate<S: DdeSystem<N>>(&self, system: &S) -> Result<f64, SolverError> {
+        let o = &self.options;
+        let bad = |name, value, expected| Err(SolverError::InvalidSetting { name, value, expected });
+        if !(o.rtol.is_finite() && o.rtol > 0.0) {
+            return bad("rtol", o.rtol, "a positive finite number");
+        }
+        if !(o.atol.is_finite() && o.atol > 0.0) {
+            return bad("atol", o.atol, "a positive finite number");
+        }
+        if !(o.h_max > 0.0) {
+            return bad("h_max", o.h_max, "a positive number");
+        }
+        if !(o.h_min >= 0.0 && o.h_min < o.h_max) {
+            return bad("h_min", o.h_min, "a non-negative number below h_max");
+        }
+        if let Some(h) = o.fixed_step {
+            if !(h.is_finite() && h > 0.0) {
+                return bad("fixed_step", h, "a positive finite step");
+            }
+        }
+        if !(self.max_delay.is_finite() && self.max_delay >= 0.0) {
+            return bad("max_delay", self.max_delay, "a non-negative finite span");
+        }
+        let tau = system.delay();
+        if !(tau.is_finite() && tau >= 0.0) {
+            return bad("delay", tau, "a non-negative finite delay");
+        }
+        if tau > self.max_delay {
+            return Err(SolverError::DelayTooLarge { delay: tau, span: self.max_delay });
+        }
+        Ok(tau)
+    }
+
+    /// `x(s)` from the history, `s` clamped to the current time (rounding of `t + h - tau`).
+    fn delayed(&self, s: f64) -> Result<SVector<f64, N>, AttemptFailure> {
+        match self.history.value(s.min(self.t)) {
+            Lookup::Value(v) => Ok(v),
+            Lookup::TooOld { oldest } => Err(AttemptFailure::OutsideHistory { t: s, oldest, newest: self.t }),
+            Lookup::TooNew { newest } => Err(AttemptFailure::OutsideHistory { t: s, oldest: self.history.oldest_time(), newest }),
+        }
+    }
+
+    /// `f(t, x, x(t - tau))`, with the delayed value from the history (or `x` when `tau = 0`).
+    fn eval_rhs<S: DdeSystem<N>>(
+        &self,
+        system: &S,
+        tau: f64,
+        t: f64,
+        x: &SVector<f64, N>,
+        rhs_count: &mut u64,
+    ) -> Result<SVector<f64, N>, AttemptFailure> {
+        let xd = if tau > 0.0 { self.delayed(t - tau)? } else { *x };
+        *rhs_count += 1;
+        let f = SVector::<f64, N>::from(system.rhs(t, &to_array(x), &to_array(&xd)));
+        if f.iter().all(|v| v.is_finite()) {
+            Ok(f)
+        } else {
+            Err(AttemptFailure::NonFinite { time: t })
+        }
+    }
+
+    fn failure_to_error(f: AttemptFailure) -> SolverError {
+        match f {
+            AttemptFailure::NonFinite { time } => SolverError::NonFinite { time },
+            AttemptFailure::OutsideHistory { t, oldest, newest } => SolverError::OutsideHistory { t, oldest, newest },
+        }
+    }
+
+    /// Weighted RMS norm of the error estimate.
+    fn error_norm(&self, err: &SVector<f64, N>, x_old: &SVector<f64, N>, x_new: &SVector<f64, N>) -> f64 {
+        if N == 0 {
+            return 0.0;
+        }
+        let mut sum = 0.0;
+        for i in 0..N {
+            let scale = self.options.atol + self.options.rtol * x_old[i].abs().max(x_new[i].abs());
+            let r = err[i] / scale;
+            sum += r * r;
+        }
+        (sum / N as f64).sqrt()
+    }
+
+    fn wrms(&self, v: &SVector<f64, N>, x: &SVector<f64, N>) -> f64 {
+        self.error_norm(v, x, x)
+    }
+
+    /// Hairer & Wanner's initial step: an explicit Euler probe of the second derivative.
+    fn initial_step<S: DdeSystem<N>>(&mut self, system: &S, tau: f64, f0: &SVector<f64, N>, h_cap: f64) -> f64 {
+        let d0 = self.wrms(&self.x, &self.x);
+        let d1 = self.wrms(f0, &self.x);
+        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        h0 = h0.min(h_cap);
+        let x1 = self.x + f0 * h0;
+        let mut count = 0;
+        let d2 = match self.eval_rhs(system, tau, self.t + h0, &x1, &mut count) {
+            Ok(f1) => self.wrms(&(f1 - f0), &self.x) / h0,
+            Err(_) => f64::INFINITY,
+        };
+        self.stats.rhs_evaluations += count;
+        let h1 = if !d2.is_finite() {
+            h0
+        } else if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / (rosenbrock::ORDER as f64 + 1.0))
+        };
+        (100.0 * h0).min(h1).min(h_cap).max(self.options.h_min)
+    }
+
+    /// Takes one accepted internal step, never past the stop time. On error the solver is
+    /// left at its last accepted step.
+    pub fn step<S: DdeSystem<N>>(&mut self, system: &S) -> Result<StopReason, SolverError> {
+        let tau = self.validate(system)?;
+        if self.at_stop() {
+            return Ok(StopReason::StopTime);
+        }
+        if !self.x.iter().all(|v| v.is_finite()) || !self.t.is_finite() {
+            return Err(SolverError::NonFinite { time: self.t });
+        }
+        if let Some(target) = self.t_stop {
+            if self.steps_towards_stop >= self.options.max_steps {
+                return Err(SolverError::TooManySteps { time: self.t, target, steps: self.options.max_steps });
+            }
+        }
+
+        // f at the current point: the right derivative the step starts with.
+        let f0 = if self.derivative_current {
+            self.history.newest().dx_right
+        } else {
+            let mut count = 0;
+            let f = self.eval_rhs(system, tau, self.t, &self.x, &mut count);
+            self.stats.rhs_evaluations += count;
+            let f = f.map_err(Self::failure_to_error)?;
+            self.history.set_newest_right_derivative(f);
+            self.derivative_current = true;
+            f
+        };
+
+        // Largest step the method of steps, h_max and (in fixed mode) the fixed step allow.
+        let mut h_cap = self.options.h_max;
+        if tau > 0.0 {
+            h_cap = h_cap.min(tau);
+        }
+        if let Some(hf) = self.options.fixed_step {
+            h_cap = h_cap.min(hf);
+        }
+        let mut h_proposed = match (self.options.fixed_step, self.h_next) {
+            (Some(hf), _) => hf.min(h_cap),
+            (None, Some(h)) => h.min(h_cap),
+            (None, None) => {
+                let h = self.initial_step(system, tau, &f0, h_cap);
+                self.h_next = Some(h);
+                h
+            }
+        };
+
+        // Where the step must not go past: the next breaking point and the stop time.
+        let tol = time_tolerance(self.t, self.t);
+        let next_break = self.breakpoints.next_after(self.t, tau, tol);
+        let (limit, limit_is_source) = match (next_break, self.t_stop) {
+            (Some(b), Some(s)) if s <= b.time => (s, false),
+            (Some(b), _) => (b.time, b.is_source),
+            (None, Some(s)) => (s, false),
+            (None, None) => (f64::INFINITY, false),
+        };
+
+        let mut fresh_jacobian_for_this_point = false;
+        let mut non_finite_retries = 0;
+        loop {
+            // The approximate Jacobian W.
+            let needs_jacobian = match &self.jacobian {
+                None => true,
+                Some(j) => j.age >= self.options.jacobian_max_age.max(1) && !fresh_jacobian_for_this_point,
+            };
+            if needs_jacobian {
+                self.refresh_jacobian(system, tau)?;
+                fresh_jacobian_for_this_point = true;
+            }
+
+            // Step size: land exactly on the limit; avoid a sliver step just before it.
+            let remaining = limit - self.t;
+            let (h, t_new, lands) = if remaining <= h_proposed * (1.0 + 1e-10) {
+                (remaining, limit, true)
+            } else if self.options.fixed_step.is_none() && remaining < 2.0 * h_proposed {
+                let h = 0.5 * remaining;
+                (h, self.t + h, false)
+            } else {
+                (h_proposed, self.t + h_proposed, false)
+            };
+            if !lands && h < self.options.h_min {
+                return Err(SolverError::StepSizeTooSmall { time: self.t, step: h });
+            }
+            if !(t_new > self.t) {
+                return Err(SolverError::StepSizeTooSmall { time: self.t, step: h });
+            }
+
+            let (h_w, lu) = self.factorization_for(h)?;
+            let w = self.jacobian.as_ref().expect("Jacobian set above").w;
+            let mut count = 0;
+            let attempt = {
+                let this = &*self;
+                rosenbrock::attempt(self.t, &self.x, &f0, h, &w, &lu, h_w, |ts, xs| {
+                    this.eval_rhs(system, tau, ts, xs, &mut count)
+                })
+            };
+            self.stats.rhs_evaluations += count;
+
+            // The step end's derivative (dense output, next step's first stage).
+            let outcome = attempt.and_then(|a| {
+                let mut count = 0;
+                let f_new = if tau > 0.0 && t_new - tau > self.t + tol {
+                    // Unreachable with h <= tau; kept as a guard against a changed delay.
+                    Err(AttemptFailure::OutsideHistory { t: t_new - tau, oldest: self.history.oldest_time(), newest: self.t })
+                } else {
+                    self.eval_rhs(system, tau, t_new, &a.x_new, &mut count)
+                };
+                self.stats.rhs_evaluations += count;
+                f_new.map(|f| (a, f))
+            });
+
+            match outcome {
+                Ok((a, f_new)) => {
+                    let err = if self.options.fixed_step.is_some() {
+                        0.0
+                    } else {
+                        self.error_norm(&a.error, &self.x, &a.x_new)
+                    };
+                    if err <= 1.0 {
+                        self.accept(tau, t_new, h, h_proposed, lands, limit_is_source, a.x_new, f_new, err);
+                        return Ok(if self.at_stop() { StopReason::StopTime } else { StopReason::InternalStep });
+                    }
+                    // Rejected: shrink; refresh a stale Jacobian once for this point.
+                    self.stats.rejected_steps += 1;
+                    self.rejected_last = true;
+                    let factor = (SAFETY * err.powf(-1.0 / (rosenbrock::ORDER_EMBEDDED as f64 + 1.0))).max(FACTOR_MIN);
+                    h_proposed = h * factor;
+                    if !fresh_jacobian_for_this_point {
+                        self.refresh_jacobian(system, tau)?;
+                        fresh_jacobian_for_this_point = true;
+                    }
+                }
+                Err(AttemptFailure::NonFinite { time }) => {
+                    self.stats.rejected_steps += 1;
+                    self.rejected_last = true;
+                    non_finite_retries += 1;
+                    if self.options.fixed_step.is_some() || non_finite_retries > MAX_NON_FINITE_RETRIES {
+                        return Err(SolverError::NonFinite { time });
+                    }
+                    h_proposed = 0.25 * h;
+                    if !fresh_jacobian_for_this_point {
+                        self.refresh_jacobian(system, tau)?;
+                        fresh_jacobian_for_this_point = true;
+                    }
+                }
+                Err(other) => return Err(Self::failure_to_error(other)),
+            }
+        }
+    }
+
+    fn refresh_jacobian<S: DdeSystem<N>>(&mut self, system: &S, tau: f64) -> Result<(), SolverError> {
+        let xd = if tau > 0.0 { self.delayed(self.t - tau).map_err(Self::failure_to_error)? } else { self.x };
+        let w = system.jacobian(self.t, &to_array(&self.x), &to_array(&xd));
+        self.stats.jacobian_evaluations += 1;
+        if !w.iter().all(|v| v.is_finite()) {
+            return Err(SolverError::NonFinite { time: self.t });
+        }
+        self.jacobian = Some(JacobianState { w, age: 0 });
+        self.factorization = None;
+        Ok(())
+    }
+
+    /// The LU of `I - h_w*gamma*W` for a step `h`: the cached one if `h_w` is within
+    /// [`LU_REUSE_RATIO`] of `h` (a W-method tolerates the implied `W_eff = (h_w/h) W`).
+    fn factorization_for(&mut self, h: f64) -> Result<(f64, Factorization<N>), SolverError> {
+        if let Some((h_w, lu)) = &self.factorization {
+            let ratio = h / h_w;
+            if ratio <= LU_REUSE_RATIO && ratio >= 1.0 / LU_REUSE_RATIO {
+                return Ok((*h_w, lu.clone()));
+            }
+        }
+        let w = &self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
+        self.stats.lu_decompositions += 1;
+        match rosenbrock::factorize(w, h) {
+            Some(lu) => {
+                self.factorization = Some((h, lu.clone()));
+                Ok((h, lu))
+            }
+            None => Err(SolverError::NonFinite { time: self.t }),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        tau: f64,
+        t_new: f64,
+        h: f64,
+        h_proposed: f64,
+        landed: bool,
+        landed_on_source: bool,
+        x_new: SVector<f64, N>,
+        f_new: SVector<f64, N>,
+        err: f64,
+    ) {
+        self.history.push(HistoryPoint { t: t_new, x: x_new, dx_left: f_new, dx_right: f_new });
+        self.t = t_new;
+        self.x = x_new;
+        self.h_last = h;
+        self.stats.steps += 1;
+        self.steps_towards_stop += 1;
+        if let Some(j) = &mut self.jacobian {
+            j.age += 1;
+        }
+        self.breakpoints.prune(self.t, tau);
+
+        if self.options.fixed_step.is_none() {
+            // PI controller on the step actually taken.
+            let err_floor = err.max(1e-10);
+            let mut factor = SAFETY * err_floor.powf(-PI_BETA1) * self.err_last.powf(PI_BETA2);
+            factor = factor.clamp(FACTOR_MIN, if self.rejected_last { 1.0 } else { FACTOR_MAX });
+            let mut h_new = h * factor;
+            // A step shortened to land on a limit says little against the longer proposal.
+            if landed && h < h_proposed && factor >= 1.0 {
+                h_new = h_new.max(h_proposed);
+            }
+            // Keep the step (and its LU) when the change would be marginal.
+            if (1.0..=1.2).contains(&(h_new / h)) && !landed {
+                h_new = h;
+            }
+            self.h_next = Some(h_new);
+            self.err_last = err_floor;
+        }
+        self.rejected_last = false;
+
+        if landed_on_source {
+            // The right-hand side jumps here: the next step needs f and W from the right.
+            self.invalidate_derivative();
+        }
     }
 }

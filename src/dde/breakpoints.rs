@@ -1,0 +1,110 @@
+//! Derivative breaking points of a constant-delay DDE.
+//!
+//! A jump in `x'` at a time `s` (the start time, where the constant initial function meets the
+//! solution, or an input/gain change marked by the caller) reappears one order smoother at
+//! `s + tau`, `s + 2 tau`, ... because the delayed argument carries it forward. The integrator
+//! steps exactly onto `s + k tau` for `k = 0..=ORDER + 1` (4 for ROS34PW2): beyond that the
+//! jump is in a derivative the order-3 method no longer resolves and does not spoil the
+//! error estimate. The breaking points are generated from the small sorted list of sources
+//! with the delay of the step being taken, so a system whose delay changes between calls is
+//! still handled.
+
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// How many multiples of the delay past a source are breaking points.
+pub(crate) const ORDERS_TRACKED: u32 = super::rosenbrock::ORDER + 1;
+
+/// Upper bound on remembered sources; at that size the oldest is dropped (memory stays
+/// bounded if a caller marks a discontinuity at every communication point).
+const MAX_SOURCES: usize = 256;
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Breakpoints {
+    /// Times of derivative jumps, ascending.
+    sources: VecDeque<f64>,
+}
+
+/// The next breaking point ahead and whether it is a source itself (`k = 0`), where the
+/// right-hand side jumps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Next {
+    pub time: f64,
+    pub is_source: bool,
+}
+
+impl Breakpoints {
+    pub fn add(&mut self, s: f64) {
+        let at = self.sources.partition_point(|&v| v < s);
+        if self.sources.get(at) == Some(&s) {
+            return;
+        }
+        self.sources.insert(at, s);
+        if self.sources.len() > MAX_SOURCES {
+            self.sources.pop_front();
+        }
+    }
+
+    /// The first breaking point `s + k tau` strictly after `t + tol`.
+    pub fn next_after(&self, t: f64, tau: f64, tol: f64) -> Option<Next> {
+        let k_max = if tau > 0.0 { ORDERS_TRACKED } else { 0 };
+        let mut best: Option<Next> = None;
+        for &s in &self.sources {
+            for k in 0..=k_max {
+                let b = s + k as f64 * tau;
+                if b > t + tol {
+                    if best.map_or(true, |n| b < n.time) {
+                        best = Some(Next { time: b, is_source: k == 0 });
+                    }
+                    break; // larger k only later for this source
+                }
+            }
+        }
+        best
+    }
+
+    /// Forgets sources whose last breaking point lies behind `t`.
+    pub fn prune(&mut self, t: f64, tau: f64) {
+        let reach = ORDERS_TRACKED as f64 * tau;
+        while let Some(&s) = self.sources.front() {
+            if s + reach < t {
+                self.sources.pop_front();
+            } else {
+                break;
+            }
+        }
+    }
+
+    #[cfg(test)]
+    pub fn len(&self) -> usize {
+        self.sources.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_breaking_point_over_several_sources() {
+        let mut b = Breakpoints::default();
+        b.add(0.0);
+        b.add(0.13);
+        let tau = 0.1;
+        let mut t = 0.0;
+        let mut seen = Vec::new();
+        while let Some(n) = b.next_after(t, tau, 1e-15) {
+            seen.push(n.time);
+            t = n.time;
+        }
+        let expected = [0.1, 0.13, 0.2, 0.23, 0.3, 0.33, 0.4, 0.43, 0.53];
+        assert_eq!(seen.len(), expected.len(), "{seen:?}");
+        for (s, e) in seen.iter().zip(expected) {
+            assert!((s - e).abs() < 1e-15, "{seen:?}");
+        }
+        b.prune(0.45, tau);
+        assert_eq!(b.len(), 1);
+        b.prune(0.6, tau);
+        assert_eq!(b.len(), 0);
+    }
+}
