@@ -498,6 +498,9 @@ impl<const N: usize> Solver<N> {
 
         let mut fresh_jacobian_for_this_point = false;
         let mut non_finite_retries = 0;
+        // Time of the last non-finite attempt: if the step then shrinks below h_min, the
+        // right-hand side is the problem, not the step size.
+        let mut non_finite_at: Option<f64> = None;
         loop {
             // The approximate Jacobian W.
             let needs_jacobian = match &self.jacobian {
@@ -519,11 +522,11 @@ impl<const N: usize> Solver<N> {
             } else {
                 (h_proposed, self.t + h_proposed, false)
             };
-            if !lands && h < self.options.h_min {
-                return Err(SolverError::StepSizeTooSmall { time: self.t, step: h });
-            }
-            if !(t_new > self.t) {
-                return Err(SolverError::StepSizeTooSmall { time: self.t, step: h });
+            if (!lands && h < self.options.h_min) || !(t_new > self.t) {
+                return Err(match non_finite_at {
+                    Some(time) => SolverError::NonFinite { time },
+                    None => SolverError::StepSizeTooSmall { time: self.t, step: h },
+                });
             }
 
             let (h_w, lu) = self.factorization_for(h)?;
@@ -562,6 +565,7 @@ impl<const N: usize> Solver<N> {
                         return Ok(if self.at_stop() { StopReason::StopTime } else { StopReason::InternalStep });
                     }
                     // Rejected: shrink; refresh a stale Jacobian once for this point.
+                    non_finite_at = None;
                     self.stats.rejected_steps += 1;
                     self.rejected_last = true;
                     let factor = (SAFETY * err.powf(-1.0 / (rosenbrock::ORDER_EMBEDDED as f64 + 1.0))).max(FACTOR_MIN);
@@ -572,6 +576,7 @@ impl<const N: usize> Solver<N> {
                     }
                 }
                 Err(AttemptFailure::NonFinite { time }) => {
+                    non_finite_at = Some(time);
                     self.stats.rejected_steps += 1;
                     self.rejected_last = true;
                     non_finite_retries += 1;
