@@ -44,7 +44,8 @@ fn observed_orders(errors: &[f64]) -> Vec<f64> {
 
 fn assert_order(name: &str, errors: &[f64]) {
     let orders = observed_orders(errors);
-    eprintln!("{name}: errors {errors:.3?}, observed orders {orders:.3?}");
+    let shown: Vec<String> = errors.iter().map(|e| format!("{e:.3e}")).collect();
+    eprintln!("{name}: errors {shown:?}, observed orders {orders:.3?}");
     for p in &orders {
         assert!((p - NOMINAL_ORDER).abs() <= 0.5, "{name}: observed order {p} (errors {errors:?})");
     }

@@ -133,6 +133,9 @@ pub struct SolverStats {
     pub rhs_evaluations: u64,
     pub jacobian_evaluations: u64,
     pub lu_decompositions: u64,
+    /// Jacobians replaced by forward differences because the system's had non-finite entries.
+    #[serde(default)]
+    pub finite_difference_jacobians: u64,
 }
 
 /// Why the solver stopped.
@@ -508,7 +511,7 @@ impl<const N: usize> Solver<N> {
                 Some(j) => j.age >= self.options.jacobian_max_age.max(1) && !fresh_jacobian_for_this_point,
             };
             if needs_jacobian {
-                self.refresh_jacobian(system, tau)?;
+                self.refresh_jacobian(system, tau, &f0)?;
                 fresh_jacobian_for_this_point = true;
             }
 
@@ -571,7 +574,7 @@ impl<const N: usize> Solver<N> {
                     let factor = (SAFETY * err.powf(-1.0 / (rosenbrock::ORDER_EMBEDDED as f64 + 1.0))).max(FACTOR_MIN);
                     h_proposed = h * factor;
                     if !fresh_jacobian_for_this_point {
-                        self.refresh_jacobian(system, tau)?;
+                        self.refresh_jacobian(system, tau, &f0)?;
                         fresh_jacobian_for_this_point = true;
                     }
                 }
@@ -585,7 +588,7 @@ impl<const N: usize> Solver<N> {
                     }
                     h_proposed = 0.25 * h;
                     if !fresh_jacobian_for_this_point {
-                        self.refresh_jacobian(system, tau)?;
+                        self.refresh_jacobian(system, tau, &f0)?;
                         fresh_jacobian_for_this_point = true;
                     }
                 }
@@ -594,16 +597,47 @@ impl<const N: usize> Solver<N> {
         }
     }
 
-    fn refresh_jacobian<S: DdeSystem<N>>(&mut self, system: &S, tau: f64) -> Result<(), SolverError> {
+    /// Evaluates `W = df/dx` at the current point. A Jacobian with non-finite entries (a
+    /// system's derivative can fail where its value does not, e.g. at a kink or a saturated
+    /// switch) is replaced by forward differences: any finite `W` keeps a W-method's order.
+    fn refresh_jacobian<S: DdeSystem<N>>(&mut self, system: &S, tau: f64, f0: &SVector<f64, N>) -> Result<(), SolverError> {
         let xd = if tau > 0.0 { self.delayed(self.t - tau).map_err(Self::failure_to_error)? } else { self.x };
-        let w = system.jacobian(self.t, &to_array(&self.x), &to_array(&xd));
+        let mut w = system.jacobian(self.t, &to_array(&self.x), &to_array(&xd));
         self.stats.jacobian_evaluations += 1;
         if !w.iter().all(|v| v.is_finite()) {
-            return Err(SolverError::NonFinite { time: self.t });
+            w = self.finite_difference_jacobian(system, tau, &xd, f0)?;
         }
         self.jacobian = Some(JacobianState { w, age: 0 });
         self.factorization = None;
         Ok(())
+    }
+
+    fn finite_difference_jacobian<S: DdeSystem<N>>(
+        &mut self,
+        system: &S,
+        tau: f64,
+        xd: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+    ) -> Result<SMatrix<f64, N, N>, SolverError> {
+        self.stats.finite_difference_jacobians += 1;
+        let floor = (self.options.atol / self.options.rtol).max(1e-8);
+        let mut w = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            let mut xp = self.x;
+            let delta = f64::EPSILON.sqrt() * self.x[j].abs().max(floor);
+            xp[j] += delta;
+            let delta = xp[j] - self.x[j]; // the increment actually represented
+            // With tau = 0 the delayed argument is the state itself and moves with it.
+            let xdp = if tau > 0.0 { *xd } else { xp };
+            self.stats.rhs_evaluations += 1;
+            let fp = SVector::<f64, N>::from(system.rhs(self.t, &to_array(&xp), &to_array(&xdp)));
+            w.set_column(j, &((fp - f0) / delta));
+        }
+        if w.iter().all(|v| v.is_finite()) {
+            Ok(w)
+        } else {
+            Err(SolverError::NonFinite { time: self.t })
+        }
     }
 
     /// The LU of `I - h_w*gamma*W` for a step `h`: the cached one if `h_w` is within
