@@ -573,3 +573,18 @@ fn bad_requests_are_errors() {
     let mut few = Solver::new(0.0, [0.1, 0.0], 0.2, SolverOptions { max_steps: 5, ..adaptive(1e-8, 1e-11) });
     assert!(matches!(few.solve_to(&sys, 10.0), Err(SolverError::TooManySteps { .. })));
 }
+
+/// A system whose Jacobian is not finite (as a derivative can fail at a saturated switch while
+/// the value is fine) still integrates: the solver uses forward differences for `W`.
+#[test]
+fn non_finite_jacobian_falls_back_to_differences() {
+    let sys = Dde {
+        tau: 1.0,
+        f: |_t: f64, _x: &[f64; 1], xd: &[f64; 1]| [-xd[0]],
+        jac: |_t: f64, _x: &[f64; 1], _xd: &[f64; 1]| SMatrix::<f64, 1, 1>::new(f64::NAN),
+    };
+    let mut s = Solver::new(0.0, [1.0], 1.0, adaptive(1e-8, 1e-10));
+    s.solve_to(&sys, 5.0).unwrap();
+    assert!(s.stats().finite_difference_jacobians > 0);
+    assert!((s.x()[0] - exact_negative_feedback(5.0)).abs() < 1e-6);
+}
