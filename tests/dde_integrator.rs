@@ -487,31 +487,46 @@ fn breaking_points_and_stop_times_are_hit_exactly() {
 // (5) Snapshots continue bit-identically.
 // ---------------------------------------------------------------------------------------
 
-#[test]
-fn clone_and_serde_round_trip_continue_bit_identically() {
+fn check_snapshot_continues_identically(internal_steps: usize, mark: bool) {
     let sys = stance_like_oscillator();
     let mut original = Solver::new(0.0, [0.1, 0.0], 0.2, adaptive(1e-7, 1e-10));
-    original.solve_to(&sys, 0.237).unwrap();
-    original.mark_discontinuity(0.237);
+    // Internal steps, not a stop time: the snapshot falls mid-way with an LU being reused.
+    original.set_stop_time(10.0).unwrap();
+    for _ in 0..internal_steps {
+        assert_eq!(original.step(&sys).unwrap(), StopReason::InternalStep);
+    }
+    let t_snap = original.t();
+    if mark {
+        original.mark_discontinuity(t_snap);
+    }
     let json = serde_json::to_string(&original).unwrap();
     let mut restored: Solver<2> = serde_json::from_str(&json).unwrap();
     let mut cloned = original.clone();
     assert_eq!(serde_json::to_string(&restored).unwrap(), json);
     for s in [&mut original, &mut restored, &mut cloned] {
         for k in 1..=300 {
-            s.solve_to(&sys, 0.237 + k as f64 * 0.01).unwrap();
+            s.solve_to(&sys, t_snap + k as f64 * 0.01).unwrap();
         }
+        s.solve_to(&sys, t_snap + 7.0).unwrap();
     }
     for other in [&restored, &cloned] {
         assert_eq!(other.t().to_bits(), original.t().to_bits());
         for i in 0..2 {
-            assert_eq!(other.x()[i].to_bits(), original.x()[i].to_bits());
+            assert_eq!(other.x()[i].to_bits(), original.x()[i].to_bits(), "snapshot after {internal_steps} steps, mark {mark}");
         }
         assert_eq!(other.stats(), original.stats());
         let t = original.t() - 0.123;
         assert_eq!(other.interpolate(t).unwrap(), original.interpolate(t).unwrap());
     }
     assert_eq!(serde_json::to_string(&restored).unwrap(), serde_json::to_string(&original).unwrap());
+}
+
+#[test]
+fn clone_and_serde_round_trip_continue_bit_identically() {
+    for internal_steps in [3, 17, 40, 101, 250] {
+        check_snapshot_continues_identically(internal_steps, false);
+    }
+    check_snapshot_continues_identically(40, true);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -188,9 +188,12 @@ pub struct Solver<const N: usize> {
     err_last: f64,
     /// The last step was rejected (no growth on the next one).
     rejected_last: bool,
-    /// LU of `I - h*gamma*W` with its `h`; recomputed on demand (same bits) after restore.
+    /// The step `h_w` of the LU of `I - h_w*gamma*W` in use. Stored so that a restored solver
+    /// refactorises with the same `h_w` (same bits) instead of the step it happens to take.
+    lu_step: Option<f64>,
+    /// That LU; not serialised (recomputed from `W` and `lu_step`).
     #[serde(skip)]
-    factorization: Option<(f64, Factorization<N>)>,
+    factorization: Option<Factorization<N>>,
     stats: SolverStats,
 }
 
@@ -242,6 +245,7 @@ impl<const N: usize> Solver<N> {
             h_last: 0.0,
             err_last: 1.0,
             rejected_last: false,
+            lu_step: None,
             factorization: None,
             stats: SolverStats::default(),
         }
@@ -324,6 +328,7 @@ impl<const N: usize> Solver<N> {
     fn invalidate_derivative(&mut self) {
         self.derivative_current = false;
         self.jacobian = None;
+        self.lu_step = None;
         self.factorization = None;
         self.err_last = 1.0;
     }
@@ -546,12 +551,8 @@ impl<const N: usize> Solver<N> {
             // The step end's derivative (dense output, next step's first stage).
             let outcome = attempt.and_then(|a| {
                 let mut count = 0;
-                let f_new = if tau > 0.0 && t_new - tau > self.t + tol {
-                    // Unreachable with h <= tau; kept as a guard against a changed delay.
-                    Err(AttemptFailure::OutsideHistory { t: t_new - tau, oldest: self.history.oldest_time(), newest: self.t })
-                } else {
-                    self.eval_rhs(system, tau, t_new, &a.x_new, &mut count)
-                };
+                // t_new - tau <= t (h <= tau), up to the rounding `delayed` clamps.
+                let f_new = self.eval_rhs(system, tau, t_new, &a.x_new, &mut count);
                 self.stats.rhs_evaluations += count;
                 f_new.map(|f| (a, f))
             });
@@ -608,6 +609,7 @@ impl<const N: usize> Solver<N> {
             w = self.finite_difference_jacobian(system, tau, &xd, f0)?;
         }
         self.jacobian = Some(JacobianState { w, age: 0 });
+        self.lu_step = None;
         self.factorization = None;
         Ok(())
     }
@@ -643,20 +645,32 @@ impl<const N: usize> Solver<N> {
     /// The LU of `I - h_w*gamma*W` for a step `h`: the cached one if `h_w` is within
     /// [`LU_REUSE_RATIO`] of `h` (a W-method tolerates the implied `W_eff = (h_w/h) W`).
     fn factorization_for(&mut self, h: f64) -> Result<(f64, Factorization<N>), SolverError> {
-        if let Some((h_w, lu)) = &self.factorization {
+        let w = self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
+        if let Some(h_w) = self.lu_step {
             let ratio = h / h_w;
             if ratio <= LU_REUSE_RATIO && ratio >= 1.0 / LU_REUSE_RATIO {
-                return Ok((*h_w, lu.clone()));
+                if self.factorization.is_none() {
+                    // Restored from a snapshot: the same matrix, so the same bits (not counted
+                    // again; the original solver counted it when it was made).
+                    self.factorization = rosenbrock::factorize(&w, h_w);
+                }
+                if let Some(lu) = &self.factorization {
+                    return Ok((h_w, lu.clone()));
+                }
             }
         }
-        let w = &self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
         self.stats.lu_decompositions += 1;
-        match rosenbrock::factorize(w, h) {
+        match rosenbrock::factorize(&w, h) {
             Some(lu) => {
-                self.factorization = Some((h, lu.clone()));
+                self.lu_step = Some(h);
+                self.factorization = Some(lu.clone());
                 Ok((h, lu))
             }
-            None => Err(SolverError::NonFinite { time: self.t }),
+            None => {
+                self.lu_step = None;
+                self.factorization = None;
+                Err(SolverError::NonFinite { time: self.t })
+            }
         }
     }
 
