@@ -215,3 +215,15 @@ fn bad_parameters_are_refused_with_the_name() {
     }
     assert!(Params::default().validate().is_ok());
 }
+
+#[test]
+fn jacobian_stays_finite_when_a_switch_is_far_from_its_threshold() {
+    // A state met in clonus at kp = 1000: the soleus nearly off with a slack tendon, so
+    // SC (Fv - 1) = -1000 and tanh saturates far beyond where cosh overflows.
+    let model = model_with(|p| p.kp = 1000.0);
+    let x = [0.2584, 4.70e-4, 0.08597, 0.11485, 0.002177, 0.13818];
+    let jac = model.jacobian_current(&x, &x, &Inputs::default());
+    assert!(jac.iter().all(|v| v.is_finite()), "{jac}");
+    let jac = model.jacobian_delayed(&x, &x, &Inputs::default());
+    assert!(jac.iter().all(|v| v.is_finite()), "{jac}");
+}

@@ -87,9 +87,17 @@ pub struct StanceModel {
     pub c: Constants,
 }
 
+/// Beyond this |SC x| the smoothed step equals 0 or 1 to within 1e-34.
+const SMOOTH_STEP_SATURATION: f64 = 40.0;
+
 /// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B).
+///
+/// The argument is clipped at +-40 first: dual numbers differentiate tanh through cosh,
+/// which overflows for |SC x| > 710 and would turn the Jacobian into NaN while the value is
+/// still finite; past 40 the slope is below 1e-34 anyway.
 fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
-    ((x * sc).tanh() + 1.0) * 0.5
+    let z = min_re(max_re(x * sc, T::from(-SMOOTH_STEP_SATURATION)), T::from(SMOOTH_STEP_SATURATION));
+    (z.tanh() + 1.0) * 0.5
 }
 
 fn max_re<T: Scalar>(a: T, b: T) -> T {
