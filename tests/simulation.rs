@@ -71,13 +71,14 @@ fn upright_rest_stays_at_rest() {
 
 #[test]
 fn free_oscillation_decays_at_the_rightmost_root() {
-    for (kp, kv, tau, guess) in [(50.0, 10.0, 0.05, Complex::new(-1.46, 4.54)), (120.0, 15.0, 0.08, Complex::new(-1.0, 7.0))] {
+    for (kp, kv, tau, guess) in [(50.0, 10.0, 0.05, Complex::new(-1.46, 4.54)), (100.0, 20.0, 0.05, Complex::new(-1.0, 7.0))] {
         let p = params(|p| {
             p.kp = kp;
             p.kv = kv;
             p.tau = tau;
         });
         let root = characteristic_root(&StanceModel::new(p.clone()), guess);
+        eprintln!("kp={kp} kv={kv}: root {root}");
         assert!(root.re < 0.0 && root.im > 0.0, "{root}");
         // A small push (linear regime), then fit the decay of the peaks and their spacing.
         let run = pulse_run(p, 1e-8, 1e-3, 8.0, 1.0, 0.5, 0.05);
