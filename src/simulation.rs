@@ -202,26 +202,37 @@ impl Simulation {
     /// [`Self::stability`]).
     pub fn outputs(&mut self) -> Reported {
         let x = self.solver.x();
-        let l_m0 = self.params.l_m0;
-        let model = self.model();
-        let f_ta = model.se_force(Muscle::TibialisAnterior, &x);
-        let f_sol = model.se_force(Muscle::Soleus, &x);
-        Reported {
-            theta: x[THETA],
-            omega: x[OMEGA],
-            a_ta: x[A_TA],
-            a_sol: x[A_SOL],
-            l_ce_ta: x[L_TA] * l_m0,
-            l_ce_sol: x[L_SOL] * l_m0,
-            f_ta,
-            f_sol,
-            m_mus: model.muscle_moment(&x),
-            ..Reported::default()
-        }
+        reported_at(self.model(), &x)
     }
 
     /// Stability of the upright equilibrium for the current parameters.
     pub fn stability(&self) -> Result<StabilityReport, AnalysisError> {
         stability_report(&self.params)
     }
+}
+
+/// Outputs of the state `x` (calculated parameters left at zero).
+fn reported_at(model: &StanceModel, x: &[f64; N_STATES]) -> Reported {
+    let l_m0 = model.params.l_m0;
+    Reported {
+        theta: x[THETA],
+        omega: x[OMEGA],
+        a_ta: x[A_TA],
+        a_sol: x[A_SOL],
+        l_ce_ta: x[L_TA] * l_m0,
+        l_ce_sol: x[L_SOL] * l_m0,
+        f_ta: model.se_force(Muscle::TibialisAnterior, x),
+        f_sol: model.se_force(Muscle::Soleus, x),
+        m_mus: model.muscle_moment(x),
+        ..Reported::default()
+    }
+}
+
+/// Outputs at the initial state that [`Simulation::new`] would start from, without
+/// building a solver: what an FMU reports in initialization mode.
+pub fn initial_outputs(params: &Params) -> Result<Reported, SimulationError> {
+    params.validate()?;
+    let model = StanceModel::new(params.clone());
+    let x0 = model.equilibrium()?.state(params.theta_0, params.omega_0);
+    Ok(reported_at(&model, &x0))
 }

@@ -1,1 +1,46 @@
-//! FMI 2.0 Co-Simulation C ABI (lands with the FMI work).
+//! FMI 2.0 Co-Simulation C ABI: the only module with `unsafe`.
+//!
+//! Layers, each call passing down once (the shape of rust-fmi's `fmi-export` and of the
+//! Reference FMUs' `fmi2Functions.c`):
+//!
+//! ```text
+//! exports.rs   34 `extern "C"` functions, one line each
+//!    |
+//! guard.rs     null check -> catch_unwind -> legal-call check (table.rs) -> work -> log, state
+//!    |
+//! instance.rs  the instance: logger, experiment, pending parameters, Simulation, report
+//!    |
+//! crate::simulation, crate::variables, crate::analysis   (no FMI types below this line)
+//! ```
+//!
+//! * [`table`]: the one table of the states in which each function is legal.
+//! * [`error`]: [`Status`] (only ever rises) and [`FmiError`], whose text is what the
+//!   importer's logger receives, and which state an error leads to.
+//! * [`logger`]: messages through the importer's callback, `%` escaped, standard
+//!   categories, fmi2SetDebugLogging.
+//! * [`state`]: FMU state snapshots and their versioned, checksummed serialized form.
+//! * [`ffi`]: the C types.
+//!
+//! The C header `ReflexStance.h` (in [`C_HEADER`]) is written by cbindgen from
+//! [`exports`] at build time; it includes the official `fmi2TypesPlatform.h` and
+//! `fmi2FunctionTypes.h`.
+//!
+//! Value references, names and all other facts of the variables come from
+//! [`crate::variables`]; nothing here repeats them.
+
+pub mod error;
+pub mod exports;
+pub mod ffi;
+pub mod guard;
+pub mod instance;
+pub mod logger;
+pub mod state;
+pub mod table;
+
+pub use error::{FmiError, Status};
+pub use exports::*;
+pub use logger::LOG_CATEGORIES;
+pub use table::{Function, State};
+
+/// The C header cbindgen generated from [`exports`] for this build.
+pub const C_HEADER: &str = include_str!(concat!(env!("OUT_DIR"), "/ReflexStance.h"));

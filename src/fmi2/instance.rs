@@ -1,0 +1,545 @@
+//! One FMU instance: what fmi2Instantiate returns as `fmi2Component`.
+//!
+//! No global state: everything an instance needs is here, so any number of instances run
+//! side by side in one process and in parallel threads (each instance used by one thread
+//! at a time, as the standard requires).
+//!
+//! Life of the data:
+//! * before fmi2ExitInitializationMode, parameters and inputs are kept as pending
+//!   [`Params`] and [`Inputs`]; outputs read in initialization mode are those of the
+//!   initial state computed from them ([`crate::simulation::initial_outputs`]);
+//! * fmi2ExitInitializationMode builds the [`Simulation`] from them; from then on the
+//!   simulation holds parameters, inputs and state, and tunable gains (u, kp, kv, kf) go
+//!   through [`Simulation::set_params`];
+//! * the calculated parameters (lambda_re, lambda_im, kp_min, K_ankle) come from the
+//!   stability analysis, cached for the parameter set it was computed for (so it is
+//!   recomputed after a tunable gain changes). If the analysis fails, reading them is an
+//!   fmi2Error with the reason; the other variables still work. A NaN is never returned.
+
+use super::error::{FmiError, InstantiateError, Status};
+use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
+use super::logger::Logger;
+use super::state::FmuState;
+use super::table::{Function, State};
+use crate::analysis::StabilityReport;
+use crate::model::{Inputs, ParamError, Params};
+use crate::simulation::{
+    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL,
+};
+use crate::variables::{by_value_reference, Binding, Causality, Reported, Variable};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// What fmi2SetupExperiment said.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Experiment {
+    /// [s]
+    pub start_time: f64,
+    /// [s]; a step ending after it is refused.
+    pub stop_time: Option<f64>,
+    /// Relative tolerance for the integrator; [`DEFAULT_RTOL`] when not given.
+    pub tolerance: Option<f64>,
+}
+
+impl Default for Experiment {
+    fn default() -> Self {
+        Experiment { start_time: 0.0, stop_time: None, tolerance: None }
+    }
+}
+
+/// The stability report as cached (a serde mirror of [`StabilityReport`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct ReportValues {
+    lambda_re: f64,
+    lambda_im: f64,
+    kp_min: f64,
+    k_ankle: f64,
+}
+
+impl From<StabilityReport> for ReportValues {
+    fn from(r: StabilityReport) -> Self {
+        ReportValues { lambda_re: r.lambda_re, lambda_im: r.lambda_im, kp_min: r.kp_min, k_ankle: r.k_ankle }
+    }
+}
+
+/// The report for one parameter set, or why there is none.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct CachedReport {
+    params: Params,
+    result: Result<ReportValues, String>,
+}
+
+/// Everything an FMU state captures (see [`super::state`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct InstanceData {
+    pub state: State,
+    pub experiment: Experiment,
+    /// Parameters before initialization (afterwards the simulation holds them).
+    pending_params: Params,
+    /// Inputs before initialization.
+    pending_inputs: Inputs,
+    simulation: Option<Simulation>,
+    /// Largest tau this instance allocates history for, [s].
+    max_delay: f64,
+    /// Time of the instance: start time, then the end of the last successful step, [s].
+    pub time: f64,
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime), [s].
+    pub last_successful_time: f64,
+    /// fmi2GetBooleanStatus(fmi2Terminated): the body fell, the run cannot go on.
+    pub terminated: bool,
+    report: Option<CachedReport>,
+}
+
+impl InstanceData {
+    fn new() -> InstanceData {
+        InstanceData {
+            state: State::Instantiated,
+            experiment: Experiment::default(),
+            pending_params: Params::default(),
+            pending_inputs: Inputs::default(),
+            simulation: None,
+            max_delay: DEFAULT_MAX_DELAY,
+            time: 0.0,
+            last_successful_time: 0.0,
+            terminated: false,
+            report: None,
+        }
+    }
+
+    /// Checks a decoded state before it replaces a live one: the checksum proves the bytes
+    /// are the ones written, this that they make sense.
+    pub fn check_consistent(&self) -> Result<(), String> {
+        if !(self.time.is_finite() && self.last_successful_time.is_finite()) {
+            return Err("its time is not finite".into());
+        }
+        if let Some(sim) = &self.simulation {
+            sim.params().validate().map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}
+
+/// Marks a live instance (best effort against a stale or foreign `fmi2Component`).
+pub(crate) const LIVE_TAG: u64 = 0x5253_5449_6e73_7421;
+
+pub struct Instance {
+    pub(crate) tag: u64,
+    pub name: String,
+    pub logger: Logger,
+    /// The directory fmuResourceLocation names (the model needs no resources).
+    pub resource_dir: Option<PathBuf>,
+    pub data: InstanceData,
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        self.tag = 0;
+    }
+}
+
+/// Reads `fmuResourceLocation`: `file:///abs`, `file:/abs` and `file://localhost/abs`
+/// (percent-escapes decoded); NULL or "" mean no resources.
+pub fn parse_resource_location(location: &str) -> Result<Option<PathBuf>, &'static str> {
+    if location.is_empty() {
+        return Ok(None);
+    }
+    let path = if let Some(rest) = location.strip_prefix("file://localhost/") {
+        format!("/{rest}")
+    } else if let Some(rest) = location.strip_prefix("file:///") {
+        format!("/{rest}")
+    } else if let Some(rest) = location.strip_prefix("file://") {
+        let _ = rest;
+        return Err("a file URI naming a host other than localhost is not supported");
+    } else if let Some(rest) = location.strip_prefix("file:/") {
+        format!("/{rest}")
+    } else {
+        return Err("expected a file URI with an absolute path: file:///abs/path, file:/abs/path or file://localhost/abs/path");
+    };
+    let mut bytes = Vec::with_capacity(path.len());
+    let mut rest = path.as_bytes();
+    while let Some((&b, tail)) = rest.split_first() {
+        if b == b'%' {
+            let hex = tail.get(..2).ok_or("a % escape is cut short")?;
+            let text = std::str::from_utf8(hex).map_err(|_| "a % escape is not two hex digits")?;
+            bytes.push(u8::from_str_radix(text, 16).map_err(|_| "a % escape is not two hex digits")?);
+            rest = &tail[2..];
+        } else {
+            bytes.push(b);
+            rest = tail;
+        }
+    }
+    let decoded = String::from_utf8(bytes).map_err(|_| "the decoded path is not UTF-8")?;
+    Ok(Some(PathBuf::from(decoded)))
+}
+
+/// The checks of fmi2Instantiate and the new instance.
+pub fn instantiate(
+    name: Option<String>,
+    fmu_type: fmi2Type,
+    guid: Option<String>,
+    resource_location: Option<String>,
+    callbacks: &fmi2CallbackFunctions,
+    logging_on: bool,
+) -> Result<Box<Instance>, (Logger, InstantiateError)> {
+    let logger = Logger::new(callbacks.logger, callbacks.componentEnvironment, name.as_deref().unwrap_or("?"), logging_on);
+    let Some(name) = name.filter(|n| !n.is_empty()) else {
+        return Err((logger, InstantiateError::MissingInstanceName));
+    };
+    if fmu_type != fmi2Type::fmi2CoSimulation {
+        return Err((logger, InstantiateError::UnsupportedFmuType(fmu_type.0)));
+    }
+    let Some(guid) = guid else {
+        return Err((logger, InstantiateError::MissingGuid));
+    };
+    if guid != crate::model_description::GUID {
+        return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: crate::model_description::GUID }));
+    }
+    let resource_dir = match resource_location.as_deref().map(parse_resource_location).transpose() {
+        Ok(dir) => dir.flatten(),
+        Err(reason) => {
+            let location = resource_location.unwrap_or_default();
+            return Err((logger, InstantiateError::BadResourceLocation { location, reason }));
+        }
+    };
+    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new() });
+    instance.logger.event(|| format!("fmi2Instantiate: instance {:?} of GUID {guid} created", instance.name));
+    Ok(instance)
+}
+
+fn lookup(vr: u32) -> Result<&'static Variable, FmiError> {
+    by_value_reference(vr).ok_or(FmiError::UnknownValueReference { vr })
+}
+
+fn param_error_name(error: &ParamError) -> &'static str {
+    match error {
+        ParamError::NotFinite { name, .. } | ParamError::OutOfRange { name, .. } => name,
+    }
+}
+
+fn report_as_reported(values: ReportValues) -> Reported {
+    Reported {
+        lambda_re: values.lambda_re,
+        lambda_im: values.lambda_im,
+        kp_min: values.kp_min,
+        k_ankle: values.k_ankle,
+        ..Reported::default()
+    }
+}
+
+/// Whether a communication point equals the instance time up to floating-point jitter:
+/// the master may sum its steps (0.1 + 0.2 = 0.30000000000000004) while we do not.
+pub fn same_time(given: f64, expected: f64) -> bool {
+    let tolerance = 1e-9 * expected.abs().max(1.0) + 4.0 * f64::EPSILON * expected.abs();
+    (given - expected).abs() <= tolerance
+}
+
+impl Instance {
+    /// Parameters in force: the simulation's once it exists, the pending ones before.
+    fn params(&self) -> &Params {
+        self.data.simulation.as_ref().map(Simulation::params).unwrap_or(&self.data.pending_params)
+    }
+
+    fn inputs(&self) -> Inputs {
+        self.data.simulation.as_ref().map(|s| *s.inputs()).unwrap_or(self.data.pending_inputs)
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<Status, FmiError> {
+        self.logger.set_debug_logging(on, categories)?;
+        self.logger.event(|| format!("fmi2SetDebugLogging: logging {} for {categories:?}", if on { "on" } else { "off" }));
+        Ok(Status::Ok)
+    }
+
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<Status, FmiError> {
+        if !start_time.is_finite() {
+            return Err(FmiError::InvalidExperiment(format!("startTime = {start_time} is not finite")));
+        }
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(FmiError::InvalidExperiment(format!("tolerance = {tol} is not a positive finite number")));
+            }
+        }
+        if let Some(stop) = stop_time {
+            if !(stop.is_finite() && stop >= start_time) {
+                return Err(FmiError::InvalidExperiment(format!(
+                    "stopTime = {stop} is not a finite time at or after startTime = {start_time}"
+                )));
+            }
+        }
+        self.data.experiment = Experiment { start_time, stop_time, tolerance };
+        self.data.time = start_time;
+        self.data.last_successful_time = start_time;
+        self.logger.event(|| format!("fmi2SetupExperiment: {:?}", self.data.experiment));
+        Ok(Status::Ok)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<Status, FmiError> {
+        self.data.state = State::InitializationMode;
+        self.logger.event(|| "fmi2EnterInitializationMode: initialization mode".into());
+        Ok(Status::Ok)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<Status, FmiError> {
+        let experiment = self.data.experiment;
+        let settings = SimulationSettings {
+            start_time: experiment.start_time,
+            rtol: experiment.tolerance.unwrap_or(DEFAULT_RTOL),
+            max_delay: self.data.max_delay,
+        };
+        let mut simulation =
+            Simulation::new(self.data.pending_params.clone(), settings).map_err(FmiError::Initialization)?;
+        simulation.set_inputs(self.data.pending_inputs).map_err(FmiError::Initialization)?;
+        self.data.simulation = Some(simulation);
+        self.data.time = experiment.start_time;
+        self.data.last_successful_time = experiment.start_time;
+        self.data.terminated = false;
+        self.data.state = State::StepComplete;
+        self.logger.event(|| format!("fmi2ExitInitializationMode: simulation starts at t = {} s", experiment.start_time));
+        Ok(Status::Ok)
+    }
+
+    pub fn terminate(&mut self) -> Result<Status, FmiError> {
+        self.data.state = State::Terminated;
+        self.logger.event(|| format!("fmi2Terminate: terminated at t = {} s", self.data.time));
+        Ok(Status::Ok)
+    }
+
+    pub fn reset(&mut self) -> Result<Status, FmiError> {
+        self.data = InstanceData::new();
+        self.logger.event(|| "fmi2Reset: back to instantiated, parameters at their start values".into());
+        Ok(Status::Ok)
+    }
+
+    /// Outputs now: from the simulation, or in initialization mode from the initial state.
+    fn outputs(&mut self, name: &'static str) -> Result<Reported, FmiError> {
+        match self.data.simulation.as_mut() {
+            Some(simulation) => Ok(simulation.outputs()),
+            None => initial_outputs(&self.data.pending_params)
+                .map_err(|e| FmiError::OutputUnavailable { name, reason: e.to_string() }),
+        }
+    }
+
+    /// The calculated parameters for the parameters in force (cached per parameter set).
+    fn calculated_parameters(&mut self, name: &'static str) -> Result<Reported, FmiError> {
+        let params = self.params().clone();
+        let cached = self.data.report.as_ref().filter(|r| r.params == params);
+        let result = match cached {
+            Some(report) => report.result.clone(),
+            None => {
+                let computed = match &self.data.simulation {
+                    Some(simulation) => simulation.stability(),
+                    None => crate::analysis::stability_report(&params),
+                };
+                let result = computed.map(ReportValues::from).map_err(|e| e.to_string());
+                self.data.report = Some(CachedReport { params, result: result.clone() });
+                result
+            }
+        };
+        result.map(report_as_reported).map_err(|reason| FmiError::Analysis { name, reason })
+    }
+
+    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
+        let mut params = self.params().clone();
+        let mut inputs = self.inputs();
+        let mut outputs: Option<Reported> = None;
+        let mut calculated: Option<Reported> = None;
+        for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
+            let variable = lookup(vr)?;
+            let value = match variable.binding {
+                Binding::Param(field) => *field(&mut params),
+                Binding::Input(field) => *field(&mut inputs),
+                Binding::Reported(field) => {
+                    let source = if variable.causality == Causality::CalculatedParameter {
+                        &mut calculated
+                    } else {
+                        &mut outputs
+                    };
+                    if source.is_none() {
+                        *source = Some(if variable.causality == Causality::CalculatedParameter {
+                            self.calculated_parameters(variable.name)?
+                        } else {
+                            self.outputs(variable.name)?
+                        });
+                    }
+                    field(source.as_ref().expect("just computed"))
+                }
+            };
+            if !value.is_finite() {
+                return Err(FmiError::OutputNotFinite { name: variable.name, value });
+            }
+            *slot = value;
+        }
+        Ok(Status::Ok)
+    }
+
+    /// Sets all values or none: every value is checked, then the parameter set as a whole
+    /// (before initialization only constraints of the variables being set are enforced
+    /// here, since a constraint between two parameters, such as l_t < l_m0, may be met by
+    /// a later call; fmi2ExitInitializationMode checks the whole set).
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status, FmiError> {
+        let after_init = self.data.state == State::StepComplete;
+        let mut params = self.params().clone();
+        let mut inputs = self.inputs();
+        let (mut params_changed, mut inputs_changed) = (false, false);
+        let mut names = Vec::with_capacity(vrs.len());
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let variable = lookup(vr)?;
+            if !value.is_finite() {
+                return Err(FmiError::NotFinite { name: variable.name, value });
+            }
+            match variable.binding {
+                Binding::Param(field) => {
+                    if after_init && !variable.settable_after_init() {
+                        return Err(FmiError::NotTunable { name: variable.name });
+                    }
+                    *field(&mut params) = value;
+                    params_changed = true;
+                }
+                Binding::Input(field) => {
+                    *field(&mut inputs) = value;
+                    inputs_changed = true;
+                }
+                Binding::Reported(_) => {
+                    let what = match variable.causality {
+                        Causality::CalculatedParameter => "a calculated parameter",
+                        _ => "an output",
+                    };
+                    return Err(FmiError::NotSettable { name: variable.name, what });
+                }
+            }
+            names.push(variable.name);
+        }
+        if params_changed {
+            if params.tau > self.data.max_delay {
+                return Err(FmiError::DelayTooLarge { tau: params.tau, max_delay: self.data.max_delay });
+            }
+            match self.data.simulation.as_mut().filter(|_| after_init) {
+                Some(simulation) => simulation.set_params(params).map_err(|e| match e {
+                    SimulationError::Params(p) => FmiError::InvalidParameter(p),
+                    other => FmiError::InvalidExperiment(other.to_string()),
+                })?,
+                None => {
+                    if let Err(e) = params.validate() {
+                        if names.contains(&param_error_name(&e)) {
+                            return Err(FmiError::InvalidParameter(e));
+                        }
+                    }
+                    self.data.pending_params = params;
+                }
+            }
+        }
+        if inputs_changed {
+            match self.data.simulation.as_mut().filter(|_| after_init) {
+                Some(simulation) => simulation.set_inputs(inputs).map_err(|e| FmiError::InvalidExperiment(e.to_string()))?,
+                None => self.data.pending_inputs = inputs,
+            }
+        }
+        self.logger.event(|| format!("fmi2SetReal: {names:?} = {:?}", &values[..names.len()]));
+        Ok(Status::Ok)
+    }
+
+    /// fmi2Get/SetInteger, Boolean, String: there are no such variables.
+    pub fn no_variables_of_type<T>(&self, vrs: &[u32], _values: &[T]) -> Result<Status, FmiError> {
+        match vrs.first() {
+            Some(&vr) => Err(FmiError::UnknownValueReference { vr }),
+            None => Ok(Status::Ok),
+        }
+    }
+
+    pub fn do_step(&mut self, communication_point: f64, step: f64) -> Result<Status, FmiError> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(FmiError::InvalidStepSize { step });
+        }
+        let expected = self.data.time;
+        if !same_time(communication_point, expected) {
+            return Err(FmiError::CommunicationPointMismatch { given: communication_point, expected });
+        }
+        // The target as the master computes it, not our time plus the step: no drift
+        // between the master's communication points and ours.
+        let target = communication_point + step;
+        if target <= expected {
+            return Err(FmiError::InvalidStepSize { step });
+        }
+        if let Some(stop) = self.data.experiment.stop_time {
+            if target > stop && !same_time(target, stop) {
+                return Err(FmiError::BeyondStopTime { target, stop });
+            }
+        }
+        let simulation = self.data.simulation.as_mut().ok_or(FmiError::IllegalCall {
+            state: self.data.state,
+            hint: " (no simulation: fmi2ExitInitializationMode did not succeed)",
+        })?;
+        match simulation.advance(target) {
+            Ok(()) => {
+                self.data.time = target;
+                self.data.last_successful_time = target;
+                Ok(Status::Ok)
+            }
+            Err(error) => {
+                let time = simulation.time();
+                self.data.time = time;
+                self.data.last_successful_time = time;
+                Err(match error {
+                    SimulationError::Fell { time, theta_fall } => {
+                        self.data.terminated = true;
+                        FmiError::Fell { time, theta_fall, target }
+                    }
+                    SimulationError::Solver(reason) => FmiError::StepDiscarded { time, target, reason },
+                    reason => FmiError::StepFailed { time, target, reason },
+                })
+            }
+        }
+    }
+
+    pub fn snapshot(&self) -> FmuState {
+        FmuState::new(self.data.clone())
+    }
+
+    pub fn restore(&mut self, state: &FmuState) -> Result<Status, FmiError> {
+        self.data = state.data.clone();
+        self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
+        Ok(Status::Ok)
+    }
+
+    /// fmi2GetRealStatus: only fmi2LastSuccessfulTime is answered.
+    pub fn real_status(&self, kind: fmi2StatusKind, value: &mut f64) -> Result<Status, FmiError> {
+        if kind != fmi2StatusKind::fmi2LastSuccessfulTime {
+            return Err(status_not_available(Function::GetRealStatus, kind));
+        }
+        *value = self.data.last_successful_time;
+        Ok(Status::Ok)
+    }
+
+    /// fmi2GetBooleanStatus: only fmi2Terminated (true once the body fell) is answered.
+    pub fn boolean_status(&self, kind: fmi2StatusKind, value: &mut fmi2Boolean) -> Result<Status, FmiError> {
+        if kind != fmi2StatusKind::fmi2Terminated {
+            return Err(status_not_available(Function::GetBooleanStatus, kind));
+        }
+        *value = if self.data.terminated { fmi2True } else { fmi2False };
+        Ok(Status::Ok)
+    }
+}
+
+/// fmi2Discard for a status the FMU does not provide (as the Reference FMUs answer).
+pub fn status_not_available(function: Function, kind: fmi2StatusKind) -> FmiError {
+    let name = match kind {
+        fmi2StatusKind::fmi2DoStepStatus => "fmi2DoStepStatus",
+        fmi2StatusKind::fmi2PendingStatus => "fmi2PendingStatus",
+        fmi2StatusKind::fmi2LastSuccessfulTime => "fmi2LastSuccessfulTime",
+        fmi2StatusKind::fmi2Terminated => "fmi2Terminated",
+        _ => "an unknown status kind",
+    };
+    let why = match kind {
+        fmi2StatusKind::fmi2DoStepStatus | fmi2StatusKind::fmi2PendingStatus => {
+            "it is only defined after fmi2DoStep returned fmi2Pending, which this FMU never does"
+        }
+        fmi2StatusKind::fmi2LastSuccessfulTime => "ask fmi2GetRealStatus",
+        fmi2StatusKind::fmi2Terminated => "ask fmi2GetBooleanStatus",
+        _ => "the standard defines kinds 0 to 3",
+    };
+    FmiError::StatusNotAvailable(format!("{name} (kind {}) is not provided by {}: {why}", kind.0, function.name()))
+}
