@@ -23,6 +23,9 @@ fn main() {
         });
     println!("cargo:rustc-env=REFLEXSTANCE_GUID={guid}");
 
+    // The header compile test (tests/fmi_c_header.rs) asks the cc crate for the compiler
+    // of this target.
+    println!("cargo:rustc-env=REFLEXSTANCE_TARGET={}", std::env::var("TARGET").expect("cargo sets TARGET"));
     write_c_header(Path::new(&manifest_dir));
 }
 
