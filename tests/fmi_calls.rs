@@ -215,7 +215,8 @@ fn instantiate_accepts_the_resource_location_forms_of_the_standard() {
 
 #[test]
 fn instantiate_refuses_bad_arguments_with_a_logged_reason() {
-    let cases: [(Option<&str>, fmi2Type, Option<&str>, Option<&str>, &str); 7] = [
+    type Case<'a> = (Option<&'a str>, fmi2Type, Option<&'a str>, Option<&'a str>, &'a str);
+    let cases: [Case; 7] = [
         (Some("inst"), fmi2Type::fmi2CoSimulation, Some("{00000000-0000-0000-0000-000000000000}"), None, "does not match the GUID of this FMU"),
         (Some("inst"), fmi2Type::fmi2CoSimulation, None, None, "fmuGUID is NULL"),
         (Some("inst"), fmi2Type::fmi2ModelExchange, Some(GUID), None, "Co-Simulation (fmi2CoSimulation = 1) only"),
@@ -384,6 +385,33 @@ fn integer_boolean_and_string_have_no_variables() {
     }
     assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2GetInteger: unknown value reference 0");
     assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2SetString: unknown value reference 0");
+}
+
+#[test]
+fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
+    let fmu = Fmu::new("stability");
+    assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
+    // Rightmost characteristic roots of the paper's linearisation (Newton on
+    // det(lambda I - A0 - A1 e^{-lambda tau})): -1.4559 +- 4.5393j at kp = 50, kv = 10, and
+    // 6.8791 +- 12.3115j at kp = 1000.
+    for (kp, re, im) in [(50.0, -1.4559, 4.5393), (1000.0, 6.8791, 12.3115)] {
+        assert_eq!(fmu.set("kp", kp), fmi2Status::fmi2OK);
+        fmu.clear_log();
+        match fmu.try_get("lambda_re") {
+            (fmi2Status::fmi2OK, lambda_re) => {
+                assert!((lambda_re - re).abs() < 1e-3, "kp = {kp}: lambda_re = {lambda_re}");
+                assert!((fmu.get("lambda_im") - im).abs() < 1e-3, "kp = {kp}");
+            }
+            (status, value) => {
+                // The analysis is not available: an error with the reason, never a NaN
+                // handed back as a value, and everything else still readable.
+                assert_eq!(status, fmi2Status::fmi2Error, "got {value}");
+                assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2GetReal: lambda_re is unavailable: the stability analysis failed");
+                assert_eq!(fmu.get("kp"), kp);
+                assert!(fmu.get("F_sol") > 0.0);
+            }
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------
