@@ -460,3 +460,27 @@ def fit_damped_oscillation(times, theta, t_start, t_stop):
         if best is None or resid < best[0]:
             best = (resid, popt)
     return best[1][1], abs(best[1][2])
+
+
+def static_ankle_stiffness(p: dict) -> float:
+    """K = M_p / theta of the static response to a small constant moment, [N.m/rad].
+
+    At a steady state x' = 0 = (A0 + A1) dx + b M_p with b = c11 e_omega (the delayed and
+    current states coincide), so theta/M_p = -e_theta . (A0 + A1)^-1 b. Positive: the
+    body leans into a push and stays (muscles beat gravity); zero at the fold.
+    """
+    a0, a1 = linearization(p)
+    b = np.zeros(6)
+    b[5] = constants(p)["c11"]
+    dx = np.linalg.solve(a0 + a1, -b)
+    return 1.0 / dx[4]
+
+
+def fold_gain(p: dict, kp_low: float = 0.0, kp_high: float = 1e4) -> float:
+    """The kp at which a real root crosses zero, det(A0 + A1) = 0 (the fold), at the
+    other parameters of p."""
+    def det(kp):
+        a0, a1 = linearization(dict(p, kp=kp))
+        return np.linalg.det(a0 + a1)
+
+    return brentq(det, kp_low, kp_high, xtol=1e-12)
