@@ -18,9 +18,10 @@ FMI2_ERROR = 3
 
 class Slave:
     def __init__(self, model_description, unzip_dir: Path, name: str = "instance",
-                 logging_on: bool = True, guid: str | None = None):
+                 logging_on: bool = True, guid: str | None = None, messages: list | None = None):
         self.vr = {v.name: v.valueReference for v in model_description.modelVariables}
-        self.messages: list[tuple[int, str, str]] = []
+        # (status, category, message); pass a list to see what instantiate logs if it fails
+        self.messages: list[tuple[int, str, str]] = [] if messages is None else messages
         # Keep the ctypes callback alive as long as the instance.
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks = fmi2CallbackFunctions()
