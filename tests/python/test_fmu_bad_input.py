@@ -135,20 +135,19 @@ def test_error_messages_use_standard_categories(slave_factory, model_description
     declared = {c.name for c in model_description.logCategories}
     for status, category, message in bad.messages[n:]:
         assert category in (declared or STANDARD_CATEGORIES), category
-    if declared:
-        assert declared <= STANDARD_CATEGORIES | declared  # documented, at least
 
 
 def test_a_fall_is_reported_not_turned_into_nan(slave_factory):
     """Below the fold gain (kp_min = 11.7 1/m at u = 0.1) the ankle stiffness is negative:
-    after a push the body falls. The step that crosses theta_fall ends with fmi2Discard
+    after a push the body falls (kp = 0: real root +0.933 1/s; jitcdde has theta = 0.17 rad
+    at 6 s and accelerating). The step that crosses theta_fall ends with fmi2Discard
     (variable table), outputs stay finite, and a reason is logged."""
     s = slave_factory("fall")
-    s.initialize(kp=5.0, kv=10.0)
+    s.initialize(kp=0.0, kv=10.0)
     theta_fall = s.get("theta_fall")[0]
     n = len(s.messages)
     with pytest.raises(FMICallException) as info:
-        s.run(0, 60000, H, pulse=PULSE)
+        s.run(0, 30000, H, pulse=PULSE)
     assert info.value.status == 2, "expected fmi2Discard"
     values = s.get(*OUTPUTS)
     assert all(math.isfinite(v) for v in values), values

@@ -7,6 +7,7 @@ delay history (tau = 50 ms back) and the solver state matter for the continuatio
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,13 +105,14 @@ def test_serialization_is_deterministic_and_pointer_free(slave_factory, model_de
     script.write_text(textwrap.dedent(f"""
         import sys
         import numpy as np
-        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
+        sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
         from fmpy import read_model_description
         from fmu_helpers import Slave
         md = read_model_description({str(unzip_dir)!r})
         H, PULSE = {H!r}, {PULSE!r}
-        # 1. the same run from scratch: its serialized state must have the same bytes
-        s = Slave(md, {str(unzip_dir)!r}, "same-run")
+        # 1. the same run from scratch (same instance name): the serialized state must
+        #    have the same bytes
+        s = Slave(md, {str(unzip_dir)!r}, "a")
         s.initialize(kp=80.0)
         s.run(0, {K_SNAPSHOT}, H, pulse=PULSE)
         st = s.fmu.getFMUstate()
