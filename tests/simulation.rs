@@ -109,23 +109,53 @@ fn read_reference(name: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
     Some((header, rows))
 }
 
-#[test]
-fn pulse_matches_the_jitcdde_reference() {
-    let (header, rows) = read_reference("pulse_kp50_kv10.csv").expect("resources/reference/pulse_kp50_kv10.csv is part of the repository");
+/// Largest |theta - theta_ref| over a reference CSV and the reference's peak |theta|.
+fn worst_theta_error(name: &str, p: Params, rtol: f64, step: f64, stop: f64, amplitude: f64) -> (f64, f64) {
+    let (header, rows) = read_reference(name).unwrap_or_else(|| panic!("resources/reference/{name} is part of the repository"));
     let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
     let (it, itheta) = (col("time"), col("theta"));
-    let run = pulse_run(Params::default(), 1e-8, 1e-3, 10.0, 10.0, 1.0, 0.1);
+    let run = pulse_run(p, rtol, step, stop, amplitude, 1.0, 0.1);
     let peak = rows.iter().map(|r| r[itheta].abs()).fold(0.0, f64::max);
-    assert!(peak > 1e-3, "the reference pulse moves the body");
     let mut worst: f64 = 0.0;
+    let mut compared = 0;
     for row in &rows {
-        let k = (row[it] / 1e-3).round() as usize;
-        if let Some(&(t, theta)) = run.get(k) {
-            assert!((t - row[it]).abs() < 1e-9);
-            worst = worst.max((theta - row[itheta]).abs());
-        }
+        let k = (row[it] / step).round() as usize;
+        let (t, theta) = run[k];
+        assert!((t - row[it]).abs() < 1e-9);
+        worst = worst.max((theta - row[itheta]).abs());
+        compared += 1;
     }
+    assert_eq!(compared, rows.len());
+    eprintln!("{name}: max |theta - theta_jitcdde| = {worst:.2e} rad (peak {peak:.3e} rad) at rtol {rtol:e}");
+    (worst, peak)
+}
+
+#[test]
+fn pulse_matches_the_jitcdde_reference() {
+    let (worst, peak) = worst_theta_error("pulse_kp50_kv10.csv", Params::default(), 1e-8, 1e-3, 10.0, 10.0);
+    assert!(peak > 1e-3, "the reference pulse moves the body");
     assert!(worst < 1e-4 * peak, "max |theta - theta_jitcdde| = {worst:e} rad, peak {peak:e} rad");
+}
+
+#[test]
+fn harder_cases_match_the_jitcdde_references() {
+    // More co-contraction, positive force feedback and a longer delay; then a clonus-like
+    // run beyond the Hopf curve where both muscles switch off every cycle.
+    let beyond_paper = params(|p| {
+        p.u = 0.15;
+        p.kp = 60.0;
+        p.kv = 16.0;
+        p.kf = 2e-5;
+        p.tau = 0.08;
+    });
+    let (worst, peak) = worst_theta_error("pulse_u015_kp60_kv16_kf2e-5_tau008.csv", beyond_paper, 1e-8, 2e-3, 6.0, 20.0);
+    assert!(worst < 1e-4 * peak, "u=0.15 kf=2e-5 tau=0.08: max error {worst:e} rad, peak {peak:e} rad");
+    let clonus = params(|p| {
+        p.kp = 200.0;
+        p.kv = 20.0;
+    });
+    let (worst, peak) = worst_theta_error("clonus_kp200_kv20.csv", clonus, 1e-9, 2e-3, 5.0, 20.0);
+    assert!(worst < 1e-3 * peak, "clonus: max error {worst:e} rad, peak {peak:e} rad");
 }
 
 #[test]
