@@ -134,7 +134,7 @@ fn worst_theta_error(name: &str, p: Params, rtol: f64, step: f64, stop: f64, amp
 fn pulse_matches_the_jitcdde_reference() {
     let (worst, peak) = worst_theta_error("pulse_kp50_kv10.csv", Params::default(), 1e-8, 1e-3, 10.0, 10.0);
     assert!(peak > 1e-3, "the reference pulse moves the body");
-    assert!(worst < 1e-4 * peak, "max |theta - theta_jitcdde| = {worst:e} rad, peak {peak:e} rad");
+    assert!(worst < 1e-6 * peak, "max |theta - theta_jitcdde| = {worst:e} rad, peak {peak:e} rad");
 }
 
 #[test]
@@ -149,13 +149,13 @@ fn harder_cases_match_the_jitcdde_references() {
         p.tau = 0.08;
     });
     let (worst, peak) = worst_theta_error("pulse_u015_kp60_kv16_kf2e-5_tau008.csv", beyond_paper, 1e-8, 2e-3, 6.0, 20.0);
-    assert!(worst < 1e-4 * peak, "u=0.15 kf=2e-5 tau=0.08: max error {worst:e} rad, peak {peak:e} rad");
+    assert!(worst < 1e-6 * peak, "u=0.15 kf=2e-5 tau=0.08: max error {worst:e} rad, peak {peak:e} rad");
     let clonus = params(|p| {
         p.kp = 200.0;
         p.kv = 20.0;
     });
     let (worst, peak) = worst_theta_error("clonus_kp200_kv20.csv", clonus, 1e-9, 2e-3, 5.0, 20.0);
-    assert!(worst < 1e-3 * peak, "clonus: max error {worst:e} rad, peak {peak:e} rad");
+    assert!(worst < 1e-5 * peak, "clonus: max error {worst:e} rad, peak {peak:e} rad");
 }
 
 #[test]
