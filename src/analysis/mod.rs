@@ -1,5 +1,30 @@
 //! Stability and bifurcation analysis of the stance DDE: rightmost characteristic roots,
 //! fold and Hopf curves, charts. Uses the model, never the FMI layer.
+//!
+//! * [`linear_dde`]: `x' = A0 x + A1 x(t - tau)`, its characteristic matrix, Newton refinement.
+//! * [`roots`]: rightmost roots by the pseudospectral (Chebyshev) discretisation of the
+//!   infinitesimal generator (Breda, Maset, Vermiglio 2005) plus Newton.
+//! * [`stance`]: the stance linearisation as a reflex loop: the gains enter `A1` as a rank-one
+//!   term affine in `(kp, kv)`; fold gain `kp_min`, static ankle stiffness.
+//! * [`hopf`]: fold line and Hopf curves in the `(kp, kv)` plane by D-subdivision, special
+//!   points (Bogdanov-Takens, turning point, fold-Hopf) and regions I-IV.
+//!
+//! Paper: Verdaasdonk et al., "Bifurcation and stability analysis in musculoskeletal systems:
+//! a study in human stance", Sect. 2.3, 3 and Appendix C; the model readings are those of
+//! MODEL-NOTES.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
+//! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
+
+// pub mod chart;
+// pub mod hopf;
+pub mod linear_dde;
+pub mod pade;
+pub mod roots;
+pub mod stance;
+
+// hopf
+pub use linear_dde::{LinearDde, C64};
+pub use roots::{rightmost_roots, CharacteristicRoot, RootOptions};
+pub use stance::ReflexLoop;
 
 use crate::model::Params;
 
@@ -23,13 +48,27 @@ pub enum AnalysisError {
     Params(#[from] crate::model::ParamError),
     #[error(transparent)]
     Equilibrium(#[from] crate::model::EquilibriumError),
+    #[error("the reflexes have no effect at the equilibrium (u = {u}, kf = {kf} 1/N: the excitation is clipped, activation {activation}); there is no fold gain")]
+    ReflexSaturated { u: f64, kf: f64, activation: f64 },
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
     #[error("{0}")]
     Numerical(String),
 }
 
-/// Stability of the upright equilibrium for `params`.
+/// Stability of the upright equilibrium for `params`: the rightmost characteristic root,
+/// the fold gain and the static ankle stiffness. About 0.1 ms (see benches/analysis.rs).
 pub fn stability_report(params: &Params) -> Result<StabilityReport, AnalysisError> {
-    params.validate()?;
-    let _ = crate::model::StanceModel::new(params.clone()).linearize()?;
-    Err(AnalysisError::Numerical("stability analysis is not implemented yet".into()))
+    let reflex_loop = ReflexLoop::new(params)?;
+    let dde = reflex_loop.dde_at_params()?;
+    let roots = rightmost_roots(&dde, 1, &RootOptions::default())?;
+    let root = roots
+        .first()
+        .ok_or_else(|| AnalysisError::Numerical("no characteristic root found".into()))?;
+    let kp_min = reflex_loop.fold_kp()?;
+    let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
+    if !k_ankle.is_finite() {
+        return Err(AnalysisError::Numerical(format!("static ankle stiffness is not finite ({k_ankle})")));
+    }
+    Ok(StabilityReport { lambda_re: root.re, lambda_im: root.im, kp_min, k_ankle })
 }

@@ -1,0 +1,241 @@
+//! Rightmost characteristic roots of `x'(t) = A0 x(t) + A1 x(t - tau)`.
+//!
+//! # Method
+//! 1. **Pseudospectral discretisation of the infinitesimal generator** (Breda, Maset,
+//!    Vermiglio, SIAM J. Sci. Comput. 27 (2005) 482-495). The state of the DDE is the history
+//!    segment on `[-tau, 0]`; the generator differentiates it, with the DDE itself as the
+//!    boundary condition at `0`. Collocating at the Chebyshev extremal nodes
+//!    `theta_j = tau (cos(j pi / N) - 1) / 2`, `j = 0..N` (`theta_0 = 0`, `theta_N = -tau`)
+//!    gives a real matrix whose rightmost eigenvalues converge spectrally to the rightmost
+//!    roots.
+//!
+//!    Only the delayed *combinations* of states need a history: write `A1 = U V` with `U`
+//!    the unit columns of the nonzero rows of `A1` and `V` those rows (`q` of them; `q = 2`
+//!    for the stance model, whose delayed terms enter only the two activation equations).
+//!    With `z = V x` the DDE is `x' = A0 x + U z(t - tau)`, and the unknowns are `x(0)`
+//!    (`n`) and `z(theta_j)`, `j = 1..N` (`q N`), with `z(theta_0) = V x(0)`:
+//!    ```text
+//!    x'        = A0 x(0) + U z_N
+//!    z_j'      = D_j0 V x(0) + sum_{k>=1} D_jk z_k,        j = 1..N
+//!    ```
+//!    so the matrix is `(n + q N)` square instead of `n (N + 1)`: 46 instead of 126 for the
+//!    stance model at N = 20. The spectrum is that of the same DDE.
+//! 2. The matrix is balanced (diagonal similarity, powers of 2, Parlett-Reinsch) and its
+//!    eigenvalues computed by the real Schur form (nalgebra).
+//! 3. Each eigenvalue with `im >= 0`, rightmost first, is refined by Newton on
+//!    `det Delta(lambda)` ([`LinearDde::refine`]); duplicates are merged.
+//!
+//! With `tau = 0` the DDE is the ODE `x' = (A0 + A1) x`: plain eigenvalues, then the same
+//! Newton (which then acts on the characteristic polynomial).
+
+use super::linear_dde::{LinearDde, RefinedRoot, C64};
+use super::AnalysisError;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// A characteristic root; one per conjugate pair (`im >= 0`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CharacteristicRoot {
+    /// Real part, [1/s].
+    pub re: f64,
+    /// Imaginary part (>= 0), [rad/s].
+    pub im: f64,
+    /// Relative backward error of the root (`LinearDde::residual`), [-].
+    pub residual: f64,
+}
+
+impl CharacteristicRoot {
+    pub fn lambda(&self) -> C64 {
+        C64::new(self.re, self.im)
+    }
+}
+
+/// Options of [`rightmost_roots`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RootOptions {
+    /// Chebyshev polynomial degree `N` of the discretised history.
+    pub nodes: usize,
+}
+
+impl Default for RootOptions {
+    fn default() -> Self {
+        RootOptions { nodes: DEFAULT_NODES }
+    }
+}
+
+/// Degree of the history polynomial. The relevant roots of the stance model have
+/// `|lambda tau| < ~6`; at N = 20 the discretised roots are then accurate to better than
+/// 1e-6 before Newton (tests check N against the Lambert W roots).
+pub const DEFAULT_NODES: usize = 20;
+
+/// Chebyshev extremal nodes `x_j = cos(j pi / N)` on `[-1, 1]` and the differentiation
+/// matrix `D` with `(D p)(x_j) = p'(x_j)` for polynomials of degree `<= N` (Trefethen,
+/// Spectral Methods in MATLAB, `cheb.m`; diagonal by the negative-sum trick).
+pub fn chebyshev(n: usize) -> (Vec<f64>, DMatrix<f64>) {
+    let x: Vec<f64> = (0..=n).map(|j| (std::f64::consts::PI * j as f64 / n as f64).cos()).collect();
+    let weight = |j: usize| if j == 0 || j == n { 2.0 } else { 1.0 };
+    let mut d = DMatrix::zeros(n + 1, n + 1);
+    for i in 0..=n {
+        let mut row_sum = 0.0;
+        for j in 0..=n {
+            if i != j {
+                let sign = if (i + j) % 2 == 0 { 1.0 } else { -1.0 };
+                let v = weight(i) / weight(j) * sign / (x[i] - x[j]);
+                d[(i, j)] = v;
+                row_sum += v;
+            }
+        }
+        d[(i, i)] = -row_sum;
+    }
+    (x, d)
+}
+
+/// The discretised generator (see the module docs) of size `n + q N`.
+pub fn generator_matrix(dde: &LinearDde, nodes: usize) -> DMatrix<f64> {
+    let n = dde.dim();
+    let delayed_rows: Vec<usize> =
+        (0..n).filter(|&i| (0..n).any(|j| dde.a1[(i, j)] != 0.0)).collect();
+    let q = delayed_rows.len();
+    if q == 0 || dde.tau == 0.0 {
+        return &dde.a0 + &dde.a1;
+    }
+    let nodes = nodes.max(2);
+    let (_, d_unit) = chebyshev(nodes);
+    let d = d_unit * (2.0 / dde.tau);
+    let size = n + q * nodes;
+    let mut g = DMatrix::zeros(size, size);
+    g.view_mut((0, 0), (n, n)).copy_from(&dde.a0);
+    let z_block = |node: usize| n + q * (node - 1);
+    for (k, &row) in delayed_rows.iter().enumerate() {
+        // x' gets A1 x(-tau) = U z(-tau) = U z_N.
+        g[(row, z_block(nodes) + k)] = 1.0;
+    }
+    for j in 1..=nodes {
+        for k in 0..q {
+            let r = z_block(j) + k;
+            // z_k(theta_0) = (V x(0))_k.
+            for col in 0..n {
+                g[(r, col)] = d[(j, 0)] * dde.a1[(delayed_rows[k], col)];
+            }
+            for m in 1..=nodes {
+                g[(r, z_block(m) + k)] = d[(j, m)];
+            }
+        }
+    }
+    g
+}
+
+/// Parlett-Reinsch balancing by powers of 2 (exact in floating point): a diagonal similarity
+/// that equalises row and column norms, so that the Schur iteration sees a matrix whose
+/// eigenvalues are well conditioned in absolute terms.
+pub fn balance(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    const RADIX: f64 = 2.0;
+    for _sweep in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / RADIX;
+            while c < g {
+                f *= RADIX;
+                c *= RADIX * RADIX;
+            }
+            g = r * RADIX;
+            while c > g {
+                f /= RADIX;
+                c /= RADIX * RADIX;
+            }
+            if (c + r) / f < 0.95 * s {
+                converged = false;
+                let inv = 1.0 / f;
+                for j in 0..n {
+                    m[(i, j)] *= inv;
+                }
+                for j in 0..n {
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+}
+
+/// Eigenvalues of a real matrix (balanced, real Schur form with an iteration cap).
+pub fn eigenvalues(mut m: DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+    let size = m.nrows();
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(AnalysisError::Numerical("matrix with non-finite entries".into()));
+    }
+    balance(&mut m);
+    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, 100 * size.max(10)).ok_or_else(|| {
+        AnalysisError::Numerical(format!("real Schur iteration did not converge on the {size}x{size} generator matrix"))
+    })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// Eigenvalues of the discretised generator (approximate characteristic roots, both
+/// members of each conjugate pair), sorted by decreasing real part.
+pub fn generator_eigenvalues(dde: &LinearDde, options: &RootOptions) -> Result<Vec<C64>, AnalysisError> {
+    let mut values = eigenvalues(generator_matrix(dde, options.nodes))?;
+    values.sort_by(|a, b| b.re.total_cmp(&a.re));
+    Ok(values)
+}
+
+/// The `count` rightmost characteristic roots, one per conjugate pair (`im >= 0`), sorted
+/// by decreasing real part, each refined by Newton with its residual.
+pub fn rightmost_roots(
+    dde: &LinearDde,
+    count: usize,
+    options: &RootOptions,
+) -> Result<Vec<CharacteristicRoot>, AnalysisError> {
+    let approximations = generator_eigenvalues(dde, options)?;
+    let mut roots: Vec<RefinedRoot> = Vec::new();
+    // Refine a few more than asked: Newton may merge two approximations into one root.
+    let wanted = count + 2;
+    for approx in approximations.iter().filter(|l| l.im >= 0.0) {
+        if roots.len() >= wanted {
+            break;
+        }
+        let refined = dde.refine(*approx);
+        let mut root = refined;
+        // A real root may come back with a rounding-level imaginary part.
+        if root.lambda.im.abs() <= 1e-10 * (1.0 + root.lambda.re.abs()) {
+            root.lambda.im = 0.0;
+        }
+        // Newton may leave the half-plane im >= 0 for the conjugate root.
+        root.lambda.im = root.lambda.im.abs();
+        if !root.lambda.re.is_finite() || !root.lambda.im.is_finite() {
+            continue;
+        }
+        // Newton that wandered off (non-converged, far from its start) keeps the estimate.
+        if !refined.converged && (root.lambda - approx).norm() > 1e-3 * (1.0 + approx.norm()) {
+            root = RefinedRoot { lambda: *approx, residual: dde.residual(*approx), iterations: 0, converged: false };
+        }
+        let duplicate = roots
+            .iter()
+            .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
+        if !duplicate {
+            roots.push(root);
+        }
+    }
+    roots.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));
+    roots.truncate(count);
+    Ok(roots
+        .into_iter()
+        .map(|r| CharacteristicRoot { re: r.lambda.re, im: r.lambda.im, residual: r.residual })
+        .collect())
+}
