@@ -15,13 +15,13 @@
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
 // pub mod chart;
-// pub mod hopf;
+pub mod hopf;
 pub mod linear_dde;
 pub mod pade;
 pub mod roots;
 pub mod stance;
 
-// hopf
+pub use hopf::{HopfBranch, HopfPoint, Region};
 pub use linear_dde::{LinearDde, C64};
 pub use roots::{rightmost_roots, CharacteristicRoot, RootOptions};
 pub use stance::ReflexLoop;
