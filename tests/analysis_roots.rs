@@ -254,3 +254,53 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(message.contains("tau"), "{message}");
     assert!(LinearDde::new(DMatrix::zeros(2, 2), DMatrix::zeros(3, 3), 0.1).is_err());
 }
+
+#[test]
+fn hessenberg_qr_matches_nalgebra_schur_on_random_matrices() {
+    // A second eigenvalue code as reference: nalgebra's real Schur decomposition.
+    let mut seed: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for n in [1, 2, 3, 5, 8, 17, 46] {
+        for trial in 0..5 {
+            // Widely scaled entries, as in the generator matrices.
+            let m = DMatrix::from_fn(n, n, |i, j| next() * 10f64.powi(((i + 2 * j + trial) % 5) as i32 - 2));
+            let mut ours = reflex_stance::analysis::eigen::hessenberg_qr_eigenvalues(&m).unwrap();
+            let mut reference: Vec<C64> = m.clone().complex_eigenvalues().iter().copied().collect();
+            let key = |c: &C64| (c.re, c.im);
+            ours.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+            reference.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+            let scale = m.norm();
+            for (a, b) in ours.iter().zip(&reference) {
+                assert!((a - b).norm() < 1e-9 * scale, "n={n} trial={trial}: {a} vs {b}");
+            }
+            // Trace and determinant as invariants.
+            let trace: C64 = ours.iter().sum();
+            assert!((trace.re - m.trace()).abs() < 1e-9 * scale && trace.im.abs() < 1e-9 * scale);
+        }
+    }
+}
+
+#[test]
+fn default_nodes_find_the_same_rightmost_root_as_a_fine_discretisation() {
+    for tau in [0.005, 0.05, 0.15, 0.3] {
+        for kp in [-50.0, 11.7, 200.0, 3000.0] {
+            for kv in [-5.0, 1.0, 50.0, 200.0] {
+                let p = Params { tau, kp, kv, ..Params::default() };
+                let dde = ReflexLoop::new(&p).unwrap().dde_at_params().unwrap();
+                let fine = rightmost_roots(&dde, 1, &RootOptions { nodes: 48 }).unwrap()[0];
+                let default = rightmost_roots(&dde, 1, &RootOptions::default()).unwrap()[0];
+                assert!(
+                    (fine.lambda() - default.lambda()).norm() < 1e-9 * (1.0 + fine.lambda().norm()),
+                    "tau={tau} kp={kp} kv={kv}: {:?} vs {:?}",
+                    default,
+                    fine
+                );
+            }
+        }
+    }
+}

@@ -14,7 +14,9 @@
 //! MODEL-NOTES.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
-// pub mod chart;
+pub mod chart;
+pub mod eigen;
+pub mod figures;
 pub mod hopf;
 pub mod linear_dde;
 pub mod pade;
@@ -54,6 +56,8 @@ pub enum AnalysisError {
     InvalidInput(String),
     #[error("{0}")]
     Numerical(String),
+    #[error("chart: {0}")]
+    Chart(String),
 }
 
 /// Stability of the upright equilibrium for `params`: the rightmost characteristic root,

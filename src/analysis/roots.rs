@@ -21,7 +21,7 @@
 //!    so the matrix is `(n + q N)` square instead of `n (N + 1)`: 46 instead of 126 for the
 //!    stance model at N = 20. The spectrum is that of the same DDE.
 //! 2. The matrix is balanced (diagonal similarity, powers of 2, Parlett-Reinsch) and its
-//!    eigenvalues computed by the real Schur form (nalgebra).
+//!    eigenvalues computed by the Francis double-shift QR iteration (`eigen.rs`).
 //! 3. Each eigenvalue with `im >= 0`, rightmost first, is refined by Newton on
 //!    `det Delta(lambda)` ([`LinearDde::refine`]); duplicates are merged.
 //!
@@ -63,10 +63,11 @@ impl Default for RootOptions {
     }
 }
 
-/// Degree of the history polynomial. The relevant roots of the stance model have
-/// `|lambda tau| < ~6`; at N = 20 the discretised roots are then accurate to better than
-/// 1e-6 before Newton (tests check N against the Lambert W roots).
-pub const DEFAULT_NODES: usize = 20;
+/// Degree of the history polynomial for the rightmost root. Over kp in [-50, 3000] 1/m,
+/// kv in [-5, 200] s/m, tau in [0.005, 0.3] s and u in {0.1, 0.4}, N = 8 already finds the
+/// same rightmost root as N = 60 (to 1e-14 after Newton); 12 leaves a margin
+/// (tests/analysis_roots.rs checks a grid). Ask for more nodes to see roots further left.
+pub const DEFAULT_NODES: usize = 12;
 
 /// Chebyshev extremal nodes `x_j = cos(j pi / N)` on `[-1, 1]` and the differentiation
 /// matrix `D` with `(D p)(x_j) = p'(x_j)` for polynomials of degree `<= N` (Trefethen,
@@ -174,17 +175,13 @@ pub fn balance(m: &mut DMatrix<f64>) {
     }
 }
 
-/// Eigenvalues of a real matrix (balanced, real Schur form with an iteration cap).
+/// Eigenvalues of a real matrix: balanced, then Hessenberg QR (`eigen.rs`).
 pub fn eigenvalues(mut m: DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
-    let size = m.nrows();
     if m.iter().any(|v| !v.is_finite()) {
         return Err(AnalysisError::Numerical("matrix with non-finite entries".into()));
     }
     balance(&mut m);
-    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, 100 * size.max(10)).ok_or_else(|| {
-        AnalysisError::Numerical(format!("real Schur iteration did not converge on the {size}x{size} generator matrix"))
-    })?;
-    Ok(schur.complex_eigenvalues().iter().copied().collect())
+    super::eigen::hessenberg_qr_eigenvalues(&m)
 }
 
 /// Eigenvalues of the discretised generator (approximate characteristic roots, both

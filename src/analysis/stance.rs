@@ -114,9 +114,8 @@ impl ReflexLoop {
                 "the reflex gains do not enter the delayed Jacobian as b (kp e_theta + kv e_omega)^T (deviation {deviation:e})"
             )));
         }
-        if reflex_input.amax() == 0.0 {
-            return Err(AnalysisError::ReflexSaturated { u: params.u, kf: params.kf, activation: equilibrium.activation });
-        }
+        // reflex_input = 0 (excitation clipped at the equilibrium) is a valid DDE whose
+        // reflexes do nothing; fold_kp reports it as ReflexSaturated.
         let mut moment_input = SVector::zeros();
         moment_input[OMEGA] = model_open.c.c11;
         Ok(ReflexLoop { params: params.clone(), equilibrium, a0, a1_open, reflex_input, moment_input, tau: params.tau })

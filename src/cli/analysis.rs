@@ -1,13 +1,297 @@
-//! `roots`, `chart`, `figures` (land with the analysis work).
+//! `roots`, `chart`, `figures`: the stability analysis from the command line. Options are
+//! parsed by hand (`--name value` or `--name=value`); every value is checked before use
+//! and bad input is an error message, never a panic.
 
-pub fn run_roots(_args: &[String]) -> Result<(), String> {
-    Err("`roots` is not implemented yet".into())
+use crate::analysis::figures::{gain_chart, GainChartRequest};
+use crate::analysis::roots::{rightmost_roots, RootOptions};
+use crate::analysis::ReflexLoop;
+use crate::model::Params;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+const ROOTS_USAGE: &str = "reflex-stance roots [options]
+
+Rightmost characteristic roots of the upright equilibrium, det(lambda I - A0 - A1 exp(-lambda tau)) = 0.
+
+  --kp X       length feedback gain [1/m] (default 50)
+  --kv X       velocity feedback gain [s/m] (default 10)
+  --u X        neural input, 0..1 (default 0.1)
+  --kf X       force feedback gain [1/N] (default 0)
+  --tau X      reflex delay [s], >= 0 (default 0.05)
+  --count N    number of roots (conjugate pairs count once; default 6)
+  --nodes N    Chebyshev degree of the history discretisation (default 24)
+  --json       one JSON object: {\"params\": {...}, \"roots\": [{\"re\", \"im\", \"residual\"}, ...]}";
+
+const CHART_USAGE: &str = "reflex-stance chart [options]
+
+Fold line and Hopf curves in the (kp, kv) plane, their special points and regions I-IV.
+
+  --tau LIST   comma-separated delays [s] (default 0.05)
+  --u LIST     comma-separated neural inputs (default 0.1)
+  --kf LIST    comma-separated force feedback gains [1/N] (default 0)
+  -o FILE      write the chart as SVG
+  --csv FILE   write every curve as CSV
+  --no-regions do not shade / label regions I-IV
+  --kp-range A,B  --kv-range A,B   axis window (default: fits every branch)
+  --json       one JSON object: {\"fold_kp\", \"branches\": [{\"tau\", \"u\", \"kf\", \"fold_kp\",
+               \"bogdanov_takens\", \"turning_point\", \"fold_hopf\", \"hopf\": [...]}], \"regions\": [...]}";
+
+const FIGURES_USAGE: &str = "reflex-stance figures -o DIR
+
+Regenerates the paper's figures (Figs. 3-14) as SVG, with CSV of every curve and a JSON
+summary (figures.json) of the special points.";
+
+/// History nodes for `roots`: more than the library default, since it lists several roots
+/// and those further left need a finer discretisation to be found at all.
+const CLI_NODES: usize = 24;
+
+/// Parsed `--name value` options and flags.
+struct Options {
+    values: BTreeMap<String, String>,
+    flags: Vec<String>,
 }
 
-pub fn run_chart(_args: &[String]) -> Result<(), String> {
-    Err("`chart` is not implemented yet".into())
+impl Options {
+    fn parse(args: &[String], with_value: &[&str], flags: &[&str], usage: &str) -> Result<Options, String> {
+        let mut values = BTreeMap::new();
+        let mut found_flags = Vec::new();
+        let mut i = 0;
+        while i < args.len() {
+            let arg = &args[i];
+            if arg == "-h" || arg == "--help" {
+                return Err(usage.to_string());
+            }
+            let (name, inline) = match arg.split_once('=') {
+                Some((n, v)) if n.starts_with('-') => (n.to_string(), Some(v.to_string())),
+                _ => (arg.clone(), None),
+            };
+            if with_value.contains(&name.as_str()) {
+                let value = match inline {
+                    Some(v) => v,
+                    None => {
+                        i += 1;
+                        args.get(i).cloned().ok_or_else(|| format!("option {name} needs a value\n\n{usage}"))?
+                    }
+                };
+                if values.insert(name.clone(), value).is_some() {
+                    return Err(format!("option {name} given twice"));
+                }
+            } else if flags.contains(&name.as_str()) && inline.is_none() {
+                found_flags.push(name);
+            } else {
+                return Err(format!("unknown option `{arg}`\n\n{usage}"));
+            }
+            i += 1;
+        }
+        Ok(Options { values, flags: found_flags })
+    }
+
+    fn flag(&self, name: &str) -> bool {
+        self.flags.iter().any(|f| f == name)
+    }
+
+    fn number(&self, name: &str) -> Result<Option<f64>, String> {
+        self.values.get(name).map(|v| parse_number(name, v)).transpose()
+    }
+
+    fn list(&self, name: &str) -> Result<Option<Vec<f64>>, String> {
+        self.values
+            .get(name)
+            .map(|v| {
+                let items: Result<Vec<f64>, String> = v.split(',').map(|s| parse_number(name, s.trim())).collect();
+                let items = items?;
+                if items.is_empty() {
+                    return Err(format!("{name}: empty list"));
+                }
+                Ok(items)
+            })
+            .transpose()
+    }
+
+    fn count(&self, name: &str, default: usize, max: usize) -> Result<usize, String> {
+        match self.values.get(name) {
+            None => Ok(default),
+            Some(v) => {
+                let n: usize = v.parse().map_err(|_| format!("{name}: `{v}` is not a whole number"))?;
+                if n == 0 || n > max {
+                    return Err(format!("{name} = {n} must be between 1 and {max}"));
+                }
+                Ok(n)
+            }
+        }
+    }
+
+    fn range(&self, name: &str) -> Result<Option<(f64, f64)>, String> {
+        match self.list(name)? {
+            None => Ok(None),
+            Some(v) if v.len() == 2 && v[1] > v[0] => Ok(Some((v[0], v[1]))),
+            Some(_) => Err(format!("{name} takes two increasing numbers A,B")),
+        }
+    }
 }
 
-pub fn run_figures(_args: &[String]) -> Result<(), String> {
-    Err("`figures` is not implemented yet".into())
+fn parse_number(name: &str, text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|_| format!("{name}: `{text}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{name}: `{text}` is not a finite number"));
+    }
+    Ok(v)
+}
+
+fn params_from(options: &Options) -> Result<Params, String> {
+    let mut p = Params::default();
+    for (name, slot) in [("--kp", &mut p.kp), ("--kv", &mut p.kv), ("--u", &mut p.u), ("--kf", &mut p.kf), ("--tau", &mut p.tau)] {
+        if let Some(v) = options.number(name)? {
+            *slot = v;
+        }
+    }
+    p.validate().map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+#[derive(serde::Serialize)]
+struct ParamsJson {
+    u: f64,
+    kp: f64,
+    kv: f64,
+    kf: f64,
+    tau: f64,
+}
+
+pub fn run_roots(args: &[String]) -> Result<(), String> {
+    let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes"], &["--json"], ROOTS_USAGE)?;
+    let params = params_from(&options)?;
+    let count = options.count("--count", 6, 100)?;
+    let nodes = options.count("--nodes", CLI_NODES, 400)?;
+    let reflex_loop = ReflexLoop::new(&params).map_err(|e| e.to_string())?;
+    let dde = reflex_loop.dde_at_params().map_err(|e| e.to_string())?;
+    let roots = rightmost_roots(&dde, count, &RootOptions { nodes: nodes.max(count / 2) }).map_err(|e| e.to_string())?;
+    let kp_min = reflex_loop.fold_kp().ok();
+    let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
+    let eq = reflex_loop.equilibrium;
+    if options.flag("--json") {
+        let json = serde_json::json!({
+            "params": ParamsJson { u: params.u, kp: params.kp, kv: params.kv, kf: params.kf, tau: params.tau },
+            "roots": roots,
+            "kp_min": kp_min,
+            "k_ankle": k_ankle.is_finite().then_some(k_ankle),
+            "equilibrium": {"activation": eq.activation, "l_ce": eq.l_ce, "force": eq.force},
+        });
+        println!("{}", serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!(
+        "rightmost characteristic roots at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s",
+        params.u, params.kp, params.kv, params.kf, params.tau
+    );
+    println!(
+        "equilibrium: activation {:.4}, l_ce = {:.3} mm, F_se = {:.2} N per muscle; kp_min = {}, K_ankle = {:.2} N.m/rad ({:.3} N.m/deg)",
+        eq.activation,
+        eq.l_ce * 1e3,
+        eq.force,
+        kp_min.map_or("none".into(), |k| format!("{k:.4} 1/m")),
+        k_ankle,
+        k_ankle * std::f64::consts::PI / 180.0
+    );
+    println!("{:>14} {:>14} {:>10} {:>11}", "re [1/s]", "im [rad/s]", "f [Hz]", "residual");
+    for r in &roots {
+        let sign = if r.im > 0.0 { "±" } else { " " };
+        println!(
+            "{:>14.6} {sign}{:>13.6} {:>10.4} {:>11.1e}",
+            r.re,
+            r.im,
+            r.im / (2.0 * std::f64::consts::PI),
+            r.residual
+        );
+    }
+    Ok(())
+}
+
+pub fn run_chart(args: &[String]) -> Result<(), String> {
+    let options = Options::parse(
+        args,
+        &["--tau", "--u", "--kf", "-o", "--csv", "--kp-range", "--kv-range", "--kp", "--kv"],
+        &["--json", "--no-regions"],
+        CHART_USAGE,
+    )?;
+    let base = params_from(&options)?;
+    let mut request = GainChartRequest::new(base.clone());
+    if let Some(t) = options.list("--tau")? {
+        request.taus = t;
+    }
+    if let Some(u) = options.list("--u")? {
+        request.us = u;
+    }
+    if let Some(k) = options.list("--kf")? {
+        request.kfs = k;
+    }
+    for &tau in &request.taus {
+        Params { tau, ..base.clone() }.validate().map_err(|e| e.to_string())?;
+    }
+    for &u in &request.us {
+        Params { u, ..base.clone() }.validate().map_err(|e| e.to_string())?;
+    }
+    let combos = request.taus.len() * request.us.len() * request.kfs.len();
+    if combos > 64 {
+        return Err(format!("{combos} parameter combinations: at most 64"));
+    }
+    request.regions = !options.flag("--no-regions");
+    let kp_range = options.range("--kp-range")?;
+    let kv_range = options.range("--kv-range")?;
+    let chart_probe = if kp_range.is_some() || kv_range.is_some() {
+        // Fill the missing axis from the automatic window.
+        let probe = gain_chart(&GainChartRequest { regions: false, ..request.clone() }).map_err(|e| e.to_string())?;
+        Some((kp_range.unwrap_or(probe.spec.x_range), kv_range.unwrap_or(probe.spec.y_range)))
+    } else {
+        None
+    };
+    request.window = chart_probe;
+    request.title = match (request.taus.len() > 1, request.us.len() > 1, request.kfs.len() > 1) {
+        (true, false, false) => "Influence of the reflex delay on fold and Hopf curves".into(),
+        (false, true, false) => "Influence of co-contraction u on fold and Hopf curves".into(),
+        (false, false, true) => "Influence of force feedback kf on fold and Hopf curves".into(),
+        _ => "Fold and Hopf curves in the reflex gain plane".into(),
+    };
+    let chart = gain_chart(&request).map_err(|e| e.to_string())?;
+    if let Some(path) = options.values.get("-o") {
+        chart.spec.write_svg(&PathBuf::from(path)).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = options.values.get("--csv") {
+        std::fs::write(path, chart.spec.to_csv()).map_err(|e| format!("cannot write {path}: {e}"))?;
+    }
+    if options.flag("--json") {
+        println!("{}", serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("fold line kp_min = {:.4} 1/m (u = {}, kf = {})", chart.fold_kp, request.us[0], request.kfs[0]);
+    println!(
+        "{:>7} {:>6} {:>9} | {:>9} {:>8} | {:>9} {:>8} {:>8} | {:>8} {:>8} {:>6}",
+        "tau[s]", "u", "kf[1/N]", "BT kp", "BT kv", "turn kp", "turn kv", "turn w", "FH kv", "FH w", "FH Hz"
+    );
+    for b in &chart.branches {
+        let (fh_kv, fh_w, fh_hz) = b.fold_hopf.map_or(("-".into(), "-".into(), "-".into()), |f| {
+            (format!("{:.3}", f.kv), format!("{:.3}", f.omega), format!("{:.3}", f.omega / (2.0 * std::f64::consts::PI)))
+        });
+        println!(
+            "{:>7} {:>6} {:>9.1e} | {:>9.3} {:>8.4} | {:>9.3} {:>8.3} {:>8.3} | {:>8} {:>8} {:>6}",
+            b.tau, b.u, b.kf, b.bogdanov_takens.kp, b.bogdanov_takens.kv, b.turning_point.kp, b.turning_point.kv,
+            b.turning_point.omega, fh_kv, fh_w, fh_hz
+        );
+    }
+    if let Some(path) = options.values.get("-o") {
+        println!("wrote {path}");
+    }
+    Ok(())
+}
+
+pub fn run_figures(args: &[String]) -> Result<(), String> {
+    let options = Options::parse(args, &["-o"], &[], FIGURES_USAGE)?;
+    let dir = options.values.get("-o").ok_or_else(|| format!("figures needs -o DIR\n\n{FIGURES_USAGE}"))?;
+    let dir = PathBuf::from(dir);
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let written = crate::analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
+    for f in written {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
 }
