@@ -144,7 +144,8 @@ fn stance_model_at_zero_delay_matches_a_tiny_delay() {
 fn stance_roots(kp: f64, kv: f64, count: usize) -> (LinearDde, Vec<reflex_stance::analysis::CharacteristicRoot>) {
     let params = Params { kp, kv, ..Params::default() };
     let dde = ReflexLoop::new(&params).unwrap().dde_at_params().unwrap();
-    let roots = rightmost_roots(&dde, count, &RootOptions::default()).unwrap();
+    // As the CLI: enough nodes to resolve a dozen roots, not just the rightmost.
+    let roots = rightmost_roots(&dde, count, &RootOptions { nodes: 24 }).unwrap();
     (dde, roots)
 }
 
