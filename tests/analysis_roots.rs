@@ -157,7 +157,7 @@ fn reference_set_rightmost_pair_is_the_papers() {
     assert!((roots[0].im - 4.54).abs() < 0.005, "{:?}", roots[0]);
     assert!(roots[0].residual < 1e-12);
     let report = stability_report(&Params::default()).unwrap();
-    assert_eq!((report.lambda_re, report.lambda_im), (roots[0].re, roots[0].im));
+    assert!((report.lambda_re - roots[0].re).abs() < 1e-12 && (report.lambda_im - roots[0].im).abs() < 1e-12);
 }
 
 #[test]
