@@ -115,7 +115,8 @@ pub fn gain_chart(request: &GainChartRequest) -> Result<GainChart, AnalysisError
     };
     let mut regions = Vec::new();
     if request.regions {
-        regions = shade_regions(&loops[0], &mut spec)?;
+        let which = if combos.len() > 1 { format!(" ({})", describe(&combos[0], request)) } else { String::new() };
+        regions = shade_regions(&loops[0], &mut spec, &which)?;
     }
     let mut folds_drawn: Vec<f64> = Vec::new();
     for (i, b) in branches.iter().enumerate() {
@@ -188,7 +189,7 @@ fn auto_window(branches: &[HopfBranch]) -> ((f64, f64), (f64, f64)) {
 
 /// Shades the chart by region (I-IV) on a grid and labels each region once, at the grid
 /// cell farthest from any other region.
-fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec) -> Result<Vec<RegionLabel>, AnalysisError> {
+fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec, which: &str) -> Result<Vec<RegionLabel>, AnalysisError> {
     const NX: usize = 60;
     const NY: usize = 40;
     let (x0, x1) = spec.x_range;
@@ -206,7 +207,14 @@ fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec) -> Result<Vec<R
                 Region::III => 2,
                 Region::IV => 3,
             };
-            spec.shades.push(Shade { x0: x0 + i as f64 * dx, x1: x0 + (i + 1) as f64 * dx, y0: y0 + j as f64 * dy, y1: y0 + (j + 1) as f64 * dy, fill });
+            // Cells overlap by a few percent so that anti-aliasing leaves no seams.
+            spec.shades.push(Shade {
+                x0: x0 + i as f64 * dx,
+                x1: x0 + (i as f64 + 1.04) * dx,
+                y0: y0 + j as f64 * dy,
+                y1: y0 + (j as f64 + 1.04) * dy,
+                fill,
+            });
         }
     }
     let mut labels = Vec::new();
@@ -214,7 +222,8 @@ fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec) -> Result<Vec<R
         let mut best: Option<(f64, usize, usize)> = None;
         for j in 0..NY {
             for i in 0..NX {
-                if grid[j * NX + i] != region {
+                // Keep labels out from under the legend (upper right).
+                if grid[j * NX + i] != region || (i > NX * 6 / 10 && j > NY * 6 / 10) {
                     continue;
                 }
                 // Distance (in cells) to the nearest cell of another region or the border.
@@ -238,7 +247,7 @@ fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec) -> Result<Vec<R
             labels.push(RegionLabel { region, kp, kv });
         }
     }
-    spec.notes.push("I, II: falls; III: stable; IV: oscillates".into());
+    spec.notes.push(format!("regions{which}: I, II falls; III stable; IV oscillates"));
     Ok(labels)
 }
 

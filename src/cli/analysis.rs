@@ -7,6 +7,7 @@ use crate::analysis::roots::{rightmost_roots, RootOptions};
 use crate::analysis::ReflexLoop;
 use crate::model::Params;
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 const ROOTS_USAGE: &str = "reflex-stance roots [options]
@@ -138,15 +139,29 @@ fn parse_number(name: &str, text: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-fn params_from(options: &Options) -> Result<Params, String> {
+/// Parameters from the scalar options among `--kp --kv --u --kf --tau` named in `scalars`.
+fn params_from(options: &Options, scalars: &[&str]) -> Result<Params, String> {
     let mut p = Params::default();
     for (name, slot) in [("--kp", &mut p.kp), ("--kv", &mut p.kv), ("--u", &mut p.u), ("--kf", &mut p.kf), ("--tau", &mut p.tau)] {
-        if let Some(v) = options.number(name)? {
-            *slot = v;
+        if scalars.contains(&name) {
+            if let Some(v) = options.number(name)? {
+                *slot = v;
+            }
         }
     }
     p.validate().map_err(|e| e.to_string())?;
     Ok(p)
+}
+
+/// Writes to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
+fn emit(text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(format!("cannot write to stdout: {e}")),
+    }
 }
 
 #[derive(serde::Serialize)]
@@ -160,7 +175,7 @@ struct ParamsJson {
 
 pub fn run_roots(args: &[String]) -> Result<(), String> {
     let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes"], &["--json"], ROOTS_USAGE)?;
-    let params = params_from(&options)?;
+    let params = params_from(&options, &["--kp", "--kv", "--u", "--kf", "--tau"])?;
     let count = options.count("--count", 6, 100)?;
     let nodes = options.count("--nodes", CLI_NODES, 400)?;
     let reflex_loop = ReflexLoop::new(&params).map_err(|e| e.to_string())?;
@@ -177,14 +192,14 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
             "k_ankle": k_ankle.is_finite().then_some(k_ankle),
             "equilibrium": {"activation": eq.activation, "l_ce": eq.l_ce, "force": eq.force},
         });
-        println!("{}", serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?);
-        return Ok(());
+        return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
-    println!(
+    let mut out = String::new();
+    let _ = writeln!(out, 
         "rightmost characteristic roots at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s",
         params.u, params.kp, params.kv, params.kf, params.tau
     );
-    println!(
+    let _ = writeln!(out, 
         "equilibrium: activation {:.4}, l_ce = {:.3} mm, F_se = {:.2} N per muscle; kp_min = {}, K_ankle = {:.2} N.m/rad ({:.3} N.m/deg)",
         eq.activation,
         eq.l_ce * 1e3,
@@ -193,10 +208,10 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
         k_ankle,
         k_ankle * std::f64::consts::PI / 180.0
     );
-    println!("{:>14} {:>14} {:>10} {:>11}", "re [1/s]", "im [rad/s]", "f [Hz]", "residual");
+    let _ = writeln!(out, "{:>14} {:>14} {:>10} {:>11}", "re [1/s]", "im [rad/s]", "f [Hz]", "residual");
     for r in &roots {
         let sign = if r.im > 0.0 { "±" } else { " " };
-        println!(
+        let _ = writeln!(out, 
             "{:>14.6} {sign}{:>13.6} {:>10.4} {:>11.1e}",
             r.re,
             r.im,
@@ -204,7 +219,7 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
             r.residual
         );
     }
-    Ok(())
+    emit(&out)
 }
 
 pub fn run_chart(args: &[String]) -> Result<(), String> {
@@ -214,7 +229,7 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         &["--json", "--no-regions"],
         CHART_USAGE,
     )?;
-    let base = params_from(&options)?;
+    let base = params_from(&options, &["--kp", "--kv"])?;
     let mut request = GainChartRequest::new(base.clone());
     if let Some(t) = options.list("--tau")? {
         request.taus = t;
@@ -230,6 +245,9 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
     }
     for &u in &request.us {
         Params { u, ..base.clone() }.validate().map_err(|e| e.to_string())?;
+    }
+    if let Some(&kf) = request.kfs.first() {
+        Params { kf, ..base.clone() }.validate().map_err(|e| e.to_string())?;
     }
     let combos = request.taus.len() * request.us.len() * request.kfs.len();
     if combos > 64 {
@@ -260,11 +278,11 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         std::fs::write(path, chart.spec.to_csv()).map_err(|e| format!("cannot write {path}: {e}"))?;
     }
     if options.flag("--json") {
-        println!("{}", serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())?);
-        return Ok(());
+        return emit(&(serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())? + "\n"));
     }
-    println!("fold line kp_min = {:.4} 1/m (u = {}, kf = {})", chart.fold_kp, request.us[0], request.kfs[0]);
-    println!(
+    let mut out = String::new();
+    let _ = writeln!(out, "fold line kp_min = {:.4} 1/m (u = {}, kf = {})", chart.fold_kp, request.us[0], request.kfs[0]);
+    let _ = writeln!(out, 
         "{:>7} {:>6} {:>9} | {:>9} {:>8} | {:>9} {:>8} {:>8} | {:>8} {:>8} {:>6}",
         "tau[s]", "u", "kf[1/N]", "BT kp", "BT kv", "turn kp", "turn kv", "turn w", "FH kv", "FH w", "FH Hz"
     );
@@ -272,16 +290,16 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         let (fh_kv, fh_w, fh_hz) = b.fold_hopf.map_or(("-".into(), "-".into(), "-".into()), |f| {
             (format!("{:.3}", f.kv), format!("{:.3}", f.omega), format!("{:.3}", f.omega / (2.0 * std::f64::consts::PI)))
         });
-        println!(
+        let _ = writeln!(out, 
             "{:>7} {:>6} {:>9.1e} | {:>9.3} {:>8.4} | {:>9.3} {:>8.3} {:>8.3} | {:>8} {:>8} {:>6}",
             b.tau, b.u, b.kf, b.bogdanov_takens.kp, b.bogdanov_takens.kv, b.turning_point.kp, b.turning_point.kv,
             b.turning_point.omega, fh_kv, fh_w, fh_hz
         );
     }
     if let Some(path) = options.values.get("-o") {
-        println!("wrote {path}");
+        let _ = writeln!(out, "wrote {path}");
     }
-    Ok(())
+    emit(&out)
 }
 
 pub fn run_figures(args: &[String]) -> Result<(), String> {
@@ -290,8 +308,9 @@ pub fn run_figures(args: &[String]) -> Result<(), String> {
     let dir = PathBuf::from(dir);
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let written = crate::analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
+    let mut out = String::new();
     for f in written {
-        println!("wrote {}", f.display());
+        let _ = writeln!(out, "wrote {}", f.display());
     }
-    Ok(())
+    emit(&out)
 }

@@ -1,0 +1,93 @@
+//! The `roots` and `chart` commands as a user runs them: JSON schema, sorting, and bad input
+//! giving a message and a non-zero exit (never a panic).
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_reflex-stance")).args(args).output().expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn roots_json_has_the_documented_schema() {
+    let (code, stdout, stderr) = run(&["roots", "--kp", "1000", "--kv", "10", "--count", "4", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["params"]["kp"], 1000.0);
+    assert_eq!(v["params"]["tau"], 0.05);
+    let roots = v["roots"].as_array().unwrap();
+    assert_eq!(roots.len(), 4);
+    let first = &roots[0];
+    assert!((first["re"].as_f64().unwrap() - 6.88).abs() < 0.005);
+    assert!((first["im"].as_f64().unwrap() - 12.31).abs() < 0.005);
+    let mut previous = f64::INFINITY;
+    for r in roots {
+        let (re, im, res) = (r["re"].as_f64().unwrap(), r["im"].as_f64().unwrap(), r["residual"].as_f64().unwrap());
+        assert!(re <= previous && im >= 0.0 && res < 1e-10);
+        previous = re;
+    }
+}
+
+#[test]
+fn roots_table_is_readable() {
+    let (code, stdout, _) = run(&["roots"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("re [1/s]") && stdout.contains("-1.455922"), "{stdout}");
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_a_message() {
+    for (args, needle) in [
+        (vec!["roots", "--tau", "-0.1"], "tau"),
+        (vec!["roots", "--u", "1.5"], "u"),
+        (vec!["roots", "--kp", "nan"], "finite"),
+        (vec!["roots", "--kp", "abc"], "not a number"),
+        (vec!["roots", "--kp"], "needs a value"),
+        (vec!["roots", "--bogus", "1"], "unknown option"),
+        (vec!["roots", "--count", "0"], "count"),
+        (vec!["chart", "--tau", "0.05,-1"], "tau"),
+        (vec!["chart", "--u", "0.1,x"], "not a number"),
+        (vec!["chart", "--kp-range", "5,1"], "increasing"),
+    ] {
+        let (code, stdout, stderr) = run(&args);
+        assert_ne!(code, 0, "{args:?} should fail; stdout {stdout}");
+        assert!(stderr.contains(needle), "{args:?}: stderr `{stderr}` lacks `{needle}`");
+        assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    }
+}
+
+#[test]
+fn chart_json_has_the_documented_schema_and_writes_svg() {
+    let dir = std::env::temp_dir().join(format!("reflex-stance-chart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("fig7.svg");
+    let (code, stdout, stderr) =
+        run(&["chart", "--tau", "0,0.05", "--no-regions", "-o", svg.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!((v["fold_kp"].as_f64().unwrap() - 11.7).abs() < 0.05);
+    let branches = v["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 2);
+    for (b, tau) in branches.iter().zip([0.0, 0.05]) {
+        assert_eq!(b["tau"], tau);
+        assert_eq!(b["u"], 0.1);
+        assert_eq!(b["kf"], 0.0);
+        for key in ["kp", "kv"] {
+            assert!(b["bogdanov_takens"][key].is_f64());
+        }
+        for key in ["kp", "kv", "omega"] {
+            assert!(b["turning_point"][key].is_f64() && b["fold_hopf"][key].is_f64());
+        }
+        let hopf = b["hopf"].as_array().unwrap();
+        assert!(hopf.len() > 50);
+        assert!(hopf.iter().all(|p| p["kp"].is_f64() && p["kv"].is_f64() && p["omega"].is_f64()));
+    }
+    assert!((branches[1]["turning_point"]["kp"].as_f64().unwrap() - 165.6).abs() < 0.05);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("kp, length feedback gain [1/m]") && text.contains("fold-Hopf"));
+    std::fs::remove_dir_all(&dir).ok();
+}
