@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexStance"
-  guid="{14362829-e6ac-e3fa-0499-763a27c061e5}"
+  guid="{ca42f77c-bb1f-2c87-c788-ec0edc51b6b5}"
   description="Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -192,15 +192,15 @@
       <Real unit="s" start="0.03158"/>
     </ScalarVariable>
     <!-- 30 -->
-    <ScalarVariable name="M_p" valueReference="30" description="Perturbation moment about the ankle (Eq. 1), positive tilts forward" causality="input" variability="continuous">
+    <ScalarVariable name="M_p" valueReference="30" description="Perturbation moment about the ankle (Eq. 1), positive tilts forward" causality="input" variability="discrete">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
     <!-- 31 -->
-    <ScalarVariable name="du_ta" valueReference="31" description="Neural input fluctuation added to u of the tibialis anterior" causality="input" variability="continuous">
+    <ScalarVariable name="du_ta" valueReference="31" description="Neural input fluctuation added to u of the tibialis anterior" causality="input" variability="discrete">
       <Real start="0.0"/>
     </ScalarVariable>
     <!-- 32 -->
-    <ScalarVariable name="du_sol" valueReference="32" description="Neural input fluctuation added to u of the soleus" causality="input" variability="continuous">
+    <ScalarVariable name="du_sol" valueReference="32" description="Neural input fluctuation added to u of the soleus" causality="input" variability="discrete">
       <Real start="0.0"/>
     </ScalarVariable>
     <!-- 33 -->

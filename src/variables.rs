@@ -21,6 +21,9 @@ pub enum Causality {
 pub enum Variability {
     Fixed,
     Tunable,
+    /// Held constant between communication points (zero-order hold): how the FMU uses its
+    /// inputs, so an importer that samples a signal table hands over steps, not ramps.
+    Discrete,
     Continuous,
 }
 
@@ -137,7 +140,7 @@ macro_rules! input {
         Variable {
             name: $name,
             causality: Causality::Input,
-            variability: Variability::Continuous,
+            variability: Variability::Discrete,
             unit: $unit,
             display_unit: "",
             description: $desc,
