@@ -631,7 +631,11 @@ fn lifecycle_a_push_sways_the_body_and_it_returns_upright() {
     fmu.initialize(Some(3.0));
     let thetas: Vec<f64> = pulse_run(&fmu, 0.01, 300).into_iter().map(f64::from_bits).collect();
     let peak = thetas.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-    assert!(peak > 1e-4 && thetas.iter().all(|t| t.is_finite()), "peak {peak}");
+    // The push gives an angular impulse of 1 N.m.s, omega = 1 / 121.6 = 8.2e-3 rad/s; a
+    // damped oscillator with lambda = -1.46 +- 4.54j peaks near omega / 4.54 * e^{-1.46 * 0.28}
+    // = 1.2e-3 rad (more, since the push lasts 0.1 s): the right order of magnitude.
+    assert!(thetas.iter().all(|t| t.is_finite()));
+    assert!(peak > 0.5e-3 && peak < 4e-3, "peak {peak}");
     // Rightmost roots -1.4559 ± 4.5393j: after 2.8 s the sway is down by e^{-4.1} ≈ 0.017.
     assert!(thetas[299].abs() < 0.1 * peak, "theta(3 s) = {}, peak {peak}", thetas[299]);
     let mut time = 0.0;
