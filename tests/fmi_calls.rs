@@ -778,3 +778,31 @@ fn instances_in_parallel_threads_give_bit_identical_results() {
         assert_eq!(run, &sequential, "thread {k}");
     }
 }
+
+#[test]
+fn status_queries_and_cancel_step_follow_the_standard() {
+    let fmu = Fmu::new("status");
+    fmu.initialize(None);
+    assert_eq!(fmu.step(0.0, 0.05), fmi2Status::fmi2OK);
+    let (mut status, mut real, mut int, mut flag, mut text) = (fmi2Status::fmi2OK, f64::NAN, 0, fmi2True, null());
+    unsafe {
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut real), fmi2Status::fmi2OK);
+        assert_eq!(real, 0.05);
+        assert_eq!(fmi2GetBooleanStatus(fmu.c, fmi2StatusKind::fmi2Terminated, &mut flag), fmi2Status::fmi2OK);
+        assert_eq!(flag, fmi2False, "standing, not fallen");
+        // Kinds that only exist for asynchronous steps: fmi2Discard with the reason.
+        assert_eq!(fmi2GetStatus(fmu.c, fmi2StatusKind::fmi2DoStepStatus, &mut status), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetIntegerStatus(fmu.c, fmi2StatusKind::fmi2PendingStatus, &mut int), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetStringStatus(fmu.c, fmi2StatusKind::fmi2PendingStatus, &mut text), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind(7), &mut real), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind::fmi2LastSuccessfulTime, null_mut()), fmi2Status::fmi2Error);
+        assert_eq!(fmi2CancelStep(fmu.c), fmi2Status::fmi2Error);
+    }
+    assert_logged(&fmu, fmi2Status::fmi2Discard, "fmi2DoStepStatus (kind 0) is not provided by fmi2GetStatus");
+    assert_logged(&fmu, fmi2Status::fmi2Discard, "an unknown status kind (kind 7)");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "argument value is NULL");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2CancelStep: illegal call sequence in state stepComplete (fmi2DoStep never returns fmi2Pending");
+    assert!(text.is_null());
+    // None of this disturbed the run.
+    assert_eq!(fmu.step(0.05, 0.05), fmi2Status::fmi2OK);
+}
