@@ -631,7 +631,11 @@ fn lifecycle_a_push_sways_the_body_and_it_returns_upright() {
     fmu.initialize(Some(3.0));
     let thetas: Vec<f64> = pulse_run(&fmu, 0.01, 300).into_iter().map(f64::from_bits).collect();
     let peak = thetas.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-    assert!(peak > 1e-4 && thetas.iter().all(|t| t.is_finite()), "peak {peak}");
+    // The push gives an angular impulse of 1 N.m.s, omega = 1 / 121.6 = 8.2e-3 rad/s; a
+    // damped oscillator with lambda = -1.46 +- 4.54j peaks near omega / 4.54 * e^{-1.46 * 0.28}
+    // = 1.2e-3 rad (more, since the push lasts 0.1 s): the right order of magnitude.
+    assert!(thetas.iter().all(|t| t.is_finite()));
+    assert!(peak > 0.5e-3 && peak < 4e-3, "peak {peak}");
     // Rightmost roots -1.4559 ± 4.5393j: after 2.8 s the sway is down by e^{-4.1} ≈ 0.017.
     assert!(thetas[299].abs() < 0.1 * peak, "theta(3 s) = {}, peak {peak}", thetas[299]);
     let mut time = 0.0;
@@ -773,4 +777,32 @@ fn instances_in_parallel_threads_give_bit_identical_results() {
     for (k, run) in parallel.iter().enumerate() {
         assert_eq!(run, &sequential, "thread {k}");
     }
+}
+
+#[test]
+fn status_queries_and_cancel_step_follow_the_standard() {
+    let fmu = Fmu::new("status");
+    fmu.initialize(None);
+    assert_eq!(fmu.step(0.0, 0.05), fmi2Status::fmi2OK);
+    let (mut status, mut real, mut int, mut flag, mut text) = (fmi2Status::fmi2OK, f64::NAN, 0, fmi2True, null());
+    unsafe {
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut real), fmi2Status::fmi2OK);
+        assert_eq!(real, 0.05);
+        assert_eq!(fmi2GetBooleanStatus(fmu.c, fmi2StatusKind::fmi2Terminated, &mut flag), fmi2Status::fmi2OK);
+        assert_eq!(flag, fmi2False, "standing, not fallen");
+        // Kinds that only exist for asynchronous steps: fmi2Discard with the reason.
+        assert_eq!(fmi2GetStatus(fmu.c, fmi2StatusKind::fmi2DoStepStatus, &mut status), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetIntegerStatus(fmu.c, fmi2StatusKind::fmi2PendingStatus, &mut int), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetStringStatus(fmu.c, fmi2StatusKind::fmi2PendingStatus, &mut text), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind(7), &mut real), fmi2Status::fmi2Discard);
+        assert_eq!(fmi2GetRealStatus(fmu.c, fmi2StatusKind::fmi2LastSuccessfulTime, null_mut()), fmi2Status::fmi2Error);
+        assert_eq!(fmi2CancelStep(fmu.c), fmi2Status::fmi2Error);
+    }
+    assert_logged(&fmu, fmi2Status::fmi2Discard, "fmi2DoStepStatus (kind 0) is not provided by fmi2GetStatus");
+    assert_logged(&fmu, fmi2Status::fmi2Discard, "an unknown status kind (kind 7)");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "argument value is NULL");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2CancelStep: illegal call sequence in state stepComplete (fmi2DoStep never returns fmi2Pending");
+    assert!(text.is_null());
+    // None of this disturbed the run.
+    assert_eq!(fmu.step(0.05, 0.05), fmi2Status::fmi2OK);
 }
