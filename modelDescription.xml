@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexStance"
-  guid="{ca42f77c-bb1f-2c87-c788-ec0edc51b6b5}"
+  guid="{fd5e2074-72d9-01b0-5f75-60a78bada300}"
   description="Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -67,6 +67,16 @@
       <BaseUnit s="-1"/>
     </Unit>
   </UnitDefinitions>
+
+  <LogCategories>
+    <Category name="logEvents" description="State changes of the instance: initialization, parameter changes, steps"/>
+    <Category name="logStatusWarning" description="Calls that returned fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that returned fmi2Discard (the body fell, the integrator gave up)"/>
+    <Category name="logStatusError" description="Calls that returned fmi2Error, with the reason"/>
+    <Category name="logStatusFatal" description="Calls that returned fmi2Fatal"/>
+    <Category name="logStatusPending" description="Calls that returned fmi2Pending (never: steps are synchronous)"/>
+    <Category name="logAll" description="All of the above"/>
+  </LogCategories>
 
   <DefaultExperiment startTime="0.0" stopTime="10.0" tolerance="1e-6" stepSize="0.001"/>
 

@@ -130,7 +130,11 @@ fn document(guid: &str) -> String {
         }
         out.push_str("    </Unit>\n");
     }
-    out.push_str("  </UnitDefinitions>\n\n");
+    out.push_str("  </UnitDefinitions>\n\n  <LogCategories>\n");
+    for (name, description) in crate::fmi2::LOG_CATEGORIES {
+        let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));
+    }
+    out.push_str("  </LogCategories>\n\n");
     out.push_str(
         "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-6\" stepSize=\"0.001\"/>\n\n",
     );
