@@ -1,0 +1,533 @@
+"""Scripted perturbation experiments on ReflexStance.fmu (fmpy underneath).
+
+    PYTHONPATH=python python -m reflexstance.experiments pulse --amplitude 10 --duration 0.1
+    PYTHONPATH=python python -m reflexstance.experiments step --amplitude 2
+    PYTHONPATH=python python -m reflexstance.experiments sine --frequencies 0.2,0.5,1,2
+    PYTHONPATH=python python -m reflexstance.experiments prts --amplitude 0.005
+    PYTHONPATH=python python -m reflexstance.experiments noise --rms 2e-4 --t-end 60
+    PYTHONPATH=python python -m reflexstance.experiments gain-change --high-kp 1000
+
+Every experiment is also a function (`pulse`, `step`, `sine`, `prts`, `noise`,
+`gain_change`) that returns a summary dict, writes <out>/<name>.csv and <name>.png and,
+unless quiet, prints the summary. Units: SI (rad, N.m, s); plots show degrees.
+
+What each one compares with (never with the FMU's own earlier output):
+- pulse / step: the fitted decay rate and frequency of the free response against the FMU's
+  reported rightmost root lambda_re +- i lambda_im; the step's final lean against
+  amplitude / K_ankle (the FMU's static stiffness);
+- sine / prts: the measured theta / M_p against the analytic H(i w) of the linearised DDE of
+  the independent Python model (reflexstance.linear);
+- noise: the sway spectrum against |H_ta|^2 S_ta + |H_sol|^2 S_sol of the same model;
+- gain-change: growth and decay rates of each phase against the root the FMU reports after
+  each change of the tunable gain.
+
+The model is linear only while the excitation swing stays below ~1/SC (the activation time
+constant switches with tanh(SC (e - a)), SC = 1000): `identify.linear_sway_limit`. The
+comparisons with linear theory use windows or amplitudes inside that range; bigger pushes
+are fine for the experiments themselves, the summaries say when the range was left.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from . import identify, linear, signals
+from .fmu import Run, run
+
+DEG = 180.0 / math.pi
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _outdir(out) -> Path:
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _print(summary: dict, quiet: bool) -> None:
+    if quiet:
+        return
+    name = summary.get("experiment", "experiment")
+    print(f"== {name}")
+    for key, value in summary.items():
+        if key == "experiment" or isinstance(value, (list, dict, np.ndarray)):
+            continue
+        print(f"  {key:28s} {value:.6g}" if isinstance(value, float) else f"  {key:28s} {value}")
+
+
+def _params(params: Mapping[str, float] | None, kp, kv, tau) -> dict:
+    p = dict(params or {})
+    for name, value in (("kp", kp), ("kv", kv), ("tau", tau)):
+        if value is not None:
+            p[name] = float(value)
+    return p
+
+
+def _model_params(p: Mapping[str, float]) -> dict:
+    """The parameters the independent model knows (it has no theta_0, theta_fall, ...)."""
+    known = linear.reference_model().DEFAULTS
+    return {k: v for k, v in p.items() if k in known}
+
+
+# ------------------------------------------------------------------ pushes
+
+def _push(name: str, amplitude: float, duration: float, onset: float, t_end: float, h: float,
+          params: dict, fmu, out, settle_band: float, fit_window, quiet: bool, plot: bool) -> dict:
+    res = run(t_end, h, inputs={"M_p": lambda t: signals.rectangle(t, amplitude, onset, duration)},
+              params=params, fmu=fmu, stop_on_fall=False)
+    t, theta = res.time, res["theta"]
+    calc = res.calculated
+    kp, kv = params.get("kp", 50.0), params.get("kv", 10.0)
+    is_step = not math.isfinite(duration)
+    push_end = onset if is_step else onset + duration
+    final = amplitude / calc["K_ankle"] if is_step else 0.0
+    summary = dict(experiment=name, amplitude_Nm=amplitude, duration_s=duration, onset_s=onset,
+                   kp=kp, kv=kv, tau=params.get("tau", 0.05), h=h,
+                   lambda_re=calc["lambda_re"], lambda_im=calc["lambda_im"], K_ankle=calc["K_ankle"],
+                   fell_at=res.fell_at if res.fell_at is not None else float("nan"))
+    pk, t_pk = identify.peak(t, theta, after=onset)
+    summary.update(peak_sway_rad=pk, peak_sway_deg=pk * DEG, peak_time_s=t_pk)
+    band = settle_band * abs(pk - final) if not is_step else settle_band * abs(final)
+    summary["settling_time_s"] = identify.settling_time(t, theta, push_end, band, final)
+    if is_step:
+        tail = t >= t_end - 0.5
+        summary.update(final_lean_rad=float(np.mean(theta[tail])), expected_final_lean_rad=final,
+                       overshoot=pk / final - 1.0)
+    limit = identify.linear_sway_limit(kp, kv, calc["lambda_im"] or 0.0)
+    summary["linear_sway_limit_rad"] = limit
+    fit = None
+    if res.fell_at is None and calc["lambda_re"] < 0 and calc["lambda_im"] > 0:
+        if fit_window is None:
+            start = push_end + 3 * params.get("tau", 0.05)
+            big = np.nonzero((t >= start) & (np.abs(theta - final) > limit))[0]
+            if len(big):
+                start = t[big[-1]] + h
+            summary["fit_in_linear_range"] = bool(t_end - start >= 3 * math.pi / calc["lambda_im"])
+            if not summary["fit_in_linear_range"]:
+                start = push_end + 0.5 * (t_end - push_end)
+            fit_window = (start, t_end)
+        try:
+            fit = identify.fit_decay(t, theta, fit_window[0], fit_window[1], offset=is_step)
+        except ValueError as e:
+            summary["fit_error"] = str(e)
+    if fit is not None:
+        summary.update(
+            fit_t_start=fit.t_start, fit_t_stop=fit.t_stop,
+            sigma_envelope=fit.sigma_envelope, omega_crossings=fit.omega_crossings,
+            sigma_fit=fit.sigma, omega_fit=fit.omega, fit_rms_residual=fit.rms_residual,
+            sigma_rel_error=fit.sigma / calc["lambda_re"] - 1.0,
+            omega_rel_error=fit.omega / calc["lambda_im"] - 1.0)
+    out = _outdir(out)
+    res.write_csv(out / f"{name}.csv")
+    if plot:
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(7, 3.6))
+        ax.plot(t, theta * DEG, lw=1.2, label="theta")
+        if fit is not None:
+            sel = t >= fit.t_start
+            env = fit.amplitude * np.exp(fit.sigma * (t[sel] - fit.t_start)) * DEG
+            ax.plot(t[sel], final * DEG + env, "k--", lw=0.8,
+                    label=f"fitted envelope, sigma = {fit.sigma:.4f} 1/s (root {calc['lambda_re']:.4f})")
+            ax.plot(t[sel], final * DEG - env, "k--", lw=0.8)
+            ax.axvspan(fit.t_start, fit.t_stop, color="0.92", zorder=-1)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("theta [deg]")
+        ax2 = ax.twinx()
+        ax2.plot(t, res["M_p"], color="tab:red", lw=0.8, alpha=0.6)
+        ax2.set_ylabel("M_p [N.m]", color="tab:red")
+        ax.set_title(f"{name}: {amplitude:g} N.m" + ("" if is_step else f" for {duration:g} s")
+                     + f", kp={kp:g}, kv={kv:g}; peak {pk * DEG:.3f} deg")
+        ax.legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"{name}.png", dpi=110)
+        plt.close(fig)
+    _print(summary, quiet)
+    summary["run"] = res
+    return summary
+
+
+def pulse(amplitude: float = 10.0, duration: float = 0.1, onset: float = 1.0, t_end: float = 10.0,
+          h: float = 1e-3, kp: float | None = None, kv: float | None = None, tau: float | None = None,
+          params: Mapping[str, float] | None = None, fmu=None, out="out/experiments",
+          settle_band: float = 0.02, fit_window=None, quiet: bool = False, plot: bool = True,
+          name: str = "pulse") -> dict:
+    """A rectangular push of `amplitude` [N.m] for `duration` [s] from `onset` [s].
+
+    Returns peak sway, settling time (|theta| within settle_band of the peak for good) and
+    the decay rate / frequency fitted to the free response in the linear range, next to
+    the FMU's reported rightmost root."""
+    return _push(name, amplitude, duration, onset, t_end, h, _params(params, kp, kv, tau), fmu, out,
+                 settle_band, fit_window, quiet, plot)
+
+
+def step(amplitude: float = 2.0, onset: float = 1.0, t_end: float = 10.0, h: float = 1e-3,
+         kp: float | None = None, kv: float | None = None, tau: float | None = None,
+         params: Mapping[str, float] | None = None, fmu=None, out="out/experiments",
+         settle_band: float = 0.02, fit_window=None, quiet: bool = False, plot: bool = True,
+         name: str = "step") -> dict:
+    """A constant push from `onset` on: the body leans to amplitude / K_ankle and the
+    approach to that lean decays at the rightmost root."""
+    return _push(name, amplitude, math.inf, onset, t_end, h, _params(params, kp, kv, tau), fmu, out,
+                 settle_band, fit_window, quiet, plot)
+
+
+# ------------------------------------------------------------------ frequency response
+
+def _compare_response(freqs, measured, params) -> tuple[np.ndarray, list[dict]]:
+    model = linear.transfer_function(2 * np.pi * np.asarray(freqs), "M_p", **_model_params(params))
+    rows = []
+    for f, hm, ha in zip(freqs, measured, model):
+        rows.append(dict(frequency_Hz=float(f), gain_measured=abs(hm), gain_model=abs(ha),
+                         phase_measured_deg=math.degrees(np.angle(hm)), phase_model_deg=math.degrees(np.angle(ha)),
+                         gain_rel_error=abs(hm) / abs(ha) - 1.0,
+                         phase_error_deg=math.degrees(np.angle(hm / ha))))
+    return model, rows
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    import csv
+
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _bode(path: Path, title: str, rows: list[dict], params, extra=None) -> None:
+    plt = _plt()
+    f_meas = np.array([r["frequency_Hz"] for r in rows])
+    dense = np.logspace(np.log10(min(f_meas) / 1.5), np.log10(max(f_meas) * 1.5), 300)
+    h_dense = linear.transfer_function(2 * np.pi * dense, "M_p", **_model_params(params))
+    fig, axes = plt.subplots(2 + (extra is not None), 1, figsize=(7, 6.5 if extra is None else 8.5))
+    ax_g, ax_p = axes[0], axes[1]
+    ax_g.loglog(dense, np.abs(h_dense) * DEG, "k-", lw=1, label="analytic H(iw), linearised DDE")
+    ax_g.loglog(f_meas, [r["gain_measured"] * DEG for r in rows], "o", color="tab:blue", ms=4, label="measured (FMU)")
+    ax_g.set_ylabel("|theta / M_p| [deg / N.m]")
+    ax_g.legend(fontsize=8)
+    ax_g.set_title(title)
+    ax_p.semilogx(dense, np.degrees(np.unwrap(np.angle(h_dense))), "k-", lw=1)
+    ph = np.degrees(np.unwrap(np.radians([r["phase_measured_deg"] for r in rows])))
+    ax_p.semilogx(f_meas, ph, "o", color="tab:blue", ms=4)
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [Hz]")
+    if extra is not None:
+        t, u, y = extra
+        ax = axes[2]
+        ax.plot(t, y * DEG, lw=0.8)
+        ax.set_ylabel("theta [deg]")
+        ax.set_xlabel("time [s]")
+        ax2 = ax.twinx()
+        ax2.plot(t, u, color="tab:red", lw=0.5, alpha=0.5)
+        ax2.set_ylabel("M_p [N.m]", color="tab:red")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _response_summary(summary: dict, rows: list[dict]) -> None:
+    summary["max_gain_rel_error"] = max(abs(r["gain_rel_error"]) for r in rows)
+    summary["max_phase_error_deg"] = max(abs(r["phase_error_deg"]) for r in rows)
+    summary["rows"] = rows
+
+
+def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: int = 3, settle: float = 8.0,
+         h: float = 2e-3, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
+         quiet: bool = False, plot: bool = True, name: str = "sine") -> dict:
+    """One run per frequency: amplitude sin(2 pi f t) on M_p, `settle` seconds (rounded up
+    to whole periods) for the transient to die out, then `periods` periods analysed.
+    Each period is rounded to a whole number of steps; the rows give the frequency used."""
+    p = _params(params, kp, kv, tau)
+    rows_runs, measured, used = [], [], []
+    for f in frequencies:
+        n_per = max(4, int(round(1.0 / (f * h))))
+        period = n_per * h
+        f_used = 1.0 / period
+        n_settle = math.ceil(settle / period)
+        t_end = (n_settle + periods) * period
+        res = run(t_end, h, inputs={"M_p": lambda t: signals.sine(t, amplitude, f_used)}, params=p, fmu=fmu)
+        hm = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * f_used,
+                                         n_settle * period, period)[0]
+        measured.append(hm)
+        used.append(f_used)
+        sel = res.time >= n_settle * period
+        rows_runs.append((f_used, res.time[sel], res["M_p"][sel], res["theta"][sel]))
+    _, rows = _compare_response(used, measured, p)
+    summary = dict(experiment=name, amplitude_Nm=amplitude, kp=p.get("kp", 50.0), kv=p.get("kv", 10.0), h=h)
+    summary["max_sway_rad"] = max(float(np.max(np.abs(r[3]))) for r in rows_runs)
+    _response_summary(summary, rows)
+    out = _outdir(out)
+    _write_rows(out / f"{name}_response.csv", rows)
+    with open(out / f"{name}.csv", "w") as fcsv:
+        fcsv.write("frequency_Hz,time,M_p,theta\n")
+        for f_used, t, u, y in rows_runs:
+            for a, b, c in zip(t, u, y):
+                fcsv.write(f"{f_used!r},{a!r},{b!r},{c!r}\n")
+    if plot:
+        _bode(out / f"{name}.png", f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}",
+              rows, p)
+    if not quiet:
+        _print(summary, quiet)
+        for r in rows:
+            print(f"  f = {r['frequency_Hz']:.4f} Hz: gain {r['gain_measured']:.5e} (model {r['gain_model']:.5e}, "
+                  f"{100 * r['gain_rel_error']:+.3f} %), phase {r['phase_measured_deg']:+.2f} deg "
+                  f"(model {r['phase_model_deg']:+.2f})")
+    return summary
+
+
+def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 2, stages: int = 5,
+         max_frequency: float = 4.0, h: float = 1e-3, kp=None, kv=None, tau=None, params=None, fmu=None,
+         out="out/experiments", quiet: bool = False, plot: bool = True, name: str = "prts") -> dict:
+    """PRTS torque (3^stages - 1 states of `state_duration`), `periods` periods of which the
+    first is the transient; H estimated at the odd harmonics of the period up to
+    max_frequency (the even ones carry no power in an inverse-repeat sequence)."""
+    p = _params(params, kp, kv, tau)
+    n_states = 3 ** stages - 1
+    period = n_states * state_duration
+    t_end = periods * period
+    res = run(t_end, h, inputs={"M_p": lambda t: signals.prts(t, amplitude, state_duration, stages)}, params=p, fmu=fmu)
+    harmonics = np.arange(1, int(max_frequency * period) + 1, 2)
+    freqs = harmonics / period
+    measured = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * freqs,
+                                           (periods - 1) * period, period)
+    _, rows = _compare_response(freqs, measured, p)
+    summary = dict(experiment=name, amplitude_Nm=amplitude, state_duration_s=state_duration, sequence_length=n_states,
+                   period_s=period, harmonics=len(freqs), kp=p.get("kp", 50.0), kv=p.get("kv", 10.0), h=h,
+                   max_sway_rad=float(np.max(np.abs(res["theta"]))))
+    _response_summary(summary, rows)
+    out = _outdir(out)
+    res.write_csv(out / f"{name}.csv")
+    _write_rows(out / f"{name}_response.csv", rows)
+    if plot:
+        sel = res.time >= (periods - 1) * period
+        _bode(out / f"{name}.png", f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)",
+              rows, p, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
+    _print(summary, quiet)
+    summary["run"] = res
+    return summary
+
+
+# ------------------------------------------------------------------ quiet stance
+
+def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float = 5e-3, seed: int = 0,
+          discard: float = 5.0, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
+          quiet: bool = False, plot: bool = True, name: str = "noise") -> dict:
+    """Quiet stance: independent band-limited Gaussian noise (std `rms`, low-pass `cutoff`
+    Hz) on du_ta and du_sol. Sway RMS, mean angular speed and the power spectrum of theta,
+    with the linear prediction |H_ta|^2 S_ta + |H_sol|^2 S_sol from the measured input spectra."""
+    from scipy.signal import welch
+
+    p = _params(params, kp, kv, tau)
+    res = run(t_end, h, params=p, fmu=fmu, inputs={
+        "du_ta": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed),
+        "du_sol": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed + 1)})
+    stats = identify.sway_statistics(res.time, res["theta"], res["omega"], t_from=discard)
+    f, s_theta = stats["psd_frequency"], stats["psd"]
+    sel = res.time >= discard
+    nper = min(int(sel.sum()), int(round(20.0 / h)))
+    mp = _model_params(p)
+    predicted = np.zeros_like(f)
+    for name_in in ("du_ta", "du_sol"):
+        _, s_in = welch(res[name_in][sel] - res[name_in][sel].mean(), fs=1.0 / h, nperseg=nper)
+        predicted += np.abs(linear.transfer_function(2 * np.pi * np.maximum(f, 1e-9), name_in, **mp)) ** 2 * s_in
+    df = f[1] - f[0]
+    predicted_rms = float(np.sqrt(np.sum(predicted[1:]) * df))
+    summary = dict(experiment=name, input_rms=rms, cutoff_Hz=cutoff, t_end=t_end, h=h, seed=seed,
+                   kp=p.get("kp", 50.0), kv=p.get("kv", 10.0),
+                   sway_rms_rad=stats["rms"], sway_rms_deg=stats["rms"] * DEG,
+                   mean_speed_rad_s=stats["mean_speed"], mean_speed_deg_s=stats["mean_speed"] * DEG,
+                   psd_peak_Hz=stats["peak_frequency"], predicted_rms_rad=predicted_rms,
+                   rms_ratio_to_linear=stats["rms"] / predicted_rms,
+                   root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
+                   linear_sway_limit_rad=identify.linear_sway_limit(p.get("kp", 50.0), p.get("kv", 10.0),
+                                                                    res.calculated["lambda_im"]))
+    out = _outdir(out)
+    res.write_csv(out / f"{name}.csv")
+    _write_rows(out / f"{name}_psd.csv", [dict(frequency_Hz=a, psd_theta=b, psd_linear_prediction=c)
+                                            for a, b, c in zip(f, s_theta, predicted)])
+    if plot:
+        plt = _plt()
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6))
+        ax1.plot(res.time, res["theta"] * DEG, lw=0.6)
+        ax1.set_xlabel("time [s]")
+        ax1.set_ylabel("theta [deg]")
+        ax1.set_title(f"quiet stance: noise {rms:g} (<{cutoff:g} Hz) on du_ta, du_sol; "
+                      f"RMS {stats['rms'] * DEG:.3g} deg")
+        keep = (f > 0) & (f <= 5 * cutoff)
+        ax2.loglog(f[keep], s_theta[keep] * DEG ** 2, lw=1, label="measured (Welch)")
+        ax2.loglog(f[keep], predicted[keep] * DEG ** 2, "k--", lw=1, label="linear prediction")
+        ax2.set_xlabel("frequency [Hz]")
+        ax2.set_ylabel("PSD theta [deg^2/Hz]")
+        ax2.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"{name}.png", dpi=110)
+        plt.close(fig)
+    _print(summary, quiet)
+    summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted)
+    return summary
+
+
+# ------------------------------------------------------------------ gain changes
+
+def _envelope_rate(t, y, t0, t1, below: float | None = None, above: float = 0.0):
+    """Slope of log|extrema| on [t0, t1] for extrema with above < |y| < below."""
+    sel = (t >= t0) & (t <= t1)
+    tt, yy = t[sel], y[sel]
+    ext = [identify.parabolic_extremum(tt, yy, i) for i in identify.extrema(tt, yy)]
+    ext = [(a, abs(b)) for a, b in ext if abs(b) > above and (below is None or abs(b) < below)]
+    if len(ext) < 3:
+        return float("nan"), len(ext)
+    te, ye = np.array(ext).T
+    return float(np.polyfit(te, np.log(ye), 1)[0]), len(ext)
+
+
+def gain_change(low_kp: float = 50.0, high_kp: float = 1000.0, raise_at: float = 1.0, lower_at: float = 6.0,
+                t_end: float = 12.0, kick: float = 1e-3, kick_duration: float = 0.05, h: float = 1e-3,
+                kv=None, tau=None, params=None, fmu=None, out="out/experiments", quiet: bool = False,
+                plot: bool = True, name: str = "gain-change") -> dict:
+    """kp = low_kp, a tiny push at t = 0.5 s, kp raised to high_kp at raise_at (beyond the
+    Hopf curve: clonus grows), lowered back at lower_at (it dies out). The growth rate of
+    the small oscillation after the raise and the decay rate after the lowering are measured
+    from the extrema envelope inside the linear range and compared with lambda_re the FMU
+    reports after each change; the clonus amplitude and frequency are read off the last
+    second before the lowering."""
+    p = _params(params, low_kp, kv, tau)
+    res = run(t_end, h, params=p, fmu=fmu, stop_on_fall=False,
+              inputs={"M_p": lambda t: signals.rectangle(t, kick, 0.5, kick_duration)},
+              schedule=[(raise_at, {"kp": high_kp}), (lower_at, {"kp": low_kp})])
+    t, theta = res.time, res["theta"]
+    roots = {}
+    for event in res.events:
+        roots[event["time"]] = (event["calculated"]["lambda_re"], event["calculated"]["lambda_im"])
+    (re_high, im_high), (re_low, im_low) = roots[raise_at], roots[lower_at]
+    kv_ = p.get("kv", 10.0)
+    lim_high = identify.linear_sway_limit(high_kp, kv_, im_high)
+    lim_low = identify.linear_sway_limit(low_kp, kv_, im_low)
+    growth, n_growth = _envelope_rate(t, theta, raise_at + 0.2, lower_at, below=lim_high, above=1e-12)
+    decay, n_decay = _envelope_rate(t, theta, lower_at, t_end, below=lim_low, above=1e-12)
+    last = (t >= lower_at - 1.0) & (t < lower_at)
+    clonus_amplitude = float(np.max(np.abs(theta[last])))
+    z = theta[last] - np.mean(theta[last])
+    crossings = np.nonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)[0]
+    clonus_hz = float(0.5 / np.mean(np.diff(t[last][crossings]))) if len(crossings) > 2 else float("nan")
+    summary = dict(experiment=name, low_kp=low_kp, high_kp=high_kp, raise_at=raise_at, lower_at=lower_at, kv=kv_,
+                   lambda_re_high=re_high, lambda_im_high=im_high, lambda_re_low=re_low, lambda_im_low=im_low,
+                   growth_rate=growth, growth_extrema=n_growth, growth_rel_error=growth / re_high - 1.0,
+                   decay_rate=decay, decay_extrema=n_decay, decay_rel_error=decay / re_low - 1.0,
+                   clonus_amplitude_rad=clonus_amplitude, clonus_amplitude_deg=clonus_amplitude * DEG,
+                   clonus_frequency_Hz=clonus_hz, hopf_frequency_Hz=im_high / (2 * np.pi),
+                   final_sway_rad=float(np.max(np.abs(theta[t >= t_end - 0.5]))),
+                   fell_at=res.fell_at if res.fell_at is not None else float("nan"))
+    out = _outdir(out)
+    res.write_csv(out / f"{name}.csv")
+    if plot:
+        plt = _plt()
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+        ax1.plot(t, theta * DEG, lw=0.8)
+        ax1.set_ylabel("theta [deg]")
+        ax1.set_title(f"kp {low_kp:g} -> {high_kp:g} at {raise_at:g} s -> {low_kp:g} at {lower_at:g} s")
+        ax2.semilogy(t, np.abs(theta) * DEG + 1e-15, lw=0.6)
+        ax2.set_ylabel("|theta| [deg]")
+        ax2.set_xlabel("time [s]")
+        for when, (re, im) in roots.items():
+            for ax in (ax1, ax2):
+                ax.axvline(when, color="tab:red", lw=0.8, ls=":")
+            ax2.text(when + 0.05, 1e-9, f"lambda = {re:.2f} +- {im:.2f}i", fontsize=7, color="tab:red")
+        ax2.set_ylim(1e-10, None)
+        fig.tight_layout()
+        fig.savefig(out / f"{name}.png", dpi=110)
+        plt.close(fig)
+    _print(summary, quiet)
+    summary["run"] = res
+    return summary
+
+
+# ------------------------------------------------------------------ command line
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reflexstance.experiments", description=__doc__.splitlines()[0])
+    parser.add_argument("--fmu", default=None, help="ReflexStance.fmu (default $REFLEXSTANCE_FMU or target/fmu)")
+    parser.add_argument("--out", default="out/experiments", help="directory for the CSV and PNG files")
+    parser.add_argument("--kp", type=float, default=None, help="length feedback gain [1/m] (FMU default 50)")
+    parser.add_argument("--kv", type=float, default=None, help="velocity feedback gain [s/m] (FMU default 10)")
+    parser.add_argument("--tau", type=float, default=None, help="reflex delay [s] (FMU default 0.05)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="any other FMU parameter")
+    sub = parser.add_subparsers(dest="experiment", required=True)
+    for kind in ("pulse", "step"):
+        s = sub.add_parser(kind, help=f"{kind} push on M_p")
+        s.add_argument("--amplitude", type=float, default=10.0 if kind == "pulse" else 2.0, help="[N.m]")
+        if kind == "pulse":
+            s.add_argument("--duration", type=float, default=0.1, help="[s]")
+        s.add_argument("--onset", type=float, default=1.0, help="[s]")
+        s.add_argument("--t-end", type=float, default=10.0)
+        s.add_argument("--h", type=float, default=1e-3, help="communication step [s]")
+    s = sub.add_parser("sine", help="sinusoidal torque, one run per frequency")
+    s.add_argument("--frequencies", type=_floats, default=[0.2, 0.5, 1.0, 2.0], help="comma-separated [Hz]")
+    s.add_argument("--amplitude", type=float, default=0.005, help="[N.m]")
+    s.add_argument("--periods", type=int, default=3)
+    s.add_argument("--settle", type=float, default=8.0, help="transient to discard [s]")
+    s.add_argument("--h", type=float, default=2e-3)
+    s = sub.add_parser("prts", help="pseudo-random ternary sequence torque")
+    s.add_argument("--amplitude", type=float, default=0.005, help="[N.m]")
+    s.add_argument("--state-duration", type=float, default=0.05, help="[s]")
+    s.add_argument("--stages", type=int, default=5, help="shift-register stages (length 3^n - 1)")
+    s.add_argument("--periods", type=int, default=2)
+    s.add_argument("--max-frequency", type=float, default=4.0, help="[Hz]")
+    s.add_argument("--h", type=float, default=1e-3)
+    s = sub.add_parser("noise", help="quiet stance: band-limited noise on du_ta, du_sol")
+    s.add_argument("--rms", type=float, default=2e-4)
+    s.add_argument("--cutoff", type=float, default=2.0, help="[Hz]")
+    s.add_argument("--t-end", type=float, default=120.0)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--h", type=float, default=5e-3)
+    s = sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it")
+    s.add_argument("--low-kp", type=float, default=50.0)
+    s.add_argument("--high-kp", type=float, default=1000.0)
+    s.add_argument("--raise-at", type=float, default=1.0)
+    s.add_argument("--lower-at", type=float, default=6.0)
+    s.add_argument("--t-end", type=float, default=12.0)
+    s.add_argument("--kick", type=float, default=1e-3, help="seed push [N.m]")
+    s.add_argument("--h", type=float, default=1e-3)
+    args = parser.parse_args(argv)
+    params = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        params[key] = float(value)
+    common = dict(fmu=args.fmu, out=args.out, params=params, kv=args.kv, tau=args.tau)
+    e = args.experiment
+    if e == "pulse":
+        pulse(args.amplitude, args.duration, args.onset, args.t_end, args.h, kp=args.kp, **common)
+    elif e == "step":
+        step(args.amplitude, args.onset, args.t_end, args.h, kp=args.kp, **common)
+    elif e == "sine":
+        sine(args.frequencies, args.amplitude, args.periods, args.settle, args.h, kp=args.kp, **common)
+    elif e == "prts":
+        prts(args.amplitude, args.state_duration, args.periods, args.stages, args.max_frequency, args.h,
+             kp=args.kp, **common)
+    elif e == "noise":
+        noise(args.rms, args.cutoff, args.t_end, args.h, args.seed, kp=args.kp, **common)
+    elif e == "gain-change":
+        gain_change(args.low_kp, args.high_kp, args.raise_at, args.lower_at, args.t_end, args.kick, h=args.h,
+                    **common)
+    print(f"wrote {args.out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
