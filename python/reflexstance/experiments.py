@@ -393,8 +393,8 @@ def _envelope_rate(t, y, t0, t1, below: float | None = None, above: float = 0.0)
     return float(np.polyfit(te, np.log(ye), 1)[0]), len(ext)
 
 
-def gain_change(low_kp: float = 50.0, high_kp: float = 1000.0, raise_at: float = 1.0, lower_at: float = 6.0,
-                t_end: float = 12.0, kick: float = 1e-3, kick_duration: float = 0.05, h: float = 1e-3,
+def gain_change(low_kp: float = 50.0, high_kp: float = 200.0, raise_at: float = 1.0, lower_at: float = 7.0,
+                t_end: float = 14.0, kick: float = 1e-3, kick_duration: float = 0.05, h: float = 1e-3,
                 kv=None, tau=None, params=None, fmu=None, out="out/experiments", quiet: bool = False,
                 plot: bool = True, name: str = "gain-change") -> dict:
     """kp = low_kp, a tiny push at t = 0.5 s, kp raised to high_kp at raise_at (beyond the
@@ -402,7 +402,9 @@ def gain_change(low_kp: float = 50.0, high_kp: float = 1000.0, raise_at: float =
     the small oscillation after the raise and the decay rate after the lowering are measured
     from the extrema envelope inside the linear range and compared with lambda_re the FMU
     reports after each change; the clonus amplitude and frequency are read off the last
-    second before the lowering."""
+    two seconds before the lowering. (At kv = 10 the Hopf curve crosses kp ~ 97; the
+oscillation keeps growing with a lengthening period, and for high_kp >~ 1000 the body
+falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
     p = _params(params, low_kp, kv, tau)
     res = run(t_end, h, params=p, fmu=fmu, stop_on_fall=False,
               inputs={"M_p": lambda t: signals.rectangle(t, kick, 0.5, kick_duration)},
@@ -417,7 +419,7 @@ def gain_change(low_kp: float = 50.0, high_kp: float = 1000.0, raise_at: float =
     lim_low = identify.linear_sway_limit(low_kp, kv_, im_low)
     growth, n_growth = _envelope_rate(t, theta, raise_at + 0.2, lower_at, below=lim_high, above=1e-12)
     decay, n_decay = _envelope_rate(t, theta, lower_at, t_end, below=lim_low, above=1e-12)
-    last = (t >= lower_at - 1.0) & (t < lower_at)
+    last = (t >= lower_at - 2.0) & (t < lower_at)
     clonus_amplitude = float(np.max(np.abs(theta[last])))
     z = theta[last] - np.mean(theta[last])
     crossings = np.nonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)[0]
@@ -498,10 +500,10 @@ def main(argv=None) -> int:
     s.add_argument("--h", type=float, default=5e-3)
     s = sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it")
     s.add_argument("--low-kp", type=float, default=50.0)
-    s.add_argument("--high-kp", type=float, default=1000.0)
+    s.add_argument("--high-kp", type=float, default=200.0)
     s.add_argument("--raise-at", type=float, default=1.0)
-    s.add_argument("--lower-at", type=float, default=6.0)
-    s.add_argument("--t-end", type=float, default=12.0)
+    s.add_argument("--lower-at", type=float, default=7.0)
+    s.add_argument("--t-end", type=float, default=14.0)
     s.add_argument("--kick", type=float, default=1e-3, help="seed push [N.m]")
     s.add_argument("--h", type=float, default=1e-3)
     args = parser.parse_args(argv)
