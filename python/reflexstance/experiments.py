@@ -321,12 +321,32 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
 
 # ------------------------------------------------------------------ quiet stance
 
+def _linear_response(res: Run, inputs, model_params) -> np.ndarray:
+    """theta of the linearised DDE driven by the run's held inputs, by FFT over the record:
+    Theta(w) = sum_j H_j(i w) U_j(w) (1 - e^{-i w h}) / (i w h), the last factor being the
+    zero-order hold. The FFT treats the record as periodic, so the first seconds (until the
+    wrapped-around response of the end has decayed) are not meaningful: discard them."""
+    h = res.h
+    n = len(res.time) - 1
+    w = 2 * np.pi * np.fft.rfftfreq(n, h)
+    hold = np.ones(len(w), complex)
+    hold[1:] = (1 - np.exp(-1j * w[1:] * h)) / (1j * w[1:] * h)
+    spectrum = np.zeros(len(w), complex)
+    for name in inputs:
+        spectrum += linear.transfer_function(np.maximum(w, 1e-12), name, **model_params) * np.fft.rfft(res[name][:n]) * hold
+    theta = np.fft.irfft(spectrum, n)
+    # theta[m] is the response at t_m, as the run's row m; t_n closes the period (= t_0).
+    return np.concatenate([theta, theta[:1]])
+
+
 def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float = 5e-3, seed: int = 0,
-          discard: float = 5.0, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
+          discard: float = 10.0, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
           quiet: bool = False, plot: bool = True, name: str = "noise") -> dict:
     """Quiet stance: independent band-limited Gaussian noise (std `rms`, low-pass `cutoff`
-    Hz) on du_ta and du_sol. Sway RMS, mean angular speed and the power spectrum of theta,
-    with the linear prediction |H_ta|^2 S_ta + |H_sol|^2 S_sol from the measured input spectra."""
+    Hz) on du_ta and du_sol. Sway RMS, mean angular speed and the power spectrum of theta
+    after `discard` seconds, next to the linear prediction: the same held input sequences
+    through H_ta, H_sol of the independent model (`_linear_response`), compared sample by
+    sample (rms_deviation_from_linear) and as spectra."""
     from scipy.signal import welch
 
     p = _params(params, kp, kv, tau)
@@ -337,19 +357,17 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
     f, s_theta = stats["psd_frequency"], stats["psd"]
     sel = res.time >= discard
     nper = min(int(sel.sum()), int(round(20.0 / h)))
-    mp = _model_params(p)
-    predicted = np.zeros_like(f)
-    for name_in in ("du_ta", "du_sol"):
-        _, s_in = welch(res[name_in][sel] - res[name_in][sel].mean(), fs=1.0 / h, nperseg=nper)
-        predicted += np.abs(linear.transfer_function(2 * np.pi * np.maximum(f, 1e-9), name_in, **mp)) ** 2 * s_in
-    df = f[1] - f[0]
-    predicted_rms = float(np.sqrt(np.sum(predicted[1:]) * df))
+    theta_linear = _linear_response(res, ("du_ta", "du_sol"), _model_params(p))
+    _, predicted = welch(theta_linear[sel] - theta_linear[sel].mean(), fs=1.0 / h, nperseg=nper)
+    predicted_rms = float(np.std(theta_linear[sel]))
+    deviation = float(np.std(res["theta"][sel] - theta_linear[sel]) / np.std(theta_linear[sel]))
     summary = dict(experiment=name, input_rms=rms, cutoff_Hz=cutoff, t_end=t_end, h=h, seed=seed,
                    kp=p.get("kp", 50.0), kv=p.get("kv", 10.0),
                    sway_rms_rad=stats["rms"], sway_rms_deg=stats["rms"] * DEG,
                    mean_speed_rad_s=stats["mean_speed"], mean_speed_deg_s=stats["mean_speed"] * DEG,
                    psd_peak_Hz=stats["peak_frequency"], predicted_rms_rad=predicted_rms,
                    rms_ratio_to_linear=stats["rms"] / predicted_rms,
+                   rms_deviation_from_linear=deviation,
                    root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
                    linear_sway_limit_rad=identify.linear_sway_limit(p.get("kp", 50.0), p.get("kv", 10.0),
                                                                     res.calculated["lambda_im"]))
@@ -375,7 +393,7 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
         fig.savefig(out / f"{name}.png", dpi=110)
         plt.close(fig)
     _print(summary, quiet)
-    summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted)
+    summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted, theta_linear=theta_linear)
     return summary
 
 

@@ -1,0 +1,53 @@
+"""Pulse and step pushes through the packed FMU (reflexstance.experiments): the free
+response decays at the rightmost root the FMU reports, the step settles at M / K_ankle."""
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import experiments_support  # noqa: F401
+from reflexstance import experiments
+
+
+def test_pulse_free_response_decays_at_the_reported_root(fmu_path, tmp_path):
+    s = experiments.pulse(10.0, 0.1, 1.0, 10.0, 1e-3, fmu=fmu_path, out=tmp_path, quiet=True)
+    assert s["fit_in_linear_range"], "the fit window must be where the tanh switch is linear"
+    # -1.4559 +- 4.5393j (paper); the fit of the simulation must find it.
+    assert s["sigma_fit"] == pytest.approx(s["lambda_re"], rel=0.01)
+    assert s["omega_fit"] == pytest.approx(s["lambda_im"], rel=0.01)
+    # The cruder estimates (extrema envelope, zero crossings) agree too.
+    assert s["sigma_envelope"] == pytest.approx(s["lambda_re"], rel=0.03)
+    assert s["omega_crossings"] == pytest.approx(s["lambda_im"], rel=0.03)
+    # The push leans the body forward; the sway then stays within 2 % of the peak after
+    # about ln(50) / |sigma| (envelope law, up to where in the cycle the band is crossed).
+    assert s["peak_sway_rad"] > 0
+    assert 0.5 < s["settling_time_s"] / (math.log(50) / abs(s["lambda_re"])) < 1.5
+    # The largest sway is the first swing: within half a damped period after the onset.
+    assert 1.1 < s["peak_time_s"] < 1.0 + np.pi / s["lambda_im"]
+    data = np.genfromtxt(tmp_path / "pulse.csv", delimiter=",", names=True)
+    assert len(data) == 10001 and data["M_p"][(data["time"] >= 1.0) & (data["time"] < 1.1 - 1e-9)].min() == 10.0
+    assert (tmp_path / "pulse.png").stat().st_size > 10_000
+
+
+def test_step_from_the_command_line_settles_at_the_static_stiffness(fmu_path, tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(experiments_support.PYTHON_DIR))
+    out = subprocess.run([sys.executable, "-m", "reflexstance.experiments", "--fmu", str(fmu_path), "--out",
+                          str(tmp_path), "step", "--amplitude", "2", "--t-end", "8"],
+                         env=env, capture_output=True, text=True, check=True, timeout=120).stdout
+    values = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 2:
+            try:
+                values[parts[0]] = float(parts[1])
+            except ValueError:
+                pass
+    # Static balance: the lean is the push over the ankle stiffness the FMU reports.
+    assert values["final_lean_rad"] == pytest.approx(2.0 / values["K_ankle"], rel=2e-3)
+    assert values["sigma_fit"] == pytest.approx(values["lambda_re"], rel=0.01)
+    assert values["omega_fit"] == pytest.approx(values["lambda_im"], rel=0.01)
+    assert values["overshoot"] > 0  # an underdamped root overshoots
+    assert (tmp_path / "step.csv").is_file() and (tmp_path / "step.png").is_file()
