@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod importer;
 pub mod pack;
 pub mod pulse;
+pub mod simulate;
 
 use std::process::ExitCode;
 
@@ -14,6 +15,7 @@ commands:
   pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`)
   model-description    print modelDescription.xml generated from the variable table
   pulse                pack the FMU, run the reference pulse experiment on it, write CSV and SVG
+  simulate             the pulse experiment on the native simulation, with integrator statistics
   roots                rightmost characteristic roots of the upright equilibrium
   chart                fold and Hopf curves in the (kp, kv) plane
   figures              regenerate all figures of the paper into a directory
@@ -34,6 +36,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
             Ok(())
         }
         "pulse" => pulse::run_pulse(rest),
+        "simulate" => simulate::run_simulate(rest),
         "roots" => analysis::run_roots(rest),
         "chart" => analysis::run_chart(rest),
         "figures" => analysis::run_figures(rest),

@@ -43,7 +43,7 @@ const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [-
                            [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
 defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
 
-fn parse(args: &[String]) -> Result<PulseExperiment, String> {
+pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     let mut e = PulseExperiment::default();
     let mut it = args.iter();
     while let Some(flag) = it.next() {

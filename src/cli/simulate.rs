@@ -1,0 +1,74 @@
+//! `simulate`: the pulse experiment on the native simulation (no FMU), reporting the
+//! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
+//! Same options as `pulse`, plus `--rtol`.
+
+use super::pulse::{parse, PulseExperiment};
+use crate::model::Params;
+use crate::model::rhs::THETA;
+use crate::model::Inputs;
+use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
+use crate::variables::{by_name, Binding};
+
+fn params_of(e: &PulseExperiment) -> Result<Params, String> {
+    let mut params = Params::default();
+    for (name, value) in &e.parameters {
+        match by_name(name).map(|v| v.binding) {
+            Some(Binding::Param(field)) => *field(&mut params) = *value,
+            _ => return Err(format!("`{name}` is not a parameter of the model")),
+        }
+    }
+    params.validate().map_err(|e| e.to_string())?;
+    Ok(params)
+}
+
+pub fn run_simulate(args: &[String]) -> Result<(), String> {
+    let mut rtol = DEFAULT_RTOL;
+    let mut rest = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--rtol" {
+            let v = it.next().ok_or("--rtol needs a value")?;
+            rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
+        } else {
+            rest.push(a.clone());
+        }
+    }
+    let e = parse(&rest)?;
+    let params = params_of(&e)?;
+    let mut sim = Simulation::new(params, SimulationSettings { rtol, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
+    let steps = (e.stop_time / e.step).round() as usize;
+    let started = std::time::Instant::now();
+    let mut peak: f64 = 0.0;
+    let mut fell = None;
+    for k in 0..steps {
+        let t = k as f64 * e.step;
+        let m_p = if t >= e.onset - 1e-12 && t < e.onset + e.duration - 1e-12 { e.amplitude } else { 0.0 };
+        sim.set_inputs(Inputs { m_p, ..Inputs::default() }).map_err(|e| e.to_string())?;
+        match sim.advance((k + 1) as f64 * e.step) {
+            Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
+            Err(SimulationError::Fell { time, .. }) => {
+                fell = Some(time);
+                break;
+            }
+            Err(other) => return Err(format!("at t = {} s: {other}", sim.time())),
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let stats = sim.solver_stats();
+    let simulated = sim.time();
+    println!("simulated {simulated:.3} s in {:.2} ms wall ({:.0}x real time), communication step {} s, rtol {rtol:e}", wall * 1e3, simulated / wall, e.step);
+    println!(
+        "internal steps {} ({:.0} per simulated second), rejected {}, rhs evaluations {}, Jacobians {}, LU {}",
+        stats.steps,
+        stats.steps as f64 / simulated.max(1e-12),
+        stats.rejected_steps,
+        stats.rhs_evaluations,
+        stats.jacobian_evaluations,
+        stats.lu_decompositions
+    );
+    println!("peak sway {:.4} deg", peak.to_degrees());
+    if let Some(t) = fell {
+        println!("the body fell at t = {t:.3} s");
+    }
+    Ok(())
+}
