@@ -18,8 +18,14 @@ pub const PALETTE: [RGBColor; 7] = [
 ];
 
 /// Fill colours of regions I-IV (light).
-pub const REGION_FILL: [RGBColor; 4] =
-    [RGBColor(250, 215, 215), RGBColor(250, 235, 215), RGBColor(215, 240, 215), RGBColor(215, 225, 250)];
+/// Fill colours: regions I-IV (light), then a darker grey for highlighted areas (Fig. 13).
+pub const REGION_FILL: [RGBColor; 5] = [
+    RGBColor(250, 215, 215),
+    RGBColor(250, 235, 215),
+    RGBColor(215, 240, 215),
+    RGBColor(215, 225, 250),
+    RGBColor(160, 160, 160),
+];
 
 #[derive(Clone, Debug)]
 pub struct Series {
@@ -232,12 +238,13 @@ impl ChartSpec {
                 )))
                 .map_err(chart_error)?;
         }
+        let note_fill = REGION_FILL[self.shades.first().map_or(2, |s| s.fill) % REGION_FILL.len()];
         for note in &self.notes {
             chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                 .map_err(chart_error)?
                 .label(note)
-                .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], REGION_FILL[2].filled()));
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], note_fill.filled()));
         }
         chart
             .configure_series_labels()

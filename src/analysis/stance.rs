@@ -176,12 +176,13 @@ impl ReflexLoop {
     }
 
     /// Fold gain `kp_min = 1 / g_theta(0)`, [1/m]: zero total static ankle stiffness.
+    /// Computed as the zero of the affine `det(A0 + A1(kp))` (no inverse of the open loop,
+    /// which is itself singular where `kp_min = 0`, e.g. at u = 0.23).
     pub fn fold_kp(&self) -> Result<f64, AnalysisError> {
-        let g = self.loop_transfer(C64::new(0.0, 0.0)).ok_or_else(|| {
-            AnalysisError::Numerical("the open-loop static matrix -(A0 + A1_0) is singular".into())
-        })?;
-        let kp = 1.0 / g.theta.re;
-        if !kp.is_finite() {
+        let d0 = (self.a0 + self.a1(0.0, 0.0)).determinant();
+        let d1 = (self.a0 + self.a1(1.0, 0.0)).determinant() - d0;
+        let kp = -d0 / d1;
+        if !kp.is_finite() || d1 == 0.0 {
             return Err(AnalysisError::ReflexSaturated {
                 u: self.params.u,
                 kf: self.params.kf,
