@@ -210,8 +210,8 @@ fn auto_window(branches: &[HopfBranch]) -> ((f64, f64), (f64, f64)) {
 /// Shades the chart by region (I-IV) on a grid and labels each region once, at the grid
 /// cell farthest from any other region.
 fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec, which: &str) -> Result<Vec<RegionLabel>, AnalysisError> {
-    const NX: usize = 48;
-    const NY: usize = 32;
+    const NX: usize = 40;
+    const NY: usize = 28;
     let (x0, x1) = spec.x_range;
     let (y0, y1) = spec.y_range;
     let (dx, dy) = ((x1 - x0) / NX as f64, (y1 - y0) / NY as f64);
@@ -364,8 +364,8 @@ pub fn write_all(dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>, Analy
     let kv = 10.0;
     let kp_max = 250.0;
     let mut re_curve = Vec::new();
-    for i in 0..=250 {
-        let kp = kp_max * i as f64 / 250.0;
+    for i in 0..=150 {
+        let kp = kp_max * i as f64 / 150.0;
         re_curve.push((kp, rightmost(&reflex_loop, kp, kv)?.re));
     }
     let mut crossings = Vec::new();
@@ -373,7 +373,7 @@ pub fn write_all(dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>, Analy
         if (w[0].1 > 0.0) != (w[1].1 > 0.0) {
             let (mut a, mut b) = (w[0].0, w[1].0);
             let sign_a = w[0].1 > 0.0;
-            for _ in 0..60 {
+            for _ in 0..44 {
                 let m = 0.5 * (a + b);
                 if (rightmost(&reflex_loop, m, kv)?.re > 0.0) == sign_a { a = m } else { b = m }
             }
@@ -555,7 +555,7 @@ fn stiffness_damping_figures(
     let slope = reflex_loop.ankle_stiffness(1.0, 0.0) - k0;
     let kp_for = |k_deg: f64| (k_deg / per_deg - k0) / slope;
     let band = (kp_for(9.0), kp_for(12.0));
-    let (nx, ny) = (24, 40);
+    let (nx, ny) = (16, 32);
     let kv_top = reference.turning_point.kv * 1.2;
     let (dx, dy) = ((band.1 - band.0) / nx as f64, kv_top / ny as f64);
     let mut shades = Vec::new();

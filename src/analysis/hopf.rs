@@ -279,10 +279,14 @@ fn refine_segment(
     out.push(b);
 }
 
+/// History nodes for counting unstable roots: the unstable roots are the rightmost few,
+/// which N = 8 already resolves (see `roots::DEFAULT_NODES`); counting needs no Newton.
+pub const CLASSIFY_NODES: usize = 8;
+
 /// Number of characteristic roots in the open right half plane: (real, complex pairs).
 pub fn unstable_root_counts(reflex_loop: &ReflexLoop, kp: f64, kv: f64) -> Result<(usize, usize), AnalysisError> {
     let dde = reflex_loop.dde(kp, kv)?;
-    let values = generator_eigenvalues(&dde, &RootOptions::default())?;
+    let values = generator_eigenvalues(&dde, &RootOptions { nodes: CLASSIFY_NODES })?;
     let unstable = values.iter().filter(|l| l.re > 0.0);
     let real = unstable.clone().filter(|l| l.im.abs() <= 1e-9 * (1.0 + l.re.abs())).count();
     let pairs = unstable.filter(|l| l.im > 1e-9 * (1.0 + l.re.abs())).count();
