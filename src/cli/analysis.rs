@@ -21,6 +21,7 @@ Rightmost characteristic roots of the upright equilibrium, det(lambda I - A0 - A
   --tau X      reflex delay [s], >= 0 (default 0.05)
   --count N    number of roots (conjugate pairs count once; default 6)
   --nodes N    Chebyshev degree of the history discretisation (default 24)
+  --pade       also the rightmost root of the Padé models of Appendix C ([2/3] and [3/3])
   --json       one JSON object: {\"params\": {...}, \"roots\": [{\"re\", \"im\", \"residual\"}, ...]}";
 
 const CHART_USAGE: &str = "reflex-stance chart [options]
@@ -174,7 +175,7 @@ struct ParamsJson {
 }
 
 pub fn run_roots(args: &[String]) -> Result<(), String> {
-    let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes"], &["--json"], ROOTS_USAGE)?;
+    let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes"], &["--json", "--pade"], ROOTS_USAGE)?;
     let params = params_from(&options, &["--kp", "--kv", "--u", "--kf", "--tau"])?;
     let count = options.count("--count", 6, 100)?;
     let nodes = options.count("--nodes", CLI_NODES, 400)?;
@@ -184,14 +185,30 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
     let kp_min = reflex_loop.fold_kp().ok();
     let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
     let eq = reflex_loop.equilibrium;
+    let pade = if options.flag("--pade") {
+        let first = |order| {
+            crate::analysis::pade::pade_roots(&dde, order)
+                .map(|r| r.first().map(|l| serde_json::json!({"re": l.re, "im": l.im})))
+                .map_err(|e| e.to_string())
+        };
+        Some(serde_json::json!({
+            "2/3": first(crate::analysis::pade::PadeOrder::TwoThree)?,
+            "3/3": first(crate::analysis::pade::PadeOrder::ThreeThree)?,
+        }))
+    } else {
+        None
+    };
     if options.flag("--json") {
-        let json = serde_json::json!({
+        let mut json = serde_json::json!({
             "params": ParamsJson { u: params.u, kp: params.kp, kv: params.kv, kf: params.kf, tau: params.tau },
             "roots": roots,
             "kp_min": kp_min,
             "k_ankle": k_ankle.is_finite().then_some(k_ankle),
             "equilibrium": {"activation": eq.activation, "l_ce": eq.l_ce, "force": eq.force},
         });
+        if let Some(p) = &pade {
+            json["pade"] = p.clone();
+        }
         return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
@@ -218,6 +235,12 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
             r.im / (2.0 * std::f64::consts::PI),
             r.residual
         );
+    }
+    if let Some(p) = pade {
+        for order in ["2/3", "3/3"] {
+            let root = &p[order];
+            let _ = writeln!(out, "Padé [{order}] model (Appendix C): rightmost {:.6} ± {:.6}j", root["re"].as_f64().unwrap_or(f64::NAN), root["im"].as_f64().unwrap_or(f64::NAN));
+        }
     }
     emit(&out)
 }
