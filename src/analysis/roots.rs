@@ -192,14 +192,44 @@ pub fn generator_eigenvalues(dde: &LinearDde, options: &RootOptions) -> Result<V
     Ok(values)
 }
 
+/// Largest history degree tried when the roots at the requested degree do not converge.
+pub const MAX_NODES: usize = 192;
+
+/// Residual above which a root counts as not resolved (converged roots are ~1e-16).
+pub const RESOLVED_RESIDUAL: f64 = 1e-9;
+
 /// The `count` rightmost characteristic roots, one per conjugate pair (`im >= 0`), sorted
 /// by decreasing real part, each refined by Newton with its residual.
+///
+/// If Newton does not converge from some of the discretised estimates (the roots are too
+/// far out, `|lambda tau| >> N`, e.g. for absurd gains), the degree is doubled up to
+/// [`MAX_NODES`]; if they still do not converge this is an error, never a silently wrong
+/// root.
 pub fn rightmost_roots(
     dde: &LinearDde,
     count: usize,
     options: &RootOptions,
 ) -> Result<Vec<CharacteristicRoot>, AnalysisError> {
-    let approximations = generator_eigenvalues(dde, options)?;
+    let mut nodes = options.nodes.max(2);
+    loop {
+        let roots = rightmost_roots_at(dde, count, nodes)?;
+        let resolved = roots.iter().all(|r| r.residual <= RESOLVED_RESIDUAL);
+        if resolved || dde.tau == 0.0 {
+            return Ok(roots);
+        }
+        if nodes >= MAX_NODES {
+            let worst = roots.iter().map(|r| r.residual).fold(0.0, f64::max);
+            return Err(AnalysisError::Numerical(format!(
+                "characteristic roots not resolved with {nodes} history nodes (residual {worst:.1e}): the rightmost roots are too far from the origin for the delay tau = {} s",
+                dde.tau
+            )));
+        }
+        nodes = (2 * nodes).min(MAX_NODES);
+    }
+}
+
+fn rightmost_roots_at(dde: &LinearDde, count: usize, nodes: usize) -> Result<Vec<CharacteristicRoot>, AnalysisError> {
+    let approximations = generator_eigenvalues(dde, &RootOptions { nodes })?;
     let mut roots: Vec<RefinedRoot> = Vec::new();
     // Refine a few more than asked: Newton may merge two approximations into one root.
     let wanted = count + 2;
