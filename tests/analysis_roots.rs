@@ -305,3 +305,17 @@ fn default_nodes_find_the_same_rightmost_root_as_a_fine_discretisation() {
         }
     }
 }
+
+#[test]
+fn extreme_force_feedback_still_gives_converged_roots() {
+    // |lambda tau| far beyond what 12 nodes resolve: the degree is raised until Newton
+    // converges, and the count in a box confirms nothing to the right was missed.
+    let params = Params { kf: -1e-3, ..Params::default() };
+    let dde = ReflexLoop::new(&params).unwrap().dde_at_params().unwrap();
+    let roots = rightmost_roots(&dde, 3, &RootOptions::default()).unwrap();
+    assert!(roots.iter().all(|r| r.residual < 1e-9), "{roots:?}");
+    let right_of = roots[0].re - 1.0;
+    let count = argument_principle_count(&dde, right_of, 400.0, -400.0, 400.0);
+    let expected: i64 = roots.iter().filter(|r| r.re > right_of).map(|r| if r.im == 0.0 { 1 } else { 2 }).sum();
+    assert_eq!(count, expected, "{roots:?}");
+}
