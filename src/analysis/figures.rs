@@ -256,7 +256,7 @@ fn shade_regions(reflex_loop: &ReflexLoop, spec: &mut ChartSpec, which: &str) ->
                         }
                     }
                 }
-                if best.is_none_or(|(bd, _, _)| d > bd) {
+                if best.map_or(true, |(bd, _, _)| d > bd) {
                     best = Some((d, i, j));
                 }
             }
@@ -544,12 +544,15 @@ pub fn dominant_damping(reflex_loop: &ReflexLoop, kp: f64, kv: f64) -> Result<Op
     Ok(roots.iter().find(|r| r.im > 0.0).map(|r| -r.re / r.re.hypot(r.im)))
 }
 
+/// kp band, kv range of the damping area, and the two charts of Figs. 13/14.
+type StiffnessFigures = ((f64, f64), Option<(f64, f64)>, ChartSpec, ChartSpec);
+
 /// Stiffness band and damping area (Sect. 3.5): K in 9-12 N.m/deg fixes a kp band (K is
 /// affine in kp); inside it, the area with damping ratio 0.6-0.8 of the dominant pair.
 fn stiffness_damping_figures(
     reflex_loop: &ReflexLoop,
     reference: &HopfBranch,
-) -> Result<((f64, f64), Option<(f64, f64)>, ChartSpec, ChartSpec), AnalysisError> {
+) -> Result<StiffnessFigures, AnalysisError> {
     let per_deg = std::f64::consts::PI / 180.0;
     let k0 = reflex_loop.ankle_stiffness(0.0, 0.0);
     let slope = reflex_loop.ankle_stiffness(1.0, 0.0) - k0;
