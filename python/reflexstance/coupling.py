@@ -351,12 +351,16 @@ def monolithic_reference(stance_params: Mapping[str, float], K: float, B: float,
 
 
 def coupling_error(coupled: Coupled, ref_times: np.ndarray, ref_theta: np.ndarray) -> float:
-    """max |theta_coupled - theta_ref| [rad] at the coupled run's communication points
-    that are reference output times."""
-    dt = ref_times[1] - ref_times[0]
-    k = np.round(coupled.time / dt).astype(int)
-    on_grid = (np.abs(k * dt - coupled.time) < 1e-9) & (k < len(ref_times))
-    return float(np.max(np.abs(coupled.theta[on_grid] - ref_theta[k[on_grid]])))
+    """max |theta_coupled - theta_ref| [rad] over all the coupled run's communication points,
+    the reference interpolated by a cubic spline (its error, ~dt_out^4 |theta^(4)| away from
+    the push edges and ~dt_out^2 times the jump of theta'' at them, is far below the coupling
+    errors for dt_out <= 2.5 ms). Sampling only the points that happen to be reference output
+    times would skip most of an adaptive run's points and understate its error."""
+    from scipy.interpolate import CubicSpline
+
+    inside = (coupled.time >= ref_times[0]) & (coupled.time <= ref_times[-1] + 1e-12)
+    spline = CubicSpline(ref_times, ref_theta)
+    return float(np.max(np.abs(coupled.theta[inside] - spline(coupled.time[inside]))))
 
 
 def default_fmus(dest: str | Path = None) -> tuple[Path, Path]:

@@ -137,7 +137,7 @@ def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
     import matplotlib.pyplot as plt
 
     taus = sorted({r["tau"] for r in rows})
-    fig, axes = plt.subplots(1, len(taus), figsize=(5.2 * len(taus), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(taus), figsize=(5.2 * len(taus), 5.4), squeeze=False)
     for ax, tau in zip(axes[0], taus):
         sub = [r for r in rows if r["tau"] == tau]
         kps = sorted({r["kp"] for r in sub})
@@ -151,6 +151,10 @@ def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
             pts = [(r["kp"], r["kv"]) for r in sub if r["status"] == status]
             if pts:
                 ax.plot(*zip(*pts), marker, color=colour, ms=9, mew=2, ls="", label=status)
+        slow = [(r["kp"], r["kv"]) for r in sub if r["status"] == "settled" and math.isnan(r["settling_time_s"])]
+        if slow:
+            ax.plot(*zip(*slow), "o", mfc="none", color="tab:gray", ms=9, mew=1.5, ls="",
+                    label="decaying, not settled within the run")
         kp_min = sub[0]["kp_min"]
         ax.axvline(kp_min, color="tab:orange", lw=1.5, label=f"fold kp_min = {kp_min:.2f} (FMU)")
         if chart is not None:
@@ -164,7 +168,7 @@ def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
         ax.set_xlabel("kp [1/m]")
         ax.set_ylabel("kv [s/m]")
         ax.set_title(f"pulse sweep, tau = {tau:g} s" + ("" if chart else " (Hopf overlay missing)"))
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

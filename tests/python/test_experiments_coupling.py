@@ -31,7 +31,7 @@ def ssp(fmu_path, exo_fmu, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def reference():
-    times, theta, _ = coupling.monolithic_reference(STANCE, K, B, PUSH, T_END, dt_out=0.0025)
+    times, theta, _ = coupling.monolithic_reference(STANCE, K, B, PUSH, T_END, dt_out=0.00125)
     return times, theta
 
 
