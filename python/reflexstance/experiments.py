@@ -431,14 +431,15 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
     roots = {}
     for event in res.events:
         roots[event["time"]] = (event["calculated"]["lambda_re"], event["calculated"]["lambda_im"])
-    (re_high, im_high), (re_low, im_low) = roots[raise_at], roots[lower_at]
+    nan2 = (float("nan"), float("nan"))  # a change the run did not reach (the body fell first)
+    (re_high, im_high), (re_low, im_low) = roots.get(raise_at, nan2), roots.get(lower_at, nan2)
     kv_ = p.get("kv", 10.0)
-    lim_high = identify.linear_sway_limit(high_kp, kv_, im_high)
-    lim_low = identify.linear_sway_limit(low_kp, kv_, im_low)
+    lim_high = identify.linear_sway_limit(high_kp, kv_, im_high if np.isfinite(im_high) else 0.0)
+    lim_low = identify.linear_sway_limit(low_kp, kv_, im_low if np.isfinite(im_low) else 0.0)
     growth, n_growth = _envelope_rate(t, theta, raise_at + 0.2, lower_at, below=lim_high, above=1e-12)
     decay, n_decay = _envelope_rate(t, theta, lower_at, t_end, below=lim_low, above=1e-12)
     last = (t >= lower_at - 2.0) & (t < lower_at)
-    clonus_amplitude = float(np.max(np.abs(theta[last])))
+    clonus_amplitude = float(np.nanmax(np.abs(theta[last])))
     z = theta[last] - np.mean(theta[last])
     crossings = np.nonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)[0]
     clonus_hz = float(0.5 / np.mean(np.diff(t[last][crossings]))) if len(crossings) > 2 else float("nan")

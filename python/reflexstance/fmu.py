@@ -64,7 +64,7 @@ class StanceFMU:
 
     def __init__(self, path: str | os.PathLike | None = None, name: str = "stance"):
         from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         self.path = fmu_path(path)
         self.model_description = read_model_description(str(self.path))
@@ -72,8 +72,26 @@ class StanceFMU:
         self.fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=extracted(self.path),
                              modelIdentifier=self.model_description.coSimulation.modelIdentifier,
                              instanceName=name)
-        self.fmu.instantiate(loggingOn=False)
+        self.messages: list[tuple[int, str]] = []  # (status, message) the FMU logged
+        self._logger = fmi2CallbackLoggerTYPE(self._log)  # kept alive with the instance
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = self._logger
+        callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        callbacks.freeMemory = defaultCallbacks.freeMemory
         self._freed = False
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
+
+    def _log(self, env, instance_name, status, category, message):
+        self.messages.append((int(status), message.decode("utf-8", "replace") if message else ""))
+
+    def _call(self, what: str, fn, *args, **kwargs):
+        """fn(*args) with the FMU's own error message in the exception if it fails."""
+        n = len(self.messages)
+        try:
+            return fn(*args, **kwargs)
+        except Exception as e:
+            logged = "; ".join(m for st, m in self.messages[n:] if st >= 2)
+            raise FmuError(f"{what}: {logged or e}") from e
 
     # -- values
     def _refs(self, names: Sequence[str]) -> list[int]:
@@ -84,7 +102,8 @@ class StanceFMU:
 
     def set(self, **values: float) -> None:
         if values:
-            self.fmu.setReal(self._refs(list(values)), [float(v) for v in values.values()])
+            self._call(f"setting {values}", self.fmu.setReal, self._refs(list(values)),
+                       [float(v) for v in values.values()])
 
     def get(self, *names: str) -> list[float]:
         return list(self.fmu.getReal(self._refs(names)))
@@ -92,20 +111,25 @@ class StanceFMU:
     def calculated(self) -> dict[str, float]:
         """The FMU's stability analysis of the current parameters: rightmost root
         lambda_re + i lambda_im [1/s], fold gain kp_min [1/m], static stiffness K_ankle [N.m/rad]."""
-        return dict(zip(CALCULATED, self.get(*CALCULATED)))
+        try:
+            return dict(zip(CALCULATED, self.get(*CALCULATED)))
+        except Exception:  # the FMU refuses (fmi2Error) when its analysis fails: say so with NaN
+            return {name: float("nan") for name in CALCULATED}
 
     # -- lifecycle
     def initialize(self, tolerance: float | None = 1e-9, start_time: float = 0.0, **params: float) -> None:
         self.set(**params)
-        self.fmu.setupExperiment(tolerance=tolerance, startTime=start_time)
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        self._call("fmi2SetupExperiment", self.fmu.setupExperiment, tolerance=tolerance, startTime=start_time)
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def step(self, t: float, h: float) -> None:
+        n = len(self.messages)
         try:
             self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         except Exception as e:  # fmpy raises FMICallException on fmi2Discard / fmi2Error
-            raise BodyFell(t, f"fmi2DoStep({t:g}, {h:g}) failed: {e} (theta = {self.get('theta')[0]:.4g} rad)") from e
+            logged = "; ".join(m for st, m in self.messages[n:] if st >= 2)
+            raise BodyFell(t, f"fmi2DoStep({t:g}, {h:g}) failed: {logged or e}") from e
 
     def get_state(self):
         return self.fmu.getFMUstate()
@@ -119,7 +143,10 @@ class StanceFMU:
     def free(self) -> None:
         if not self._freed:
             self._freed = True
-            self.fmu.terminate()
+            try:
+                self.fmu.terminate()
+            except Exception:  # not initialized (e.g. a parameter was refused): nothing to end
+                pass
             self.fmu.freeInstance()
 
     def __enter__(self):

@@ -51,8 +51,21 @@ def _local_fmu(fmu_bytes: bytes) -> str:
 
 def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes, amplitude: float = 1.0, duration: float = 0.1,
                t_end: float = 8.0, h: float = 2e-3) -> dict:
+    """One row; a failure (bad parameters, the FMU refusing) is a row with status
+    'error: ...' rather than an exception that would stop the whole gather."""
+    try:
+        return _pulse_row(kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h)
+    except Exception as e:  # noqa: BLE001 (reported in the table)
+        row = {c: float("nan") for c in COLUMNS}
+        row.update(kp=kp, kv=kv, tau=tau, status=f"error: {type(e).__name__}: {e}"[:200])
+        return row
+
+
+def _pulse_row(kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h) -> dict:
     from . import experiments
 
+    if t_end < 1.0 + duration + 4.0:
+        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {1.0 + duration} s)")
     path = _local_fmu(fmu_bytes)
     with tempfile.TemporaryDirectory() as out:
         s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, out=out,
