@@ -1,0 +1,26 @@
+"""Bad input to the experiment tooling is a clear error carrying the FMU's own message."""
+import pytest
+
+import experiments_support  # noqa: F401
+from reflexstance import fmu, signals, sweep
+
+
+def test_refused_parameter_names_the_reason(fmu_path):
+    with pytest.raises(fmu.FmuError, match=r"tau = -0.05 is out of range"):
+        fmu.run(1.0, 1e-3, params=dict(tau=-0.05), fmu=fmu_path)
+
+
+def test_schedule_and_inputs_are_checked(fmu_path):
+    with pytest.raises(ValueError, match="not a positive multiple"):
+        fmu.run(1.0005, 1e-3, fmu=fmu_path)
+    with pytest.raises(ValueError, match="not a communication point"):
+        fmu.run(1.0, 1e-3, schedule=[(0.5004, {"kp": 60.0})], fmu=fmu_path)
+    with pytest.raises(ValueError, match="not finite"):
+        fmu.run(1.0, 1e-3, inputs={"M_p": float("nan")}, fmu=fmu_path)
+    with pytest.raises(ValueError, match="not a multiple of the step"):
+        signals.prts(signals.np.arange(100) * 1e-3, 1.0, 0.0105)
+
+
+def test_a_failing_sweep_point_is_a_row_not_a_crash(fmu_path):
+    row = sweep.pulse_task(50.0, 10.0, -0.05, fmu_path.read_bytes())
+    assert row["status"].startswith("error") and "tau" in row["status"]
