@@ -10,8 +10,10 @@ lands exactly on pulse edges and parameter changes.
 """
 from __future__ import annotations
 
+import atexit
 import csv
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,8 +57,15 @@ def extracted(path: Path) -> str:
 
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _EXTRACTED:
+        if not _EXTRACTED:
+            atexit.register(_remove_extracted)
         _EXTRACTED[key] = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="reflexstance-"))
     return _EXTRACTED[key]
+
+
+def _remove_extracted() -> None:
+    for directory in _EXTRACTED.values():
+        shutil.rmtree(directory, ignore_errors=True)
 
 
 class StanceFMU:
