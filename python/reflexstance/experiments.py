@@ -8,7 +8,8 @@
     PYTHONPATH=python python -m reflexstance.experiments gain-change --high-kp 1000
 
 Every experiment is also a function (`pulse`, `step`, `sine`, `prts`, `noise`,
-`gain_change`) that returns a summary dict, writes <out>/<name>.csv and <name>.png and,
+`gain_change`) that returns a summary dict, writes <out>/<name>.csv and <name>.png (.svg
+with --format svg or FIGURE_FORMAT = "svg") and,
 unless quiet, prints the summary. Units: SI (rad, N.m, s); plots show degrees.
 
 What each one compares with (never with the FMU's own earlier output):
@@ -40,6 +41,8 @@ from . import identify, linear, signals
 from .fmu import Run, run
 
 DEG = 180.0 / math.pi
+# File type of the plots ("png" or "svg"); the command line sets it with --format.
+FIGURE_FORMAT = "png"
 
 
 def _plt():
@@ -152,7 +155,7 @@ def _push(name: str, amplitude: float, duration: float, onset: float, t_end: flo
                      + f", kp={kp:g}, kv={kv:g}; peak {pk * DEG:.3f} deg")
         ax.legend(loc="upper right", fontsize=8)
         fig.tight_layout()
-        fig.savefig(out / f"{name}.png", dpi=110)
+        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
         plt.close(fig)
     _print(summary, quiet)
     summary["run"] = res
@@ -276,7 +279,7 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
             for a, b, c in zip(t, u, y):
                 fcsv.write(f"{f_used!r},{a!r},{b!r},{c!r}\n")
     if plot:
-        _bode(out / f"{name}.png", f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}",
+        _bode(out / f"{name}.{FIGURE_FORMAT}", f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}",
               rows, p)
     if not quiet:
         _print(summary, quiet)
@@ -312,7 +315,7 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
     _write_rows(out / f"{name}_response.csv", rows)
     if plot:
         sel = res.time >= (periods - 1) * period
-        _bode(out / f"{name}.png", f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)",
+        _bode(out / f"{name}.{FIGURE_FORMAT}", f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)",
               rows, p, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
     _print(summary, quiet)
     summary["run"] = res
@@ -390,7 +393,7 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
         ax2.set_ylabel("PSD theta [deg^2/Hz]")
         ax2.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(out / f"{name}.png", dpi=110)
+        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
         plt.close(fig)
     _print(summary, quiet)
     summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted, theta_linear=theta_linear)
@@ -468,7 +471,7 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
             ax2.text(when + 0.05, 1e-9, f"lambda = {re:.2f} +- {im:.2f}i", fontsize=7, color="tab:red")
         ax2.set_ylim(1e-10, None)
         fig.tight_layout()
-        fig.savefig(out / f"{name}.png", dpi=110)
+        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
         plt.close(fig)
     _print(summary, quiet)
     summary["run"] = res
@@ -489,6 +492,7 @@ def main(argv=None) -> int:
     parser.add_argument("--kv", type=float, default=None, help="velocity feedback gain [s/m] (FMU default 10)")
     parser.add_argument("--tau", type=float, default=None, help="reflex delay [s] (FMU default 0.05)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="any other FMU parameter")
+    parser.add_argument("--format", choices=("png", "svg"), default="png", help="plot file type")
     sub = parser.add_subparsers(dest="experiment", required=True)
     for kind in ("pulse", "step"):
         s = sub.add_parser(kind, help=f"{kind} push on M_p")
@@ -526,6 +530,8 @@ def main(argv=None) -> int:
     s.add_argument("--kick", type=float, default=1e-3, help="seed push [N.m]")
     s.add_argument("--h", type=float, default=1e-3)
     args = parser.parse_args(argv)
+    global FIGURE_FORMAT
+    FIGURE_FORMAT = args.format
     params = {}
     for item in args.set:
         key, _, value = item.partition("=")
