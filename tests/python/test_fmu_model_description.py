@@ -88,8 +88,10 @@ def test_causality_variability_and_paper_defaults(model_description):
     for name in ("u", "kp", "kv", "kf"):
         assert (v[name].causality, v[name].variability) == ("parameter", "tunable"), name
     assert v["tau"].causality == "parameter"
+    # Inputs are held over each communication step (zero-order hold): declared discrete, so
+    # fmpy's signal tables hand the FMU steps, as it uses them, not ramps.
     for name in INPUT_UNITS:
-        assert (v[name].causality, v[name].variability) == ("input", "continuous"), name
+        assert (v[name].causality, v[name].variability) == ("input", "discrete"), name
         assert float(v[name].start) == 0.0
     for name in OUTPUT_UNITS:
         assert (v[name].causality, v[name].variability) == ("output", "continuous"), name

@@ -37,10 +37,10 @@ def on_reference_grid(result, ref):
     return result[idx]
 
 
-def test_issue_example_sways_and_returns_upright(fmu_path):
-    """The call of issue 2, literally. fmpy interpolates continuous inputs linearly between
-    the rows, so this signal is a ramp 0 -> 10 N.m over 0..1 s and back to 0 by 1.1 s (a
-    slow lean, then a release), not a 0.1 s push; the rectangular push is in the tests below."""
+def test_issue_example_is_the_reference_push(fmu_path):
+    """The call of issue 2, literally. M_p is a discrete (zero-order hold) input, so fmpy
+    holds each row's value until the next row: this table is a 10 N.m push from 1.0 s to
+    1.1 s, and the run must be the jitcdde reference pulse."""
     sig = np.array([(0.0, 0.0), (1.0, 10.0), (1.1, 0.0)], dtype=[("time", float), ("M_p", float)])
     res = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=10,
                        output_interval=1e-3, start_values={"kp": 50, "kv": 10}, input=sig,
@@ -48,10 +48,14 @@ def test_issue_example_sways_and_returns_upright(fmu_path):
     theta = res["theta"]
     assert np.all(np.isfinite(theta)) and np.all(np.isfinite(res["F_sol"]))
     assert res["time"][-1] == pytest.approx(10.0)
-    peak = np.max(np.abs(theta))
-    assert math.radians(0.01) < peak < math.radians(2.0), f"peak sway {math.degrees(peak)} deg"
     assert theta[np.argmax(np.abs(theta))] > 0, "a forward (positive) moment tilts forward"
     assert abs(theta[-1]) < 1e-4 and abs(res["omega"][-1]) < 1e-3
+    ref = reference(CASES["pulse_kp50_kv10"])
+    res = on_reference_grid(res, ref)
+    for col in ("theta", "omega", "F_sol"):
+        scale = np.max(np.abs(ref[col] - ref[col][0]))
+        err = np.max(np.abs(res[col] - ref[col]))
+        assert err < BOUNDS[None] * scale, f"{col}: error {err:.3e} vs motion {scale:.3e}"
 
 
 @pytest.mark.parametrize("tolerance", list(BOUNDS), ids=["default-tol", "tol1e-9"])
