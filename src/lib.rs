@@ -2,7 +2,8 @@
 //!
 //! Human stance held by delayed stretch reflexes (Verdaasdonk et al., "Bifurcation and
 //! stability analysis in musculoskeletal systems: a study in human stance") as
-//! * an FMI 2.0 Co-Simulation FMU ([`fmi2`], the only module with `unsafe`), and
+//! * an FMI 2.0 Co-Simulation FMU ([`fmi2`]; it and the command line's FMU importer
+//!   `cli::importer` are the only modules with `unsafe`), and
 //! * a native stability and bifurcation analysis of the delay differential equation
 //!   ([`analysis`]).
 //!
