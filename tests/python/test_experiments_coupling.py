@@ -95,3 +95,14 @@ def test_exoskeleton_reduces_peak_sway(fmu_path, exo_fmu, reference):
     peak_alone = np.max(np.abs(alone["theta"]))
     assert np.max(np.abs(with_exo.theta)) < 0.9 * peak_alone
     assert np.max(np.abs(reference[1])) < 0.9 * peak_alone
+
+
+def test_jacobi_error_is_three_times_gauss_seidel(fmu_path, exo_fmu, ssp, reference):
+    """The exchange acts as a delay in the PD loop. The Python master (Gauss-Seidel) holds
+    M(t_k) over [t_k, t_k+1): a mean lag of h/2. fmpy's and libcosim's Jacobi loops hand
+    the exo theta(t_k-1) for that step: 3h/2. A first-order error proportional to the lag
+    makes the ratio 3."""
+    h = 0.01
+    gauss_seidel = coupling.coupling_error(coupling.master(fmu_path, exo_fmu, STANCE, K, B, PUSH, T_END, h), *reference)
+    jacobi = coupling.coupling_error(coupling.simulate_ssp_fmpy(ssp, T_END, h), *reference)
+    assert 2.6 < jacobi / gauss_seidel < 3.4
