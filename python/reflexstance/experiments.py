@@ -104,7 +104,8 @@ def _push(name: str, amplitude: float, duration: float, onset: float, t_end: flo
     pk, t_pk = identify.peak(t, theta, after=onset)
     summary.update(peak_sway_rad=pk, peak_sway_deg=pk * DEG, peak_time_s=t_pk)
     band = settle_band * abs(pk - final) if not is_step else settle_band * abs(final)
-    summary["settling_time_s"] = identify.settling_time(t, theta, push_end, band, final)
+    summary["settling_time_s"] = (identify.settling_time(t, theta, push_end, band, final)
+                                  if res.fell_at is None else float("nan"))
     if is_step:
         tail = t >= t_end - 0.5
         summary.update(final_lean_rad=float(np.mean(theta[tail])), expected_final_lean_rad=final,

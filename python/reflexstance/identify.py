@@ -27,7 +27,7 @@ import numpy as np
 
 def peak(time: np.ndarray, y: np.ndarray, after: float = 0.0) -> tuple[float, float]:
     """(signed value, time) of the largest |y| at t >= after."""
-    sel = np.nonzero(time >= after)[0]
+    sel = np.nonzero((time >= after) & np.isfinite(y))[0]  # a run that ended early has NaN rows
     i = sel[np.argmax(np.abs(y[sel]))]
     return float(y[i]), float(time[i])
 
