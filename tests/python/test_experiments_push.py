@@ -51,3 +51,13 @@ def test_step_from_the_command_line_settles_at_the_static_stiffness(fmu_path, tm
     assert values["omega_fit"] == pytest.approx(values["lambda_im"], rel=0.01)
     assert values["overshoot"] > 0  # an underdamped root overshoots
     assert (tmp_path / "step.csv").is_file() and (tmp_path / "step.png").is_file()
+
+
+def test_a_push_far_beyond_the_hopf_curve_ends_in_a_fall(fmu_path, tmp_path):
+    """kp = 1000 (lambda_re = +6.88): the oscillation grows until |theta| = theta_fall =
+    0.5 rad, where the FMU discards the step; the run stops there and says when."""
+    s = experiments.pulse(10.0, 0.1, 1.0, 8.0, 1e-3, kp=1000.0, fmu=fmu_path, out=tmp_path, quiet=True, plot=False)
+    assert s["lambda_re"] == pytest.approx(6.879, abs=1e-3)
+    assert 1.1 < s["fell_at"] < 8.0
+    assert abs(s["peak_sway_rad"]) == pytest.approx(0.5, rel=0.02)
+    assert math.isnan(s["settling_time_s"]) and "sigma_fit" not in s
