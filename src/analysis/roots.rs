@@ -92,12 +92,24 @@ pub fn chebyshev(n: usize) -> (Vec<f64>, DMatrix<f64>) {
 }
 
 /// The discretised generator (see the module docs) of size `n + q N`.
+/// Below this `tau * max(|A0|, |A1|)` the delay shifts the rightmost roots by less than
+/// ~1e-10 relative, and the generator's `2/tau` scaling would overflow the QR iteration
+/// (tau = 1e-300 s): the roots are then started from the tau = 0 eigenvalues and refined
+/// by Newton on the true characteristic equation (the delay's other roots lie near
+/// Re lambda ~ ln(tau)/tau, far to the left).
+const NEGLIGIBLE_DELAY_SCALE: f64 = 1e-10;
+
+/// Whether the delay is too short to discretise (see [`NEGLIGIBLE_DELAY_SCALE`]).
+pub fn delay_is_negligible(dde: &LinearDde) -> bool {
+    dde.tau * dde.a0.norm().max(dde.a1.norm()) < NEGLIGIBLE_DELAY_SCALE
+}
+
 pub fn generator_matrix(dde: &LinearDde, nodes: usize) -> DMatrix<f64> {
     let n = dde.dim();
     let delayed_rows: Vec<usize> =
         (0..n).filter(|&i| (0..n).any(|j| dde.a1[(i, j)] != 0.0)).collect();
     let q = delayed_rows.len();
-    if q == 0 || dde.tau == 0.0 {
+    if q == 0 || delay_is_negligible(dde) {
         return &dde.a0 + &dde.a1;
     }
     let nodes = nodes.max(2);
@@ -143,7 +155,9 @@ pub fn balance(m: &mut DMatrix<f64>) {
                     r += m[(i, j)].abs();
                 }
             }
-            if c == 0.0 || r == 0.0 {
+            // Norms that overflow (entries near f64::MAX, e.g. absurd gains or a delay of
+            // 1e-300 s) cannot be balanced: scaling an infinite norm never terminates.
+            if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
                 continue;
             }
             let s = c + r;
@@ -214,7 +228,7 @@ pub fn rightmost_roots(
     loop {
         let roots = rightmost_roots_at(dde, count, nodes)?;
         let resolved = roots.iter().all(|r| r.residual <= RESOLVED_RESIDUAL);
-        if resolved || dde.tau == 0.0 {
+        if resolved || delay_is_negligible(dde) {
             return Ok(roots);
         }
         if nodes >= MAX_NODES {
