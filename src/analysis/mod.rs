@@ -15,6 +15,7 @@
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
 pub mod chart;
+pub mod cycles;
 pub mod eigen;
 pub mod figures;
 pub mod hopf;

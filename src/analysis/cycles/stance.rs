@@ -1,0 +1,416 @@
+//! The stance model's limit cycles (ankle clonus): the model as a [`DelaySystem`], Hopf
+//! points in one parameter, orbits from a simulated trajectory, and the quantities the CLI
+//! reports.
+//!
+//! Units: periods in s, frequencies in Hz, theta amplitudes in degrees (half the
+//! peak-to-peak swing), forces in N per muscle of one leg (as `StanceModel::se_force`).
+
+use super::collocation::{correct, NewtonOptions, PeriodicOrbit};
+use super::continuation::{continue_from_hopf, Branch, ContinuationOptions, HopfStart};
+use super::floquet::{floquet_multipliers, Floquet};
+use super::system::DelaySystem;
+use super::{critical_eigenvector, CycleError};
+use crate::analysis::linear_dde::LinearDde;
+use crate::analysis::roots::{rightmost_roots, RootOptions};
+use crate::model::rhs::{Muscle, THETA};
+use crate::model::{Inputs, Params, StanceModel, N_STATES};
+use crate::simulation::{Simulation, SimulationSettings};
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// The stance DDE with zero perturbation inputs.
+#[derive(Clone, Debug)]
+pub struct StanceCycleSystem {
+    pub model: StanceModel,
+}
+
+impl StanceCycleSystem {
+    pub fn new(params: &Params) -> Result<Self, CycleError> {
+        params.validate()?;
+        Ok(StanceCycleSystem { model: StanceModel::new(params.clone()) })
+    }
+}
+
+fn as_state(x: &[f64]) -> [f64; N_STATES] {
+    std::array::from_fn(|i| x[i])
+}
+
+impl DelaySystem for StanceCycleSystem {
+    fn dim(&self) -> usize {
+        N_STATES
+    }
+    fn delay(&self) -> f64 {
+        self.model.params.tau
+    }
+    fn rhs(&self, x: &[f64], xd: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&self.model.rhs(&as_state(x), &as_state(xd), &Inputs::default()));
+    }
+    fn jacobians(&self, x: &[f64], xd: &[f64], a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+        let (x, xd) = (as_state(x), as_state(xd));
+        let ja = self.model.jacobian_current(&x, &xd, &Inputs::default());
+        let jb = self.model.jacobian_delayed(&x, &xd, &Inputs::default());
+        a.copy_from(&ja);
+        b.copy_from(&jb);
+    }
+}
+
+/// The parameter a branch is continued in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum CycleParameter {
+    /// Length feedback gain, [1/m].
+    Kp,
+    /// Velocity feedback gain, [s/m].
+    Kv,
+    /// Reflex delay, [s].
+    Tau,
+    /// Neural input (co-contraction), [-].
+    U,
+}
+
+impl CycleParameter {
+    pub fn parse(name: &str) -> Result<Self, CycleError> {
+        match name {
+            "kp" => Ok(CycleParameter::Kp),
+            "kv" => Ok(CycleParameter::Kv),
+            "tau" => Ok(CycleParameter::Tau),
+            "u" => Ok(CycleParameter::U),
+            other => Err(CycleError::InvalidInput(format!("unknown continuation parameter `{other}` (kp, kv, tau, u)"))),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            CycleParameter::Kp => "kp",
+            CycleParameter::Kv => "kv",
+            CycleParameter::Tau => "tau",
+            CycleParameter::U => "u",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            CycleParameter::Kp => "1/m",
+            CycleParameter::Kv => "s/m",
+            CycleParameter::Tau => "s",
+            CycleParameter::U => "-",
+        }
+    }
+    pub fn get(self, p: &Params) -> f64 {
+        match self {
+            CycleParameter::Kp => p.kp,
+            CycleParameter::Kv => p.kv,
+            CycleParameter::Tau => p.tau,
+            CycleParameter::U => p.u,
+        }
+    }
+    pub fn with(self, p: &Params, value: f64) -> Params {
+        let mut q = p.clone();
+        match self {
+            CycleParameter::Kp => q.kp = value,
+            CycleParameter::Kv => q.kv = value,
+            CycleParameter::Tau => q.tau = value,
+            CycleParameter::U => q.u = value,
+        }
+        q
+    }
+}
+
+/// The rightmost complex pair of the equilibrium (re, im), if any.
+pub fn rightmost_pair(params: &Params) -> Result<Option<(f64, f64)>, CycleError> {
+    let lin = StanceModel::new(params.clone()).linearize()?;
+    let dde = LinearDde::new(DMatrix::from_iterator(6, 6, lin.a0.iter().copied()), DMatrix::from_iterator(6, 6, lin.a1.iter().copied()), lin.tau)?;
+    let roots = rightmost_roots(&dde, 6, &RootOptions { nodes: 16 })?;
+    Ok(roots.into_iter().find(|r| r.im > 1e-6).map(|r| (r.re, r.im)))
+}
+
+/// The first Hopf point met scanning the parameter from `from` to `to`: where the rightmost
+/// complex pair of the upright equilibrium crosses into the right half-plane (or out of it,
+/// whichever comes first), refined by bisection to `1e-10` relative.
+pub fn find_hopf(params: &Params, parameter: CycleParameter, from: f64, to: f64) -> Result<HopfStart, CycleError> {
+    if !(from.is_finite() && to.is_finite() && from != to) {
+        return Err(CycleError::InvalidInput(format!("scan interval [{from}, {to}] for {}", parameter.name())));
+    }
+    let re_at = |v: f64| -> Result<Option<f64>, CycleError> {
+        let p = parameter.with(params, v);
+        p.validate()?;
+        Ok(rightmost_pair(&p)?.map(|(re, _)| re))
+    };
+    let samples = 60;
+    let mut prev: Option<(f64, f64)> = None;
+    let mut bracket = None;
+    for i in 0..=samples {
+        let v = from + (to - from) * i as f64 / samples as f64;
+        let Some(re) = re_at(v)? else {
+            prev = None;
+            continue;
+        };
+        if let Some((pv, pre)) = prev {
+            if pre.signum() != re.signum() {
+                bracket = Some((pv, pre, v));
+                break;
+            }
+        }
+        prev = Some((v, re));
+    }
+    let (mut a, mut re_a, mut b) = bracket.ok_or_else(|| {
+        CycleError::NoCycle(format!(
+            "no complex pair crosses the imaginary axis for {} in [{from}, {to}] {}",
+            parameter.name(),
+            parameter.unit()
+        ))
+    })?;
+    for _ in 0..200 {
+        let mid = 0.5 * (a + b);
+        if (b - a).abs() <= 1e-12 * (1.0 + mid.abs()) {
+            break;
+        }
+        let re_mid = re_at(mid)?.ok_or_else(|| CycleError::Numerical(format!("the complex pair vanished at {} = {mid}", parameter.name())))?;
+        if re_mid.signum() == re_a.signum() {
+            a = mid;
+            re_a = re_mid;
+        } else {
+            b = mid;
+        }
+    }
+    let value = 0.5 * (a + b);
+    let p = parameter.with(params, value);
+    let model = StanceModel::new(p.clone());
+    let lin = model.linearize()?;
+    let (_, omega) = rightmost_pair(&p)?.ok_or_else(|| CycleError::Numerical("complex pair lost at the Hopf point".into()))?;
+    let a0 = DMatrix::from_iterator(6, 6, lin.a0.iter().copied());
+    let a1 = DMatrix::from_iterator(6, 6, lin.a1.iter().copied());
+    let eigenvector = critical_eigenvector(&a0, &a1, lin.tau, omega)?;
+    let equilibrium = lin.equilibrium.state(0.0, 0.0).to_vec();
+    Ok(HopfStart { param: value, equilibrium, omega, eigenvector })
+}
+
+/// What a user wants to know about one orbit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CycleSummary {
+    /// [s]
+    pub period: f64,
+    /// [Hz]
+    pub frequency_hz: f64,
+    /// Half the peak-to-peak swing of theta, [deg].
+    pub theta_amplitude_deg: f64,
+    /// [deg]
+    pub theta_max_deg: f64,
+    /// [deg]
+    pub theta_min_deg: f64,
+    /// Peak SE force of the tibialis anterior (one leg), [N].
+    pub peak_force_ta: f64,
+    /// Peak SE force of the soleus (one leg), [N].
+    pub peak_force_sol: f64,
+}
+
+/// Period, frequency, theta amplitude and peak forces of `orbit`.
+pub fn summarise(model: &StanceModel, orbit: &PeriodicOrbit) -> CycleSummary {
+    let (hi, lo) = orbit.range(THETA);
+    let count = 16 * orbit.nodes();
+    let mut v = vec![0.0; N_STATES];
+    let mut d = vec![0.0; N_STATES];
+    let (mut f_ta, mut f_sol) = (0.0_f64, 0.0_f64);
+    for i in 0..count {
+        orbit.eval(i as f64 / count as f64, &mut v, &mut d);
+        let x = as_state(&v);
+        f_ta = f_ta.max(model.se_force(Muscle::TibialisAnterior, &x));
+        f_sol = f_sol.max(model.se_force(Muscle::Soleus, &x));
+    }
+    CycleSummary {
+        period: orbit.period,
+        frequency_hz: 1.0 / orbit.period,
+        theta_amplitude_deg: 0.5 * (hi - lo).to_degrees(),
+        theta_max_deg: hi.to_degrees(),
+        theta_min_deg: lo.to_degrees(),
+        peak_force_ta: f_ta,
+        peak_force_sol: f_sol,
+    }
+}
+
+/// Options of the simulation that provides an initial orbit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SettleOptions {
+    /// Initial push: theta at t = 0, [rad].
+    pub theta_0: f64,
+    /// Simulated time, [s].
+    pub duration: f64,
+    /// Sampling step of the recorded trajectory, [s].
+    pub sample_step: f64,
+    /// Solver tolerance.
+    pub rtol: f64,
+}
+
+impl Default for SettleOptions {
+    fn default() -> Self {
+        SettleOptions { theta_0: 0.01, duration: 20.0, sample_step: 1e-3, rtol: 1e-7 }
+    }
+}
+
+/// A settled oscillation measured on a simulation: period by upward zero crossings of
+/// theta (linear interpolation), amplitude from the last period.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SettledOscillation {
+    /// Mean of the last three periods, [s].
+    pub period: f64,
+    /// Largest relative difference of the last three periods from their mean.
+    pub period_spread: f64,
+    /// Half peak-to-peak of theta over the last period, [deg].
+    pub theta_amplitude_deg: f64,
+    /// Relative change of that amplitude over the three periods before.
+    pub amplitude_drift: f64,
+    /// The last period, resampled at `samples` equidistant phases starting at an upward
+    /// zero crossing of theta.
+    #[serde(skip)]
+    pub samples: Vec<Vec<f64>>,
+}
+
+/// Simulates `params` from a push and measures the oscillation it settles on.
+pub fn settle(params: &Params, options: &SettleOptions, samples: usize) -> Result<SettledOscillation, CycleError> {
+    let mut p = params.clone();
+    p.theta_0 = options.theta_0;
+    let mut sim = Simulation::new(p, SimulationSettings { rtol: options.rtol, ..SimulationSettings::default() })
+        .map_err(|e| CycleError::Simulation(e.to_string()))?;
+    let steps = (options.duration / options.sample_step).ceil() as usize;
+    let mut times = Vec::with_capacity(steps + 1);
+    let mut states = Vec::with_capacity(steps + 1);
+    times.push(0.0);
+    states.push(sim.state());
+    for k in 1..=steps {
+        let t = k as f64 * options.sample_step;
+        sim.advance(t).map_err(|e| CycleError::NoCycle(format!("the simulation did not oscillate: {e}")))?;
+        times.push(t);
+        states.push(sim.state());
+    }
+    let theta: Vec<f64> = states.iter().map(|x| x[THETA]).collect();
+    let mut crossings = Vec::new();
+    for k in 1..theta.len() {
+        if theta[k - 1] < 0.0 && theta[k] >= 0.0 {
+            let frac = -theta[k - 1] / (theta[k] - theta[k - 1]);
+            crossings.push(times[k - 1] + frac * (times[k] - times[k - 1]));
+        }
+    }
+    if crossings.len() < 8 {
+        let peak = theta.iter().skip(theta.len() / 2).fold(0.0_f64, |a, v| a.max(v.abs()));
+        return Err(CycleError::NoCycle(format!(
+            "theta crossed zero upwards only {} times in {} s (|theta| <= {:.2e} deg over the second half): the push decays or the body drifts",
+            crossings.len(),
+            options.duration,
+            peak.to_degrees()
+        )));
+    }
+    let c = &crossings[crossings.len() - 4..];
+    let periods = [c[1] - c[0], c[2] - c[1], c[3] - c[2]];
+    let period = periods.iter().sum::<f64>() / 3.0;
+    let period_spread = periods.iter().fold(0.0_f64, |a, p| a.max((p - period).abs() / period));
+    let swing = |t0: f64, t1: f64| {
+        let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (t, th) in times.iter().zip(&theta) {
+            if *t >= t0 && *t <= t1 {
+                hi = hi.max(*th);
+                lo = lo.min(*th);
+            }
+        }
+        0.5 * (hi - lo)
+    };
+    let last = swing(c[2], c[3]);
+    let before = swing(c[0], c[1]);
+    let amplitude_drift = (last - before).abs() / last.max(1e-300);
+    if !(last > 1e-9) {
+        return Err(CycleError::NoCycle("the oscillation has died out".into()));
+    }
+    let interpolate = |t: f64| -> Vec<f64> {
+        let k = (((t - times[0]) / options.sample_step).floor() as usize).min(times.len() - 2);
+        let frac = (t - times[k]) / (times[k + 1] - times[k]);
+        (0..N_STATES).map(|i| (1.0 - frac) * states[k][i] + frac * states[k + 1][i]).collect()
+    };
+    let start = c[2];
+    let resampled = (0..samples).map(|i| interpolate(start + (c[3] - start) * i as f64 / samples as f64)).collect();
+    Ok(SettledOscillation { period, period_spread, theta_amplitude_deg: last.to_degrees(), amplitude_drift, samples: resampled })
+}
+
+/// Mesh and Newton options of a single orbit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrbitOptions {
+    pub intervals: usize,
+    pub degree: usize,
+    pub newton: NewtonOptions,
+    /// Nontrivial multipliers reported.
+    pub multipliers: usize,
+}
+
+impl Default for OrbitOptions {
+    fn default() -> Self {
+        OrbitOptions { intervals: 60, degree: 4, newton: NewtonOptions { max_iterations: 30, step_tolerance: 1e-10 }, multipliers: 6 }
+    }
+}
+
+/// A corrected orbit with its multipliers and summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Cycle {
+    pub summary: CycleSummary,
+    pub floquet: Floquet,
+    pub newton_iterations: usize,
+    /// Max-norm of the collocation residual at the solution.
+    pub residual: f64,
+    pub orbit: PeriodicOrbit,
+}
+
+/// Corrects `guess` for `params` and analyses it.
+pub fn analyse_orbit(params: &Params, guess: &PeriodicOrbit, options: &OrbitOptions) -> Result<Cycle, CycleError> {
+    let system = StanceCycleSystem::new(params)?;
+    let corrected = correct(&system, guess, &options.newton)?;
+    let amplitude = {
+        let (hi, lo) = corrected.orbit.range(THETA);
+        0.5 * (hi - lo)
+    };
+    if !(amplitude > 1e-9) {
+        return Err(CycleError::NoCycle("Newton converged to the equilibrium (zero amplitude)".into()));
+    }
+    let floquet = floquet_multipliers(&system, &corrected.orbit, options.multipliers)?;
+    Ok(Cycle {
+        summary: summarise(&system.model, &corrected.orbit),
+        floquet,
+        newton_iterations: corrected.iterations,
+        residual: corrected.residual,
+        orbit: corrected.orbit,
+    })
+}
+
+/// The orbit at `params`, started from a simulated trajectory.
+pub fn cycle_from_simulation(params: &Params, settle_options: &SettleOptions, options: &OrbitOptions) -> Result<(Cycle, SettledOscillation), CycleError> {
+    let settled = settle(params, settle_options, 2000)?;
+    let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, options.intervals, options.degree);
+    let cycle = analyse_orbit(params, &guess, options)?;
+    Ok((cycle, settled))
+}
+
+/// Default continuation options for the stance model in `parameter` near `hopf_value`.
+pub fn stance_continuation_options(parameter: CycleParameter, hopf_value: f64, to: f64, max_points: usize) -> ContinuationOptions {
+    let scale = match parameter {
+        CycleParameter::Kp | CycleParameter::Kv => hopf_value.abs().max(1.0),
+        CycleParameter::Tau => 0.05,
+        CycleParameter::U => 0.1,
+    };
+    let (lo, hi) = if to >= hopf_value { (hopf_value - 0.5 * (to - hopf_value).abs() - scale, to) } else { (to, hopf_value + 0.5 * (to - hopf_value).abs() + scale) };
+    ContinuationOptions {
+        intervals: 40,
+        degree: 4,
+        initial_step: 1e-3,
+        max_step: 0.1,
+        min_step: 1e-7,
+        max_points,
+        param_min: lo,
+        param_max: hi,
+        state_scales: vec![0.1, 0.1, 0.01, 0.01, 0.01, 0.1],
+        param_scale: scale,
+        newton: NewtonOptions { max_iterations: 12, step_tolerance: 1e-9 },
+        floquet_keep: 6,
+    }
+}
+
+/// The branch of orbits born at the Hopf point met scanning `parameter` from `from` to `to`.
+pub fn stance_branch(params: &Params, parameter: CycleParameter, from: f64, to: f64, options: Option<ContinuationOptions>) -> Result<(HopfStart, Branch), CycleError> {
+    let hopf = find_hopf(params, parameter, from, to)?;
+    let options = options.unwrap_or_else(|| stance_continuation_options(parameter, hopf.param, to, 200));
+    let build = |value: f64| StanceCycleSystem::new(&parameter.with(params, value));
+    let branch = continue_from_hopf(build, &hopf, &options)?;
+    Ok((hopf, branch))
+}

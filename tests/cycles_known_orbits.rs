@@ -1,0 +1,176 @@
+//! Collocation, Floquet multipliers and continuation on DDEs whose periodic solutions are
+//! known independently: a constructed system with an exact circular orbit, and the
+//! Hutchinson (delayed logistic) equation near its Hopf point, where period and amplitude
+//! are known to leading order from the Hopf normal form.
+
+use nalgebra::DMatrix;
+use reflex_stance::analysis::cycles::continuation::{continue_from_hopf, hopf_orbit, ContinuationOptions, HopfStart};
+use reflex_stance::analysis::cycles::{correct, critical_eigenvector, floquet_multipliers, CycleError, DelaySystem, Hutchinson, NewtonOptions, PeriodicOrbit};
+use reflex_stance::analysis::linear_dde::C64;
+use std::f64::consts::PI;
+
+/// `x' = omega J R(omega tau) x(t - tau) + (1 - |x|^2) x` in the plane: on the unit circle
+/// traversed at angular speed `omega`, `R(omega tau) x(t - tau) = x(t)`, so
+/// `x = (cos omega t, sin omega t)` is an exact periodic solution of period `2 pi / omega`.
+struct Circle {
+    omega: f64,
+    tau: f64,
+}
+
+impl Circle {
+    fn delayed_matrix(&self) -> [[f64; 2]; 2] {
+        let (c, s) = ((self.omega * self.tau).cos(), (self.omega * self.tau).sin());
+        // omega J R, J = [[0, -1], [1, 0]], R = [[c, -s], [s, c]].
+        [[-self.omega * s, -self.omega * c], [self.omega * c, -self.omega * s]]
+    }
+}
+
+impl DelaySystem for Circle {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn delay(&self) -> f64 {
+        self.tau
+    }
+    fn rhs(&self, x: &[f64], xd: &[f64], out: &mut [f64]) {
+        let m = self.delayed_matrix();
+        let g = 1.0 - x[0] * x[0] - x[1] * x[1];
+        for i in 0..2 {
+            out[i] = m[i][0] * xd[0] + m[i][1] * xd[1] + g * x[i];
+        }
+    }
+    fn jacobians(&self, x: &[f64], _xd: &[f64], a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+        let m = self.delayed_matrix();
+        let g = 1.0 - x[0] * x[0] - x[1] * x[1];
+        for i in 0..2 {
+            for j in 0..2 {
+                a[(i, j)] = if i == j { g } else { 0.0 } - 2.0 * x[i] * x[j];
+                b[(i, j)] = m[i][j];
+            }
+        }
+    }
+}
+
+fn uniform(intervals: usize) -> Vec<f64> {
+    (0..=intervals).map(|i| i as f64 / intervals as f64).collect()
+}
+
+#[test]
+fn exact_circular_orbit_is_found_from_a_distorted_guess() {
+    let system = Circle { omega: 2.0, tau: 0.5 };
+    let degree = 4;
+    let mut guess = PeriodicOrbit { dim: 2, degree, mesh: uniform(16), values: vec![], period: 1.2 * PI };
+    for k in 0..guess.nodes() {
+        let s = guess.node_time(k);
+        // Ellipse, off-centre, wrong period.
+        guess.values.push(1.3 * (2.0 * PI * s).cos() + 0.1);
+        guess.values.push(0.8 * (2.0 * PI * s).sin());
+    }
+    let corrected = correct(&system, &guess, &NewtonOptions::default()).expect("Newton converges");
+    let orbit = &corrected.orbit;
+    assert!((orbit.period - PI).abs() < 1e-8, "period {} vs pi", orbit.period);
+    let mut v = [0.0; 2];
+    let mut d = [0.0; 2];
+    let mut worst = 0.0_f64;
+    for i in 0..400 {
+        orbit.eval(i as f64 / 400.0, &mut v, &mut d);
+        worst = worst.max(((v[0] * v[0] + v[1] * v[1]).sqrt() - 1.0).abs());
+    }
+    assert!(worst < 1e-7, "radius deviates from 1 by {worst:e}");
+    let floquet = floquet_multipliers(&system, orbit, 4).expect("multipliers");
+    assert!(floquet.trivial_distance < 1e-6, "trivial multiplier {:?}", floquet.trivial);
+}
+
+#[test]
+fn collocation_error_falls_at_the_order_of_the_method() {
+    // Refining the mesh 4x must cut the period error by more than 4^m: the error is
+    // O(h^{m+1}) or better (the position of the delayed points relative to the mesh makes the
+    // convergence irregular, so no exact ratio is asserted).
+    let system = Circle { omega: 2.0, tau: 0.5 };
+    for degree in [3, 4] {
+        let mut errors = Vec::new();
+        for intervals in [8, 32] {
+            let mut guess = PeriodicOrbit { dim: 2, degree, mesh: uniform(intervals), values: vec![], period: 3.0 };
+            for k in 0..guess.nodes() {
+                let s = guess.node_time(k);
+                guess.values.push((2.0 * PI * s).cos());
+                guess.values.push((2.0 * PI * s).sin());
+            }
+            let orbit = correct(&system, &guess, &NewtonOptions::default()).expect("converges").orbit;
+            errors.push((orbit.period - PI).abs());
+        }
+        let bound = 4f64.powi(degree as i32);
+        assert!(errors[0] > 0.0 && errors[1] < errors[0] / bound, "degree {degree}: period errors {errors:?}");
+    }
+}
+
+fn hutchinson_hopf() -> HopfStart {
+    let r = PI / 2.0;
+    let omega = PI / 2.0;
+    // Linearisation at x = 1: A0 = r (1 - 1) = 0, A1 = -r.
+    let v = critical_eigenvector(&DMatrix::from_element(1, 1, 0.0), &DMatrix::from_element(1, 1, -r), 1.0, omega).expect("null vector");
+    HopfStart { param: r, equilibrium: vec![1.0], omega, eigenvector: v }
+}
+
+/// Leading-order amplitude of the Hutchinson orbit: `A^2 = 40 eps / (3 pi - 2)`.
+fn normal_form_amplitude(eps: f64) -> f64 {
+    (40.0 * eps / (3.0 * PI - 2.0)).sqrt()
+}
+
+#[test]
+fn hutchinson_branch_matches_the_hopf_normal_form() {
+    let hopf = hutchinson_hopf();
+    assert!((hopf.eigenvector[0] - C64::new(1.0, 0.0)).norm() < 1e-12);
+    let options = ContinuationOptions {
+        intervals: 20,
+        degree: 4,
+        initial_step: 1e-3,
+        max_step: 0.05,
+        min_step: 1e-8,
+        max_points: 40,
+        param_min: 1.0,
+        param_max: PI / 2.0 + 0.03,
+        state_scales: vec![1.0],
+        param_scale: 1.0,
+        newton: NewtonOptions::default(),
+        floquet_keep: 4,
+    };
+    let branch = continue_from_hopf(|r| Ok::<_, CycleError>(Hutchinson { r }), &hopf, &options).expect("branch");
+    assert!(branch.points.len() >= 5, "only {} orbits: {}", branch.points.len(), branch.stop_reason);
+    let mut checked = 0;
+    for point in &branch.points {
+        let eps = point.param - PI / 2.0;
+        // Supercritical: the orbits exist where the equilibrium is unstable (r > pi/2).
+        assert!(eps > 0.0, "orbit at r - pi/2 = {eps}");
+        let (hi, lo) = point.orbit.range(0);
+        let amplitude = 0.5 * (hi - lo);
+        let expected = normal_form_amplitude(eps);
+        // The next term of the expansion is O(eps^{3/2}): relative O(eps).
+        assert!((amplitude / expected - 1.0).abs() < 0.6 * eps + 1e-4, "eps {eps}: amplitude {amplitude} vs {expected}");
+        assert!((point.orbit.period - 4.0).abs() < 1.5 * eps + 1e-6, "eps {eps}: period {}", point.orbit.period);
+        let floquet = point.floquet.as_ref().expect("multipliers computed");
+        assert!(floquet.trivial_distance < 1e-6, "eps {eps}: trivial multiplier {:?}", floquet.trivial);
+        assert!(floquet.stable(), "eps {eps}: {:?}", floquet.multipliers);
+        checked += 1;
+    }
+    assert!(checked >= 5);
+    assert!(branch.events.is_empty(), "{:?}", branch.events);
+}
+
+#[test]
+fn hutchinson_orbit_from_the_first_order_guess_at_fixed_r() {
+    let hopf = hutchinson_hopf();
+    let eps = 0.01;
+    let guess = hopf_orbit(&hopf, normal_form_amplitude(eps), 24, 4);
+    let corrected = correct(&Hutchinson { r: PI / 2.0 + eps }, &guess, &NewtonOptions::default()).expect("converges");
+    let (hi, lo) = corrected.orbit.range(0);
+    let amplitude = 0.5 * (hi - lo);
+    assert!((amplitude / normal_form_amplitude(eps) - 1.0).abs() < 0.6 * eps + 1e-4, "amplitude {amplitude}");
+    // Not the equilibrium: the mean stays near 1 and the swing is finite.
+    assert!(amplitude > 0.1);
+    let floquet = floquet_multipliers(&Hutchinson { r: PI / 2.0 + eps }, &corrected.orbit, 4).expect("multipliers");
+    assert!(floquet.trivial_distance < 1e-6);
+    // Near the Hopf point the largest nontrivial multiplier is close to (but inside) the unit circle.
+    assert!(floquet.dominant_modulus() < 1.0 && floquet.dominant_modulus() > 0.5, "{:?}", floquet.multipliers);
+}
+
