@@ -23,9 +23,10 @@
 //! (the system supplies them; the stance model through num-dual), with the derivative of the
 //! delayed argument with respect to `T`, `d p(c - tau/T) / dT = p'(c - tau/T) tau / T^2`.
 //! Only the derivative with respect to a continuation parameter is a finite difference
-//! (see `continuation.rs`). The linear systems are dense LU (nalgebra): `n (L m + 1) + 2`
-//! unknowns, 6 x 161 + 2 = 968 for the stance model at the default mesh.
+//! (see `continuation.rs`). The linear systems are solved by sparse LU (faer, `sparse.rs`):
+//! `n (L m + 1) + 1` unknowns, each row coupling `2 n (m + 1) + 1` of them.
 
+use super::sparse::{split_dense_row, BorderedLu, SparseMatrix};
 use super::system::DelaySystem;
 use super::CycleError;
 use nalgebra::{DMatrix, DVector};
@@ -263,8 +264,8 @@ pub struct Collocation<'a, S: DelaySystem> {
 /// Residual and Jacobian in the unknowns `[node values, T]`.
 pub struct Linearised {
     pub residual: DVector<f64>,
-    /// Rows: equations; columns: node values then `T`.
-    pub jacobian: DMatrix<f64>,
+    /// Rows: equations; columns: node values then `T` (empty unless asked for).
+    pub jacobian: SparseMatrix,
 }
 
 /// Everything about the linearised variational equation along an orbit that Floquet
@@ -305,7 +306,7 @@ impl<S: DelaySystem> Collocation<'_, S> {
         let tau = self.system.delay();
         let delay_s = tau / period;
         let mut residual = DVector::zeros(size);
-        let mut jacobian = if with_jacobian { DMatrix::zeros(size, size) } else { DMatrix::zeros(0, 0) };
+        let mut jacobian = SparseMatrix::new(if with_jacobian { size } else { 0 });
         let mut x = vec![0.0; n];
         let mut dx = vec![0.0; n];
         let mut xd = vec![0.0; n];
@@ -338,19 +339,19 @@ impl<S: DelaySystem> Collocation<'_, S> {
                 let col0 = (st.interval * m + j) * n;
                 for r in 0..n {
                     for c in 0..n {
-                        jacobian[(row0 + r, col0 + c)] -= period * a[(r, c)] * st.basis[j];
+                        jacobian.add(row0 + r, col0 + c, -period * a[(r, c)] * st.basis[j]);
                     }
-                    jacobian[(row0 + r, col0 + r)] += st.basis_derivative[j] / st.h;
+                    jacobian.add(row0 + r, col0 + r, st.basis_derivative[j] / st.h);
                 }
                 let dcol0 = (st.delayed_interval * m + j) * n;
                 for r in 0..n {
                     for c in 0..n {
-                        jacobian[(row0 + r, dcol0 + c)] -= period * b[(r, c)] * st.delayed_basis[j];
+                        jacobian.add(row0 + r, dcol0 + c, -period * b[(r, c)] * st.delayed_basis[j]);
                     }
                 }
                 // Phase row.
                 for k in 0..n {
-                    jacobian[(size - 1, col0 + k)] += st.weight * st.basis[j] * ref_dx[k];
+                    jacobian.add(size - 1, col0 + k, st.weight * st.basis[j] * ref_dx[k]);
                 }
             }
             for r in 0..n {
@@ -358,7 +359,7 @@ impl<S: DelaySystem> Collocation<'_, S> {
                 for c in 0..n {
                     bdxd += b[(r, c)] * dxd[c];
                 }
-                jacobian[(row0 + r, t_col)] = -f[r] - period * bdxd * tau / (period * period);
+                jacobian.add(row0 + r, t_col, -f[r] - period * bdxd * tau / (period * period));
             }
         }
         // Periodicity.
@@ -366,15 +367,15 @@ impl<S: DelaySystem> Collocation<'_, S> {
         for k in 0..n {
             residual[row0 + k] = orbit.values[k] - orbit.values[(nodes - 1) * n + k];
             if with_jacobian {
-                jacobian[(row0 + k, k)] = 1.0;
-                jacobian[(row0 + k, (nodes - 1) * n + k)] = -1.0;
+                jacobian.add(row0 + k, k, 1.0);
+                jacobian.add(row0 + k, (nodes - 1) * n + k, -1.0);
             }
         }
         residual[size - 1] = phase;
         if residual.iter().any(|v| !v.is_finite()) {
             return Err(CycleError::Numerical("collocation residual is not finite (the orbit left the domain of the model)".into()));
         }
-        if with_jacobian && jacobian.iter().any(|v| !v.is_finite()) {
+        if with_jacobian && !jacobian.is_finite() {
             return Err(CycleError::Numerical("collocation Jacobian is not finite".into()));
         }
         Ok(Linearised { residual, jacobian })
@@ -448,19 +449,44 @@ pub fn correct<S: DelaySystem>(system: &S, guess: &PeriodicOrbit, options: &Newt
     let mut orbit = guess.clone();
     for iteration in 1..=options.max_iterations {
         let lin = collocation.linearise(&orbit, &reference, true)?;
-        let step = lin
-            .jacobian
-            .lu()
-            .solve(&(-&lin.residual))
-            .ok_or_else(|| CycleError::Numerical("collocation Jacobian is singular".into()))?;
-        apply_step(&mut orbit, step.as_slice(), 1.0);
-        let size = step.len();
-        let scale = orbit.values.iter().fold(orbit.period.abs(), |acc, v| acc.max(v.abs()));
-        let step_norm = step.iter().take(size).fold(0.0_f64, |acc, v| acc.max(v.abs()));
-        if !(orbit.period > 0.0) {
-            return Err(CycleError::NoConvergence { iterations: iteration, detail: format!("period became {}", orbit.period) });
+        let r0 = lin.residual.amax();
+        let negative: Vec<f64> = lin.residual.iter().map(|v| -v).collect();
+        let mut jacobian = lin.jacobian;
+        let last_row = jacobian.size - 1;
+        let phase_row = split_dense_row(&mut jacobian, last_row);
+        let lu = BorderedLu::new(&jacobian, vec![phase_row])?;
+        let step = lu.solve(&negative)?;
+        let step_max = step.iter().fold(0.0_f64, |acc, v| acc.max(v.abs()));
+        // Damped Newton with the natural monotonicity test (Deuflhard): accept the factor
+        // when the simplified Newton correction at the trial point, with the same LU, is
+        // smaller than the step. Unlike a residual norm this does not depend on how the
+        // equations are scaled, which matters for the stance model: its CE equations are
+        // stiff (rate ~ 1/a) when a muscle is switched off.
+        let mut factor = 1.0;
+        let mut trial = orbit.clone();
+        for _ in 0..12 {
+            trial = orbit.clone();
+            apply_step(&mut trial, &step, factor);
+            let acceptable = trial.period > 0.0
+                && match collocation.linearise(&trial, &reference, false) {
+                    Ok(l) => {
+                        let neg: Vec<f64> = l.residual.iter().map(|v| -v).collect();
+                        lu.solve(&neg).map(|simplified| simplified.iter().fold(0.0_f64, |acc, v| acc.max(v.abs())) <= (1.0 - 0.25 * factor) * step_max || step_max < 1e-9).unwrap_or(false)
+                    }
+                    Err(_) => false,
+                };
+            if acceptable {
+                break;
+            }
+            factor *= 0.5;
         }
-        if step_norm <= options.step_tolerance * (1.0 + scale) {
+        if !(trial.period > 0.0) {
+            return Err(CycleError::NoConvergence { iterations: iteration, detail: format!("period became {}", trial.period) });
+        }
+        orbit = trial;
+        let scale = orbit.values.iter().fold(orbit.period.abs(), |acc, v| acc.max(v.abs()));
+        let step_norm = factor * step.iter().fold(0.0_f64, |acc, v| acc.max(v.abs()));
+        if factor == 1.0 && step_norm <= options.step_tolerance * (1.0 + scale) {
             let residual = collocation.linearise(&orbit, &reference, false)?.residual.amax();
             return Ok(Corrected { orbit, iterations: iteration, residual });
         }

@@ -25,10 +25,11 @@
 
 use super::collocation::{Collocation, NewtonOptions, PeriodicOrbit};
 use super::floquet::{floquet_multipliers, Floquet, Multiplier};
+use super::sparse::{split_dense_row, BorderedLu, SparseMatrix};
 use super::system::DelaySystem;
 use super::CycleError;
 use crate::analysis::linear_dde::C64;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use serde::Serialize;
 
 /// A Hopf point to start from.
@@ -289,19 +290,19 @@ where
         let h = 1e-7 * (1.0 + param.abs());
         let shifted = build(param + h)?;
         let lin_h = Collocation { system: &shifted }.linearise(&orbit, &reference, false)?;
-        let mut jac = DMatrix::zeros(size, size);
         let inner = size - 1;
-        jac.view_mut((0, 0), (inner, inner)).copy_from(&lin.jacobian);
-        let dp = (&lin_h.residual - &lin.residual) / h;
-        jac.view_mut((0, inner), (inner, 1)).copy_from(&dp);
-        jac.row_mut(inner).copy_from(&weighted_tangent.transpose());
-        let mut residual = DVector::zeros(size);
-        residual.rows_mut(0, inner).copy_from(&lin.residual);
-        residual[inner] = weighted_tangent.dot(&(&z - previous)) - ds;
-        let step = jac
-            .lu()
-            .solve(&(-residual))
-            .ok_or_else(|| CycleError::Numerical("extended collocation Jacobian is singular".into()))?;
+        let mut jac = SparseMatrix { size, entries: lin.jacobian.entries };
+        for row in 0..inner {
+            jac.add(row, inner, (lin_h.residual[row] - lin.residual[row]) / h);
+        }
+        for col in 0..size {
+            jac.add(inner, col, weighted_tangent[col]);
+        }
+        let mut negative: Vec<f64> = lin.residual.iter().map(|v| -v).collect();
+        negative.push(ds - weighted_tangent.dot(&(&z - previous)));
+        let phase_row = split_dense_row(&mut jac, inner - 1);
+        let arclength_row = split_dense_row(&mut jac, inner);
+        let step = DVector::from_vec(BorderedLu::new(&jac, vec![phase_row, arclength_row])?.solve(&negative)?);
         z += &step;
         let scale = z.amax();
         let step_norm = step.amax();

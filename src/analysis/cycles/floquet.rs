@@ -20,6 +20,7 @@
 //! test (`T = 4`, `tau = 1`).
 
 use super::collocation::{stencils, Collocation, PeriodicOrbit};
+use super::sparse::SparseMatrix;
 use super::system::DelaySystem;
 use super::CycleError;
 use crate::analysis::eigen::hessenberg_qr_eigenvalues;
@@ -86,10 +87,10 @@ pub fn monodromy_matrix<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) -> Re
     let history_nodes = last - history_start + 1;
     let nodes = last + 1;
     let jac = Collocation { system }.point_jacobians(orbit)?;
-    let mut m_y = DMatrix::zeros(n * nodes, n * nodes);
+    let mut m_y = SparseMatrix::new(n * nodes);
     let mut m_h = DMatrix::zeros(n * nodes, n * history_nodes);
     for k in 0..n {
-        m_y[(k, k)] = 1.0;
+        m_y.add(k, k, 1.0);
         m_h[(k, (history_nodes - 1) * n + k)] = -1.0;
     }
     for (point, st) in stencils(orbit, delay_s).iter().enumerate() {
@@ -101,9 +102,9 @@ pub fn monodromy_matrix<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) -> Re
             let col0 = (st.interval * m + j) * n;
             for r in 0..n {
                 for c in 0..n {
-                    m_y[(row0 + r, col0 + c)] -= period * a[(r, c)] * st.basis[j];
+                    m_y.add(row0 + r, col0 + c, -period * a[(r, c)] * st.basis[j]);
                 }
-                m_y[(row0 + r, col0 + r)] += st.basis_derivative[j] / st.h;
+                m_y.add(row0 + r, col0 + r, st.basis_derivative[j] / st.h);
             }
             let node = st.delayed_interval * m + j;
             for r in 0..n {
@@ -112,24 +113,32 @@ pub fn monodromy_matrix<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) -> Re
                     if delayed_in_history {
                         m_h[(row0 + r, (node - history_start) * n + c)] -= v;
                     } else {
-                        m_y[(row0 + r, node * n + c)] -= v;
+                        m_y.add(row0 + r, node * n + c, -v);
                     }
                 }
             }
         }
     }
-    let solution = m_y
-        .lu()
-        .solve(&(-m_h))
-        .ok_or_else(|| CycleError::Numerical("variational collocation system is singular".into()))?;
-    Ok(solution.rows(history_start * n, history_nodes * n).into_owned())
+    let columns = n * history_nodes;
+    let negative: Vec<f64> = m_h.as_slice().iter().map(|v| -v).collect();
+    let solution = m_y.factor()?.solve_columns(&negative, columns)?;
+    let rows = n * nodes;
+    Ok(DMatrix::from_fn(columns, columns, |i, j| solution[j * rows + history_start * n + i]))
 }
 
 /// Floquet multipliers of `orbit`; `keep` bounds how many nontrivial ones are returned.
 pub fn floquet_multipliers<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit, keep: usize) -> Result<Floquet, CycleError> {
     let phi = monodromy_matrix(system, orbit)?;
     let matrix_size = phi.nrows();
-    let mut values = hessenberg_qr_eigenvalues(&phi).map_err(|e| CycleError::Numerical(format!("monodromy eigenvalues: {e}")))?;
+    // The monodromy matrix of a stance orbit whose reflexes saturate is close to nilpotent
+    // (no dependence on the history while the excitation is clipped), where the Hessenberg QR
+    // may stall; nalgebra's Schur decomposition is the fallback.
+    let mut values = match hessenberg_qr_eigenvalues(&phi) {
+        Ok(values) => values,
+        Err(first) => nalgebra::linalg::Schur::try_new(phi.clone(), 1e-14, 100_000)
+            .map(|schur| schur.complex_eigenvalues().iter().copied().collect::<Vec<C64>>())
+            .ok_or_else(|| CycleError::Numerical(format!("monodromy eigenvalues: {first}; Schur decomposition did not converge either")))?,
+    };
     if values.is_empty() {
         return Err(CycleError::Numerical("empty monodromy matrix".into()));
     }

@@ -21,6 +21,7 @@
 pub mod collocation;
 pub mod continuation;
 pub mod floquet;
+pub mod sparse;
 pub mod stance;
 pub mod system;
 
