@@ -2,6 +2,7 @@
 //! dispatches.
 
 pub mod analysis;
+pub mod cycle;
 pub mod importer;
 pub mod pack;
 pub mod pulse;
@@ -17,6 +18,8 @@ commands:
   roots                rightmost characteristic roots of the upright equilibrium
   chart                fold and Hopf curves in the (kp, kv) plane
   figures              regenerate all figures of the paper into a directory
+  cycle                the limit cycle (clonus) at one parameter point: period, Hz, amplitude, multipliers
+  cycle-branch         continue the limit cycles from a Hopf point in kp, kv, tau or u; chart
 
 `reflex-stance <command> --help` for options.";
 
@@ -37,6 +40,8 @@ pub fn main(args: Vec<String>) -> ExitCode {
         "roots" => analysis::run_roots(rest),
         "chart" => analysis::run_chart(rest),
         "figures" => analysis::run_figures(rest),
+        "cycle" => cycle::run_cycle(rest),
+        "cycle-branch" => cycle::run_cycle_branch(rest),
         "-h" | "--help" | "help" => {
             println!("{USAGE}");
             Ok(())

@@ -449,7 +449,7 @@ pub fn correct<S: DelaySystem>(system: &S, guess: &PeriodicOrbit, options: &Newt
     let mut orbit = guess.clone();
     for iteration in 1..=options.max_iterations {
         let lin = collocation.linearise(&orbit, &reference, true)?;
-        let r0 = lin.residual.amax();
+        
         let negative: Vec<f64> = lin.residual.iter().map(|v| -v).collect();
         let mut jacobian = lin.jacobian;
         let last_row = jacobian.size - 1;

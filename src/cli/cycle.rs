@@ -1,0 +1,377 @@
+//! `cycle`, `cycle-branch`: limit cycles (ankle clonus) beyond the Hopf curve from the
+//! command line. Options are parsed by hand; every value is checked and bad input is an
+//! error message, never a panic or a NaN.
+
+use crate::analysis::cycles::stance::{
+    analyse_orbit, find_hopf, rightmost_pair, settle, stance_continuation_options, summarise, CycleParameter, SettleOptions,
+    StanceCycleSystem,
+};
+use crate::analysis::cycles::continuation::continue_from_hopf;
+use crate::analysis::cycles::{Floquet, PeriodicOrbit};
+use crate::model::{Params, StanceModel, N_STATES};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+/// The trivial multiplier must be this close to 1 for the others to be trusted: beyond it
+/// the mesh does not resolve the variational equation (the stance model's saturating
+/// reflexes and switched-off muscles make it non-smooth; docs/cycles.md).
+pub const MULTIPLIERS_TRUSTED: f64 = 1e-2;
+
+/// Default activation floor for limit cycles. At the default 1e-5 the switched-off muscle's
+/// CE equation is so stiff (rate ~ 1/a) that Newton's basin on large orbits is below the
+/// accuracy of any initial guess; 1e-3 changes the settled period by 7e-4 and the amplitude
+/// by 0.3 % in simulation (docs/cycles.md).
+pub const CYCLE_A_MIN: f64 = 1e-3;
+
+const CYCLE_USAGE: &str = "reflex-stance cycle [options]
+
+The limit cycle (clonus) at one parameter point: simulates from a push until the motion
+settles, extracts the period, and refines the orbit by orthogonal collocation; reports period,
+frequency, theta amplitude, peak muscle forces and Floquet multipliers.
+
+  --kp X --kv X --u X --kf X --tau X   parameters (defaults 50, 10, 0.1, 0, 0.05; SI units)
+  --a-min X      activation floor (default 1e-3 for cycles, see docs/cycles.md)
+  --intervals N  collocation mesh intervals (default 100)
+  --degree N     polynomial degree, 3..5 (default 4)
+  --duration X   simulated time before measuring [s] (default 20)
+  --theta0 X     initial push, theta at t = 0 [rad] (default 0.01)
+  --json         one JSON object (schema: docs/cycles.md)";
+
+const BRANCH_USAGE: &str = "reflex-stance cycle-branch [options]
+
+Continues the limit cycles born at a Hopf point in one parameter (pseudo-arclength), with
+Floquet multipliers of every orbit.
+
+  --kp-from A --kp-to B   continue in kp from the Hopf point found scanning [A, B]; A may be
+                          `hopf` (scan from the fold gain kp_min). Likewise --kv-from/--kv-to,
+                          --tau-from/--tau-to, --u-from/--u-to (exactly one parameter).
+  --kp X --kv X --u X --kf X --tau X   the fixed parameters
+  --a-min X      activation floor (default 1e-3)
+  --points N     orbits computed (default 50)
+  --intervals N  mesh intervals (default 40)
+  -o FILE        chart (SVG): frequency and amplitude along the branch, coloured by stability
+  --json         one JSON object (schema: docs/cycles.md)";
+
+struct Options {
+    values: BTreeMap<String, String>,
+    flags: Vec<String>,
+}
+
+impl Options {
+    fn parse(args: &[String], with_value: &[&str], flags: &[&str], usage: &str) -> Result<Options, String> {
+        let mut values = BTreeMap::new();
+        let mut found = Vec::new();
+        let mut i = 0;
+        while i < args.len() {
+            let arg = &args[i];
+            if arg == "-h" || arg == "--help" {
+                return Err(usage.to_string());
+            }
+            let (name, inline) = match arg.split_once('=') {
+                Some((n, v)) if n.starts_with('-') => (n.to_string(), Some(v.to_string())),
+                _ => (arg.clone(), None),
+            };
+            if with_value.contains(&name.as_str()) {
+                let value = match inline {
+                    Some(v) => v,
+                    None => {
+                        i += 1;
+                        args.get(i).cloned().ok_or_else(|| format!("option {name} needs a value\n\n{usage}"))?
+                    }
+                };
+                if values.insert(name.clone(), value).is_some() {
+                    return Err(format!("option {name} given twice"));
+                }
+            } else if flags.contains(&name.as_str()) && inline.is_none() {
+                found.push(name);
+            } else {
+                return Err(format!("unknown option `{arg}`\n\n{usage}"));
+            }
+            i += 1;
+        }
+        Ok(Options { values, flags: found })
+    }
+    fn flag(&self, name: &str) -> bool {
+        self.flags.iter().any(|f| f == name)
+    }
+    fn number(&self, name: &str) -> Result<Option<f64>, String> {
+        self.values.get(name).map(|v| parse_number(name, v)).transpose()
+    }
+    fn count(&self, name: &str, default: usize, min: usize, max: usize) -> Result<usize, String> {
+        match self.values.get(name) {
+            None => Ok(default),
+            Some(v) => {
+                let n: usize = v.parse().map_err(|_| format!("{name}: `{v}` is not a whole number"))?;
+                if n < min || n > max {
+                    return Err(format!("{name} = {n} must be between {min} and {max}"));
+                }
+                Ok(n)
+            }
+        }
+    }
+}
+
+fn parse_number(name: &str, text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|_| format!("{name}: `{text}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{name}: `{text}` is not a finite number"));
+    }
+    Ok(v)
+}
+
+fn params_from(options: &Options) -> Result<Params, String> {
+    let mut p = Params { a_min: CYCLE_A_MIN, ..Params::default() };
+    for (name, slot) in [("--kp", &mut p.kp), ("--kv", &mut p.kv), ("--u", &mut p.u), ("--kf", &mut p.kf), ("--tau", &mut p.tau), ("--a-min", &mut p.a_min)] {
+        if let Some(v) = options.number(name)? {
+            *slot = v;
+        }
+    }
+    p.validate().map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+fn emit(text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(format!("cannot write to stdout: {e}")),
+    }
+}
+
+/// `Some(stable)` when the multipliers are trusted, else `None`.
+fn stability_verdict(floquet: &Floquet) -> Option<bool> {
+    (floquet.trivial_distance <= MULTIPLIERS_TRUSTED).then(|| floquet.stable())
+}
+
+fn finite_or_error(name: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() { Ok(v) } else { Err(format!("{name} came out non-finite")) }
+}
+
+pub fn run_cycle(args: &[String]) -> Result<(), String> {
+    let options = Options::parse(
+        args,
+        &["--kp", "--kv", "--u", "--kf", "--tau", "--a-min", "--intervals", "--degree", "--duration", "--theta0"],
+        &["--json"],
+        CYCLE_USAGE,
+    )?;
+    let params = params_from(&options)?;
+    let intervals = options.count("--intervals", 100, 4, 2000)?;
+    let degree = options.count("--degree", 4, 3, 5)?;
+    let duration = options.number("--duration")?.unwrap_or(20.0);
+    let theta_0 = options.number("--theta0")?.unwrap_or(0.01);
+    if !(duration >= 2.0 && duration <= 600.0) {
+        return Err(format!("--duration {duration} must be between 2 and 600 s"));
+    }
+    if !(theta_0.abs() > 0.0 && theta_0.abs() < params.theta_fall) {
+        return Err(format!("--theta0 {theta_0} must be non-zero and below theta_fall = {} rad", params.theta_fall));
+    }
+    let root = rightmost_pair(&params).map_err(|e| e.to_string())?;
+    let settle_options = SettleOptions { theta_0, duration, ..SettleOptions::default() };
+    let settled = settle(&params, &settle_options, 2000).map_err(|e| {
+        let posture = match root {
+            Some((re, im)) if re < 0.0 => format!(" (the upright posture is stable: rightmost pair {re:.4} +- {im:.4}j)"),
+            Some((re, im)) => format!(" (rightmost pair {re:.4} +- {im:.4}j)"),
+            None => String::new(),
+        };
+        format!("{e}{posture}")
+    })?;
+    let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, intervals, degree);
+    let orbit_options = crate::analysis::cycles::stance::OrbitOptions { intervals, degree, ..Default::default() };
+    let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| format!("collocation from the simulated orbit (T = {:.4} s): {e}", settled.period))?;
+    let s = &cycle.summary;
+    for (name, v) in [("period", s.period), ("amplitude", s.theta_amplitude_deg), ("peak force", s.peak_force_ta.max(s.peak_force_sol))] {
+        finite_or_error(name, v)?;
+    }
+    let stable = stability_verdict(&cycle.floquet);
+    if options.flag("--json") {
+        let json = serde_json::json!({
+            "params": {"u": params.u, "kp": params.kp, "kv": params.kv, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
+            "period_s": s.period,
+            "frequency_hz": s.frequency_hz,
+            "theta_amplitude_deg": s.theta_amplitude_deg,
+            "theta_max_deg": s.theta_max_deg,
+            "theta_min_deg": s.theta_min_deg,
+            "peak_force_ta_n": s.peak_force_ta,
+            "peak_force_sol_n": s.peak_force_sol,
+            "multipliers": cycle.floquet.multipliers,
+            "trivial_multiplier": cycle.floquet.trivial,
+            "trivial_distance": cycle.floquet.trivial_distance,
+            "unstable_multipliers": cycle.floquet.unstable_count,
+            "stable": stable,
+            "mesh": {"intervals": intervals, "degree": degree},
+            "newton_iterations": cycle.newton_iterations,
+            "residual": cycle.residual,
+            "simulation": {"period_s": settled.period, "theta_amplitude_deg": settled.theta_amplitude_deg, "period_spread": settled.period_spread, "amplitude_drift": settled.amplitude_drift},
+            "equilibrium_rightmost_pair": root.map(|(re, im)| serde_json::json!({"re": re, "im": im})),
+        });
+        return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
+    }
+    let mut out = String::new();
+    let _ = writeln!(out, "limit cycle at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s (a_min = {})", params.u, params.kp, params.kv, params.kf, params.tau, params.a_min);
+    if let Some((re, im)) = root {
+        let _ = writeln!(out, "  equilibrium: rightmost pair {re:.4} +- {im:.4}j ({:.3} Hz)", im / (2.0 * std::f64::consts::PI));
+    }
+    let _ = writeln!(out, "  period      {:.5} s   frequency {:.4} Hz", s.period, s.frequency_hz);
+    let _ = writeln!(out, "  theta       amplitude {:.4} deg  (range {:.4} .. {:.4} deg)", s.theta_amplitude_deg, s.theta_min_deg, s.theta_max_deg);
+    let _ = writeln!(out, "  peak force  tibialis {:.1} N, soleus {:.1} N (one leg)", s.peak_force_ta, s.peak_force_sol);
+    let _ = writeln!(out, "  simulation  period {:.5} s, amplitude {:.4} deg (settled: period spread {:.1e}, amplitude drift {:.1e})", settled.period, settled.theta_amplitude_deg, settled.period_spread, settled.amplitude_drift);
+    let _ = writeln!(out, "  collocation {intervals} intervals, degree {degree}: {} Newton steps, residual {:.1e}", cycle.newton_iterations, cycle.residual);
+    let _ = writeln!(out, "  trivial multiplier {:.6} {:+.6}j  (|mu - 1| = {:.2e})", cycle.floquet.trivial.re, cycle.floquet.trivial.im, cycle.floquet.trivial_distance);
+    for m in &cycle.floquet.multipliers {
+        let _ = writeln!(out, "  multiplier  {:.6} {:+.6}j  |mu| = {:.6}", m.re, m.im, m.modulus);
+    }
+    let verdict = match stable {
+        Some(true) => "stable (all nontrivial multipliers inside the unit circle)".to_string(),
+        Some(false) => format!("unstable ({} multipliers outside the unit circle)", cycle.floquet.unstable_count),
+        None => format!("not decided by the multipliers (trivial multiplier off by {:.2e} > {MULTIPLIERS_TRUSTED}: the mesh does not resolve the non-smooth variational equation); the simulation settled on it, so it attracts", cycle.floquet.trivial_distance),
+    };
+    let _ = writeln!(out, "  stability   {verdict}");
+    emit(&out)
+}
+
+pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
+    let names = ["kp", "kv", "tau", "u"];
+    let mut with_value: Vec<String> = vec!["--kp", "--kv", "--u", "--kf", "--tau", "--a-min", "--points", "--intervals", "-o"].into_iter().map(String::from).collect();
+    for n in names {
+        with_value.push(format!("--{n}-from"));
+        with_value.push(format!("--{n}-to"));
+    }
+    let with_value_refs: Vec<&str> = with_value.iter().map(|s| s.as_str()).collect();
+    let options = Options::parse(args, &with_value_refs, &["--json"], BRANCH_USAGE)?;
+    let params = params_from(&options)?;
+    let chosen: Vec<&str> = names.iter().copied().filter(|n| options.values.contains_key(&format!("--{n}-to"))).collect();
+    if chosen.len() != 1 {
+        return Err(format!("give exactly one of --kp-to, --kv-to, --tau-to, --u-to\n\n{BRANCH_USAGE}"));
+    }
+    let name = chosen[0];
+    let parameter = CycleParameter::parse(name).map_err(|e| e.to_string())?;
+    let to = options.number(&format!("--{name}-to"))?.expect("checked");
+    let from = match options.values.get(&format!("--{name}-from")).map(String::as_str) {
+        None | Some("hopf") => match parameter {
+            CycleParameter::Kp => {
+                let kp_min = crate::analysis::ReflexLoop::new(&params).and_then(|l| l.fold_kp()).map_err(|e| e.to_string())?;
+                kp_min + 1e-6 * kp_min.abs().max(1.0)
+            }
+            _ => return Err(format!("--{name}-from needs a number (`hopf` is only for kp)")),
+        },
+        Some(text) => parse_number(&format!("--{name}-from"), text)?,
+    };
+    let points = options.count("--points", 50, 1, 2000)?;
+    let intervals = options.count("--intervals", 40, 4, 1000)?;
+    let hopf = find_hopf(&params, parameter, from, to).map_err(|e| e.to_string())?;
+    let mut cont = stance_continuation_options(parameter, hopf.param, to, points);
+    cont.intervals = intervals;
+    cont.max_step = 1.0;
+    let build = |value: f64| StanceCycleSystem::new(&parameter.with(&params, value));
+    let branch = continue_from_hopf(build, &hopf, &cont).map_err(|e| e.to_string())?;
+    let model = StanceModel::new(params.clone());
+    let rows: Vec<serde_json::Value> = branch
+        .points
+        .iter()
+        .map(|p| {
+            let s = summarise(&model, &p.orbit);
+            let f = p.floquet.as_ref();
+            serde_json::json!({
+                name: p.param,
+                "period_s": s.period,
+                "frequency_hz": s.frequency_hz,
+                "theta_amplitude_deg": s.theta_amplitude_deg,
+                "peak_force_ta_n": s.peak_force_ta,
+                "peak_force_sol_n": s.peak_force_sol,
+                "dominant_multiplier": f.and_then(|f| f.multipliers.first().copied()),
+                "trivial_distance": f.map(|f| f.trivial_distance),
+                "unstable_multipliers": f.map(|f| f.unstable_count),
+                "stable": f.and_then(stability_verdict),
+            })
+        })
+        .collect();
+    // Criticality from the branch direction beyond the smoothing scale: the first orbit
+    // whose theta amplitude exceeds 0.1 deg (docs/cycles.md).
+    let hopf_unstable_side = {
+        let probe = hopf.param + 1e-3 * hopf.param.abs().max(1e-3) * (to - hopf.param).signum();
+        let re = rightmost_pair(&parameter.with(&params, probe)).map_err(|e| e.to_string())?.map_or(0.0, |r| r.0);
+        if re > 0.0 { (to - hopf.param).signum() } else { -(to - hopf.param).signum() }
+    };
+    let criticality = branch.points.iter().find(|p| summarise(&model, &p.orbit).theta_amplitude_deg > 0.1).map(|p| {
+        let side = (p.param - hopf.param).signum();
+        let stable = p.floquet.as_ref().and_then(stability_verdict);
+        if side == hopf_unstable_side && stable != Some(false) { "supercritical" } else { "subcritical" }
+    });
+    let first = branch.points.first().map(|p| (p.param - hopf.param).signum() == hopf_unstable_side);
+    if let Some(path) = options.values.get("-o") {
+        write_branch_chart(std::path::Path::new(path), name, parameter.unit(), hopf.param, hopf.omega, &rows).map_err(|e| format!("chart {path}: {e}"))?;
+    }
+    if options.flag("--json") {
+        let json = serde_json::json!({
+            "params": {"u": params.u, "kp": params.kp, "kv": params.kv, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
+            "parameter": name,
+            "hopf": {"value": hopf.param, "omega": hopf.omega, "frequency_hz": hopf.omega / (2.0 * std::f64::consts::PI)},
+            "criticality": criticality,
+            "first_orbits_on_unstable_side": first,
+            "events": branch.events,
+            "stop_reason": branch.stop_reason,
+            "orbits": rows,
+        });
+        return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
+    }
+    let mut out = String::new();
+    let _ = writeln!(out, "Hopf point {name} = {:.6} {} ({:.4} rad/s, {:.4} Hz); {} orbits, {}", hopf.param, parameter.unit(), hopf.omega, hopf.omega / (2.0 * std::f64::consts::PI), branch.points.len(), branch.stop_reason);
+    let _ = writeln!(out, "criticality (branch direction beyond 0.1 deg): {}", criticality.unwrap_or("undecided (no orbit beyond 0.1 deg)"));
+    let _ = writeln!(out, "{:>12} {:>9} {:>8} {:>11} {:>9} {:>9} {:>9} {:>9}  stable", name, "T [s]", "f [Hz]", "theta [deg]", "F_ta [N]", "F_sol [N]", "|mu|max", "|mu0-1|");
+    for (p, r) in branch.points.iter().zip(&rows) {
+        let s = summarise(&model, &p.orbit);
+        let f = p.floquet.as_ref();
+        let verdict = match r["stable"].as_bool() {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "?",
+        };
+        let _ = writeln!(out, "{:>12.5} {:>9.5} {:>8.4} {:>11.4e} {:>9.1} {:>9.1} {:>9.5} {:>9.1e}  {verdict}", p.param, s.period, s.frequency_hz, s.theta_amplitude_deg, s.peak_force_ta, s.peak_force_sol, f.map_or(0.0, |f| f.dominant_modulus()), f.map_or(f64::NAN, |f| f.trivial_distance));
+    }
+    for e in &branch.events {
+        let _ = writeln!(out, "event: {:?} between {name} = {:.5} and {:.5} (multiplier {:.4} {:+.4}j)", e.kind, e.param_before, e.param_after, e.multiplier.re, e.multiplier.im);
+    }
+    emit(&out)
+}
+
+fn write_branch_chart(path: &std::path::Path, name: &str, unit: &str, hopf_value: f64, hopf_omega: f64, rows: &[serde_json::Value]) -> Result<(), String> {
+    let get = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    let xs: Vec<f64> = rows.iter().map(|r| get(r, name)).chain([hopf_value]).collect();
+    let fs: Vec<f64> = rows.iter().map(|r| get(r, "frequency_hz")).chain([hopf_omega / (2.0 * std::f64::consts::PI)]).collect();
+    let amps: Vec<f64> = rows.iter().map(|r| get(r, "theta_amplitude_deg")).chain([0.0]).collect();
+    let range = |v: &[f64]| {
+        let (lo, hi) = v.iter().filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(*x), hi.max(*x)));
+        let pad = 0.05 * (hi - lo).max(1e-9);
+        (lo - pad)..(hi + pad)
+    };
+    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (top, bottom) = root.split_vertically(350);
+    let colour = |r: &serde_json::Value| match r["stable"].as_bool() {
+        Some(true) => GREEN.mix(0.9),
+        Some(false) => RED.mix(0.9),
+        None => RGBColor(120, 120, 120).mix(0.9),
+    };
+    for (area, values, label) in [(&top, &fs, "clonus frequency [Hz]"), (&bottom, &amps, "theta amplitude [deg]")] {
+        let mut chart = ChartBuilder::on(area)
+            .caption(if label.starts_with("clonus") { "Limit cycles beyond the Hopf point (green stable, red unstable, grey undecided; star: Hopf)" } else { "" }, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(range(&xs), range(values))
+            .map_err(|e| e.to_string())?;
+        chart.configure_mesh().x_desc(format!("{name} [{unit}]")).y_desc(label).draw().map_err(|e| e.to_string())?;
+        let n = rows.len();
+        chart
+            .draw_series(LineSeries::new((0..n).map(|i| (xs[i], values[i])).filter(|p| p.0.is_finite() && p.1.is_finite()), BLACK.mix(0.3)))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(rows.iter().enumerate().filter(|(i, _)| xs[*i].is_finite() && values[*i].is_finite()).map(|(i, r)| Circle::new((xs[i], values[i]), 3, colour(r).filled())))
+            .map_err(|e| e.to_string())?;
+        chart.draw_series(std::iter::once(Cross::new((hopf_value, values[n]), 6, BLUE.stroke_width(2)))).map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
