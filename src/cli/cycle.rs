@@ -264,7 +264,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
     let hopf = find_hopf(&params, parameter, from, to).map_err(|e| e.to_string())?;
     let mut cont = stance_continuation_options(parameter, hopf.param, to, points);
     cont.intervals = intervals;
-    cont.max_step = 1.0;
+    cont.max_step = 4.0;
     let build = |value: f64| StanceCycleSystem::new(&parameter.with(&params, value));
     let branch = continue_from_hopf(build, &hopf, &cont).map_err(|e| e.to_string())?;
     let model = StanceModel::new(params.clone());
@@ -288,19 +288,24 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
             })
         })
         .collect();
-    // Criticality from the branch direction beyond the smoothing scale: the first orbit
-    // whose theta amplitude exceeds 0.1 deg (docs/cycles.md).
+    // Criticality from the direction of the branch (docs/cycles.md): `local` from the first
+    // orbits (amplitudes within the tanh smoothing scale, what the first Lyapunov coefficient
+    // describes), `effective` from the first orbit beyond 1 deg of theta.
     let hopf_unstable_side = {
         let probe = hopf.param + 1e-3 * hopf.param.abs().max(1e-3) * (to - hopf.param).signum();
         let re = rightmost_pair(&parameter.with(&params, probe)).map_err(|e| e.to_string())?.map_or(0.0, |r| r.0);
         if re > 0.0 { (to - hopf.param).signum() } else { -(to - hopf.param).signum() }
     };
-    let criticality = branch.points.iter().find(|p| summarise(&model, &p.orbit).theta_amplitude_deg > 0.1).map(|p| {
-        let side = (p.param - hopf.param).signum();
+    let side_of = |p: &crate::analysis::cycles::BranchPoint| {
+        let beyond = (p.param - hopf.param).signum() == hopf_unstable_side;
         let stable = p.floquet.as_ref().and_then(stability_verdict);
-        if side == hopf_unstable_side && stable != Some(false) { "supercritical" } else { "subcritical" }
-    });
-    let first = branch.points.first().map(|p| (p.param - hopf.param).signum() == hopf_unstable_side);
+        match (beyond, stable) {
+            (true, Some(true)) | (true, None) => "supercritical",
+            _ => "subcritical",
+        }
+    };
+    let local_criticality = branch.points.first().map(side_of);
+    let criticality = branch.points.iter().find(|p| summarise(&model, &p.orbit).theta_amplitude_deg > 1.0).map(side_of);
     if let Some(path) = options.values.get("-o") {
         write_branch_chart(std::path::Path::new(path), name, parameter.unit(), hopf.param, hopf.omega, &rows).map_err(|e| format!("chart {path}: {e}"))?;
     }
@@ -309,8 +314,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
             "params": {"u": params.u, "kp": params.kp, "kv": params.kv, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
             "parameter": name,
             "hopf": {"value": hopf.param, "omega": hopf.omega, "frequency_hz": hopf.omega / (2.0 * std::f64::consts::PI)},
-            "criticality": criticality,
-            "first_orbits_on_unstable_side": first,
+            "criticality": {"local": local_criticality, "effective": criticality},
             "events": branch.events,
             "stop_reason": branch.stop_reason,
             "orbits": rows,
@@ -319,7 +323,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
     }
     let mut out = String::new();
     let _ = writeln!(out, "Hopf point {name} = {:.6} {} ({:.4} rad/s, {:.4} Hz); {} orbits, {}", hopf.param, parameter.unit(), hopf.omega, hopf.omega / (2.0 * std::f64::consts::PI), branch.points.len(), branch.stop_reason);
-    let _ = writeln!(out, "criticality (branch direction beyond 0.1 deg): {}", criticality.unwrap_or("undecided (no orbit beyond 0.1 deg)"));
+    let _ = writeln!(out, "criticality: local (first orbits) {}, effective (first orbit beyond 1 deg) {}", local_criticality.unwrap_or("undecided"), criticality.unwrap_or("undecided (no orbit beyond 1 deg)"));
     let _ = writeln!(out, "{:>12} {:>9} {:>8} {:>11} {:>9} {:>9} {:>9} {:>9}  stable", name, "T [s]", "f [Hz]", "theta [deg]", "F_ta [N]", "F_sol [N]", "|mu|max", "|mu0-1|");
     for (p, r) in branch.points.iter().zip(&rows) {
         let s = summarise(&model, &p.orbit);

@@ -338,7 +338,7 @@ pub struct OrbitOptions {
 
 impl Default for OrbitOptions {
     fn default() -> Self {
-        OrbitOptions { intervals: 60, degree: 4, newton: NewtonOptions { max_iterations: 30, step_tolerance: 1e-10 }, multipliers: 6 }
+        OrbitOptions { intervals: 100, degree: 4, newton: NewtonOptions { max_iterations: 30, step_tolerance: 1e-10 }, multipliers: 6 }
     }
 }
 
