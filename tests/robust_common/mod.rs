@@ -1,0 +1,215 @@
+//! Shared by the robustness tests (`fmi_call_matrix`, `fmi_state_blob`,
+//! `fmi_numerical_faults`, `fuzz_regressions`): an instance made through the exported
+//! `fmi2Instantiate` with a logger that records what the FMU says.
+//!
+//! The logger is declared variadic in C; the FMU never passes variadic arguments (it
+//! formats and `%`-escapes its messages itself), so the non-variadic `record`, transmuted
+//! to the variadic pointer type, receives exactly what it declares on the x86-64 System V
+//! and AArch64 ABIs (as in `tests/fmi_calls.rs`).
+
+#![allow(dead_code)]
+
+pub mod spec;
+
+use reflex_stance::fmi2::ffi::*;
+use reflex_stance::fmi2::*;
+use reflex_stance::model_description::GUID;
+use reflex_stance::variables::by_name;
+use std::ffi::{CStr, CString};
+use std::os::raw::c_void;
+use std::ptr::{null, null_mut};
+use std::sync::Mutex;
+
+#[derive(Clone, Debug)]
+pub struct Entry {
+    pub status: fmi2Status,
+    pub category: String,
+    /// With the printf escape `%%` undone.
+    pub message: String,
+}
+
+pub type Log = Mutex<Vec<Entry>>;
+
+unsafe fn text(p: fmi2String) -> String {
+    if p.is_null() { "<NULL>".into() } else { CStr::from_ptr(p).to_string_lossy().into_owned() }
+}
+
+unsafe extern "C" fn record(
+    environment: fmi2ComponentEnvironment,
+    _instance: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+) {
+    let log = &*(environment as *const Log);
+    let entry = Entry { status, category: text(category), message: text(message).replace("%%", "%") };
+    log.lock().unwrap().push(entry);
+}
+
+type PlainLogger = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String);
+type VariadicLogger = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+
+pub fn callbacks(log: &Log) -> fmi2CallbackFunctions {
+    // SAFETY: see the module docs: no variadic arguments are ever passed.
+    let logger = unsafe { std::mem::transmute::<PlainLogger, VariadicLogger>(record) };
+    fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: log as *const Log as *mut c_void,
+    }
+}
+
+pub fn vr(name: &str) -> u32 {
+    by_name(name).unwrap_or_else(|| panic!("no variable {name}")).value_reference()
+}
+
+/// One instance with its log (boxed: its address is the logger's environment). Freed on
+/// drop unless [`Fmu::free`] was called.
+pub struct Fmu {
+    pub c: fmi2Component,
+    pub log: Box<Log>,
+    freed: bool,
+}
+
+impl Drop for Fmu {
+    fn drop(&mut self) {
+        if !self.freed {
+            unsafe { fmi2FreeInstance(self.c) };
+        }
+    }
+}
+
+impl Fmu {
+    pub fn new(name: &str) -> Fmu {
+        let log = Box::new(Log::default());
+        let functions = callbacks(&log);
+        let (name, guid) = (CString::new(name).unwrap(), CString::new(GUID).unwrap());
+        let c = unsafe {
+            fmi2Instantiate(name.as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, fmi2False, fmi2False)
+        };
+        assert!(!c.is_null(), "fmi2Instantiate failed: {:?}", log.lock().unwrap());
+        Fmu { c, log, freed: false }
+    }
+
+    /// fmi2FreeInstance now (it must log nothing).
+    pub fn free(mut self) {
+        self.clear_log();
+        unsafe { fmi2FreeInstance(self.c) };
+        self.freed = true;
+        assert!(self.entries().is_empty(), "fmi2FreeInstance logged {:?}", self.entries());
+    }
+
+    pub fn entries(&self) -> Vec<Entry> {
+        self.log.lock().unwrap().clone()
+    }
+
+    pub fn clear_log(&self) {
+        self.log.lock().unwrap().clear();
+    }
+
+    /// The state name the instance is in, read from the instance itself (to prove that a
+    /// test reached the state it means to test, not to decide what is legal).
+    pub fn state_name(&self) -> &'static str {
+        unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance)).data.state.name() }
+    }
+
+    pub fn set(&self, name: &str, value: f64) -> fmi2Status {
+        unsafe { fmi2SetReal(self.c, &vr(name), 1, &value) }
+    }
+
+    pub fn try_get(&self, name: &str) -> (fmi2Status, f64) {
+        let mut value = f64::NAN;
+        let status = unsafe { fmi2GetReal(self.c, &vr(name), 1, &mut value) };
+        (status, value)
+    }
+
+    pub fn get(&self, name: &str) -> f64 {
+        let (status, value) = self.try_get(name);
+        assert_eq!(status, fmi2Status::fmi2OK, "fmi2GetReal({name}): {:?}", self.entries().last());
+        value
+    }
+
+    pub fn setup(&self, tolerance: f64, stop_time: Option<f64>) -> fmi2Status {
+        let (defined, stop) = stop_time.map_or((fmi2False, 0.0), |t| (fmi2True, t));
+        unsafe { fmi2SetupExperiment(self.c, fmi2True, tolerance, 0.0, defined, stop) }
+    }
+
+    /// Setup (tolerance 1e-6, no stop time), enter and exit initialization, all required
+    /// to succeed.
+    pub fn initialize(&self) {
+        assert_eq!(self.setup(1e-6, None), fmi2Status::fmi2OK);
+        assert_eq!(unsafe { fmi2EnterInitializationMode(self.c) }, fmi2Status::fmi2OK);
+        let status = unsafe { fmi2ExitInitializationMode(self.c) };
+        assert_eq!(status, fmi2Status::fmi2OK, "fmi2ExitInitializationMode: {:?}", self.entries());
+    }
+
+    pub fn step(&self, t: f64, h: f64) -> fmi2Status {
+        unsafe { fmi2DoStep(self.c, t, h, fmi2False) }
+    }
+
+    pub fn last_successful_time(&self) -> f64 {
+        let mut time = f64::NAN;
+        let status = unsafe { fmi2GetRealStatus(self.c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut time) };
+        assert_eq!(status, fmi2Status::fmi2OK);
+        time
+    }
+
+    pub fn get_state(&self) -> fmi2FMUstate {
+        let mut state: fmi2FMUstate = null_mut();
+        assert_eq!(unsafe { fmi2GetFMUstate(self.c, &mut state) }, fmi2Status::fmi2OK, "{:?}", self.entries());
+        assert!(!state.is_null());
+        state
+    }
+
+    pub fn set_state(&self, state: fmi2FMUstate) -> fmi2Status {
+        unsafe { fmi2SetFMUstate(self.c, state) }
+    }
+
+    pub fn free_state(&self, mut state: fmi2FMUstate) {
+        assert_eq!(unsafe { fmi2FreeFMUstate(self.c, &mut state) }, fmi2Status::fmi2OK);
+        assert!(state.is_null());
+    }
+
+    pub fn serialize(&self, state: fmi2FMUstate) -> Vec<u8> {
+        let mut size = 0usize;
+        assert_eq!(unsafe { fmi2SerializedFMUstateSize(self.c, state, &mut size) }, fmi2Status::fmi2OK);
+        let mut bytes = vec![0u8; size];
+        let status = unsafe { fmi2SerializeFMUstate(self.c, state, bytes.as_mut_ptr() as *mut fmi2Byte, size) };
+        assert_eq!(status, fmi2Status::fmi2OK);
+        bytes
+    }
+
+    /// The current state as bytes (get, serialize, free).
+    pub fn snapshot_bytes(&self) -> Vec<u8> {
+        let state = self.get_state();
+        let bytes = self.serialize(state);
+        self.free_state(state);
+        bytes
+    }
+
+    pub fn deserialize(&self, bytes: &[u8], slot: &mut fmi2FMUstate) -> fmi2Status {
+        let ptr = if bytes.is_empty() { null() } else { bytes.as_ptr() as *const fmi2Byte };
+        unsafe { fmi2DeSerializeFMUstate(self.c, ptr, bytes.len(), slot) }
+    }
+
+    /// Whether a message of `status` containing every needle was logged.
+    pub fn logged(&self, status: fmi2Status, needles: &[&str]) -> bool {
+        self.entries().iter().any(|e| e.status == status && needles.iter().all(|n| e.message.contains(n)))
+    }
+
+    pub fn assert_logged(&self, status: fmi2Status, needles: &[&str]) {
+        assert!(self.logged(status, needles), "expected a {status:?} message with {needles:?}, got {:#?}", self.entries());
+    }
+}
+
+/// The six statuses of the standard (fmi2Status is a Rust enum here, so any value that
+/// arrives is one of them by construction; this also rules out fmi2Pending, which a
+/// synchronous FMU must never return).
+pub fn is_synchronous_status(status: fmi2Status) -> bool {
+    matches!(
+        status,
+        fmi2Status::fmi2OK | fmi2Status::fmi2Warning | fmi2Status::fmi2Discard | fmi2Status::fmi2Error | fmi2Status::fmi2Fatal
+    )
+}
