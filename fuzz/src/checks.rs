@@ -1,0 +1,343 @@
+//! The properties the fuzz targets check, as plain functions of a byte string: each panics
+//! when the FMU breaks a promise, and returns normally otherwise.
+//!
+//! One source, three users: the libFuzzer targets in `fuzz/fuzz_targets/` (cargo fuzz,
+//! nightly), the stable random driver `examples/fuzz_stable.rs` (what CI runs), and
+//! `tests/fuzz_regressions.rs`, which replays every input kept in `fuzz/regressions/`
+//! with `cargo test`. It uses nothing but `reflex_stance` and std.
+//!
+//! * [`deserialize_state`]: fmi2DeSerializeFMUstate on arbitrary bytes, either as they come
+//!   or as a payload wrapped in a valid frame (magic, version, GUID, length, CRC-32), so
+//!   that the fuzzer gets past the checksum to the decoder; a state that is accepted is
+//!   restored, read and stepped, and must behave.
+//! * [`instantiate_and_set`]: fmi2Instantiate with arbitrary instance name, GUID and
+//!   resource location, then fmi2SetReal / fmi2GetReal with arbitrary value references and
+//!   values, before and after initialization, and one step.
+//! * [`xml_escape`]: the escaping that model-description (and documentation) generation
+//!   uses, on arbitrary text: the result must be well-formed XML attribute text that reads
+//!   back as the input.
+
+#![allow(dead_code)]
+
+use reflex_stance::fmi2::ffi::*;
+use reflex_stance::fmi2::*;
+use reflex_stance::model_description::GUID;
+use reflex_stance::variables::VARIABLES;
+use std::ffi::CStr;
+use std::os::raw::c_void;
+use std::ptr::{null, null_mut};
+use std::sync::Mutex;
+
+/// The targets by name (the names of the libFuzzer targets and of `fuzz/regressions/*`).
+pub const TARGETS: [(&str, fn(&[u8])); 3] =
+    [("deserialize_state", deserialize_state), ("instantiate_and_set", instantiate_and_set), ("xml_escape", xml_escape)];
+
+type Log = Mutex<Vec<(fmi2Status, String)>>;
+
+unsafe extern "C" fn record(env: *mut c_void, _: fmi2String, status: fmi2Status, _: fmi2String, message: fmi2String) {
+    let log = &*(env as *const Log);
+    let text = if message.is_null() { "<NULL>".into() } else { CStr::from_ptr(message).to_string_lossy().into_owned() };
+    log.lock().unwrap().push((status, text));
+}
+
+type Plain = unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String);
+type Variadic = unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+
+/// Callbacks recording into `log`. The FMU passes no variadic arguments (it formats and
+/// escapes its messages), so the non-variadic `record` is sound behind the variadic type
+/// on x86-64 System V and AArch64.
+fn callbacks(log: &Log) -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        logger: Some(unsafe { std::mem::transmute::<Plain, Variadic>(record) }),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: log as *const Log as *mut c_void,
+    }
+}
+
+/// What every message must be: no caught panic, and a safe printf format (every `%` doubled).
+fn check_log(log: &Log) {
+    for (status, message) in log.lock().unwrap().iter() {
+        assert!(!message.contains("(a panic, caught)"), "the FMU panicked: {status:?} {message}");
+        assert!(!message.replace("%%", "").contains('%'), "an unescaped % reached the logger: {message}");
+    }
+}
+
+/// A C string from fuzz bytes: up to the first NUL, NUL-terminated.
+fn c_bytes(bytes: &[u8]) -> Vec<u8> {
+    let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
+    let mut out = bytes[..end].to_vec();
+    out.push(0);
+    out
+}
+
+/// Splits off a length-prefixed field (one length byte).
+fn field<'a>(data: &mut &'a [u8]) -> &'a [u8] {
+    let Some((&len, rest)) = data.split_first() else { return &[] };
+    let len = (len as usize).min(rest.len());
+    let (head, tail) = rest.split_at(len);
+    *data = tail;
+    head
+}
+
+fn instance(log: &Log, name: &str) -> fmi2Component {
+    let functions = callbacks(log);
+    let name = c_bytes(name.as_bytes());
+    let guid = c_bytes(GUID.as_bytes());
+    let c = unsafe {
+        fmi2Instantiate(name.as_ptr().cast(), fmi2Type::fmi2CoSimulation, guid.as_ptr().cast(), null(), &functions, 0, 1)
+    };
+    assert!(!c.is_null());
+    c
+}
+
+/// KNOWN ISSUE (found by this fuzzer, reported, outside src/fmi2): with 0 < tau below
+/// ~1e-304 the stability analysis behind the calculated parameters never returns
+/// (`analysis::roots::balance` loops while a column sum of the generator matrix is
+/// infinite). Until it is fixed there, the calculated parameters are not read for such a
+/// tau, so that the fuzzer can go on finding other things; `fuzz/known_issues/` keeps the
+/// input.
+const TAU_ANALYSIS_HANGS_BELOW: f64 = 1e-300;
+
+unsafe fn tau_of(c: fmi2Component) -> f64 {
+    let vr = reflex_stance::variables::by_name("tau").expect("tau").value_reference();
+    let mut tau = f64::NAN;
+    fmi2GetReal(c, &vr, 1, &mut tau);
+    tau
+}
+
+/// Reads every variable; whatever is handed back with fmi2OK must be finite.
+unsafe fn read_all(c: fmi2Component) {
+    let tau = tau_of(c);
+    let skip_calculated = tau > 0.0 && tau < TAU_ANALYSIS_HANGS_BELOW;
+    for variable in VARIABLES {
+        if skip_calculated && variable.causality == reflex_stance::variables::Causality::CalculatedParameter {
+            continue;
+        }
+        let vr = variable.value_reference();
+        let mut value = f64::NAN;
+        let status = fmi2GetReal(c, &vr, 1, &mut value);
+        if status <= fmi2Status::fmi2Warning {
+            assert!(value.is_finite(), "fmi2GetReal({}) gave {value} with {status:?}", variable.name);
+        }
+    }
+}
+
+/// Wraps `payload` in a valid version-1 frame of this FMU.
+pub fn framed(payload: &[u8]) -> Vec<u8> {
+    let mut blob = b"RSTS".to_vec();
+    blob.extend_from_slice(&1u32.to_le_bytes());
+    blob.extend_from_slice(&(GUID.len() as u32).to_le_bytes());
+    blob.extend_from_slice(GUID.as_bytes());
+    blob.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    blob.extend_from_slice(payload);
+    let crc = reflex_stance::fmi2::state::crc32(&blob);
+    blob.extend_from_slice(&crc.to_le_bytes());
+    blob
+}
+
+/// First byte even: the rest is a payload put into a valid frame. Odd: the rest as it is.
+pub fn deserialize_state(data: &[u8]) {
+    let Some((&mode, rest)) = data.split_first() else { return };
+    let blob = if mode % 2 == 0 { framed(rest) } else { rest.to_vec() };
+    // The pure decoder first: it must not panic, and what it accepts must re-encode.
+    let decoded = reflex_stance::fmi2::state::decode(&blob);
+    let log = Log::default();
+    let c = instance(&log, "fuzz");
+    unsafe {
+        let mut state: fmi2FMUstate = null_mut();
+        let ptr = if blob.is_empty() { null() } else { blob.as_ptr().cast() };
+        let status = fmi2DeSerializeFMUstate(c, ptr, blob.len(), &mut state);
+        let consistent = decoded.as_ref().map(|d| d.check_consistent().is_ok()).unwrap_or(false);
+        assert_eq!(status == fmi2Status::fmi2OK, consistent, "fmi2DeSerializeFMUstate and decode disagree: {status:?}");
+        if status == fmi2Status::fmi2OK {
+            assert!(!state.is_null());
+            // Accepted: restore it, read everything, take one short step, serialize again.
+            let restore = fmi2SetFMUstate(c, state);
+            assert_eq!(restore, fmi2Status::fmi2OK);
+            read_all(c);
+            let time = (*(c as *const reflex_stance::fmi2::instance::Instance)).data.time;
+            let _ = fmi2DoStep(c, time, 1e-3, fmi2False);
+            read_all(c);
+            let mut again: fmi2FMUstate = null_mut();
+            if fmi2GetFMUstate(c, &mut again) == fmi2Status::fmi2OK {
+                let mut size = 0usize;
+                if fmi2SerializedFMUstateSize(c, again, &mut size) == fmi2Status::fmi2OK {
+                    let mut bytes = vec![0u8; size];
+                    let status = fmi2SerializeFMUstate(c, again, bytes.as_mut_ptr().cast(), size);
+                    assert_eq!(status, fmi2Status::fmi2OK);
+                    let mut back: fmi2FMUstate = null_mut();
+                    let status = fmi2DeSerializeFMUstate(c, bytes.as_ptr().cast(), size, &mut back);
+                    assert_eq!(status, fmi2Status::fmi2OK, "a state this FMU serialized is refused: {:?}", log.lock().unwrap().last());
+                    fmi2FreeFMUstate(c, &mut back);
+                }
+                fmi2FreeFMUstate(c, &mut again);
+            }
+            assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2Status::fmi2OK);
+        } else {
+            assert!(state.is_null(), "a refused blob gave a state");
+            let logged = log.lock().unwrap().iter().any(|(s, m)| *s == fmi2Status::fmi2Error && m.contains("refused"));
+            assert!(logged, "refused without a reason: {:?}", log.lock().unwrap());
+        }
+        check_log(&log);
+        fmi2FreeInstance(c);
+    }
+}
+
+/// Layout: flags byte (bit 0 the real GUID, bit 1 NULL name, bit 2 NULL resource
+/// location, bit 3 initialize, bit 4 logging on), then name, GUID, resource location as
+/// length-prefixed fields, then 12-byte (u32 vr, f64 value) pairs, set in groups of up to 3.
+pub fn instantiate_and_set(data: &[u8]) {
+    let mut data = data;
+    let Some((&flags, rest)) = data.split_first() else { return };
+    data = rest;
+    let name = c_bytes(field(&mut data));
+    let guid = if flags & 1 != 0 { c_bytes(GUID.as_bytes()) } else { c_bytes(field(&mut data)) };
+    let resource = c_bytes(field(&mut data));
+    let log = Log::default();
+    let functions = callbacks(&log);
+    let ptr = |bytes: &Vec<u8>, null_it: bool| if null_it { null() } else { bytes.as_ptr().cast() };
+    let c = unsafe {
+        fmi2Instantiate(
+            ptr(&name, flags & 2 != 0),
+            fmi2Type::fmi2CoSimulation,
+            guid.as_ptr().cast(),
+            ptr(&resource, flags & 4 != 0),
+            &functions,
+            0,
+            (flags & 16 != 0) as fmi2Boolean,
+        )
+    };
+    let name_ok = flags & 2 == 0 && name.len() > 1;
+    let guid_ok = guid[..guid.len() - 1] == *GUID.as_bytes();
+    if !(name_ok && guid_ok) {
+        assert!(c.is_null(), "instantiated with name {name:?}, GUID {guid:?}");
+    }
+    if c.is_null() {
+        let logged = log.lock().unwrap().iter().any(|(s, m)| *s == fmi2Status::fmi2Error && m.starts_with("fmi2Instantiate: "));
+        assert!(logged, "NULL without a reason: {:?}", log.lock().unwrap());
+        check_log(&log);
+        return;
+    }
+    let pairs: Vec<(u32, f64)> = data
+        .chunks_exact(12)
+        .map(|chunk| (u32::from_le_bytes(chunk[..4].try_into().unwrap()) % 64, f64::from_le_bytes(chunk[4..].try_into().unwrap())))
+        .collect();
+    let half = pairs.len() / 2;
+    unsafe {
+        let set_and_read = |pairs: &[(u32, f64)]| {
+            for group in pairs.chunks(3) {
+                let (vrs, values): (Vec<u32>, Vec<f64>) = group.iter().copied().unzip();
+                let status = fmi2SetReal(c, vrs.as_ptr(), vrs.len(), values.as_ptr());
+                if status == fmi2Status::fmi2OK {
+                    assert!(values.iter().all(|v| v.is_finite()), "a non-finite value was accepted: {values:?}");
+                }
+                let tau = tau_of(c);
+                let calculated = vrs.iter().any(|&vr| {
+                    reflex_stance::variables::by_value_reference(vr)
+                        .is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
+                });
+                if calculated && tau > 0.0 && tau < TAU_ANALYSIS_HANGS_BELOW {
+                    continue; // the known issue above
+                }
+                let mut back = vec![f64::NAN; vrs.len()];
+                if fmi2GetReal(c, vrs.as_ptr(), vrs.len(), back.as_mut_ptr()) <= fmi2Status::fmi2Warning {
+                    assert!(back.iter().all(|v| v.is_finite()), "fmi2GetReal gave {back:?}");
+                }
+            }
+        };
+        set_and_read(&pairs[..half]);
+        if flags & 8 != 0 {
+            fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0);
+            fmi2EnterInitializationMode(c);
+            read_all(c);
+            if fmi2ExitInitializationMode(c) == fmi2Status::fmi2OK {
+                set_and_read(&pairs[half..]);
+                let status = fmi2DoStep(c, 0.0, 1e-2, fmi2False);
+                if status == fmi2Status::fmi2Discard {
+                    let mut time = f64::NAN;
+                    assert_eq!(fmi2GetRealStatus(c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut time), fmi2Status::fmi2OK);
+                    assert!((0.0..=1e-2).contains(&time), "last successful time {time} outside the step");
+                }
+                read_all(c);
+            }
+        }
+        check_log(&log);
+        fmi2FreeInstance(c);
+    }
+}
+
+/// The characters XML 1.0 allows in a document (the production `Char`).
+fn is_xml_char(c: char) -> bool {
+    matches!(c, '\u{9}' | '\u{A}' | '\u{D}' | '\u{20}'..='\u{D7FF}' | '\u{E000}'..='\u{FFFD}' | '\u{10000}'..='\u{10FFFF}')
+}
+
+/// Reads escaped attribute text back as an XML processor would: character and entity
+/// references resolved, literal tab, newline and carriage return normalized to spaces
+/// (XML 1.0, section 3.3.3).
+fn read_attribute(text: &str) -> Result<String, String> {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(c) = rest.chars().next() {
+        if c == '&' {
+            let end = rest.find(';').ok_or_else(|| format!("unterminated reference in {text:?}"))?;
+            let entity = &rest[1..end];
+            let resolved = match entity {
+                "amp" => '&',
+                "lt" => '<',
+                "gt" => '>',
+                "quot" => '"',
+                "apos" => '\'',
+                _ => {
+                    let code = if let Some(hex) = entity.strip_prefix("#x") {
+                        u32::from_str_radix(hex, 16)
+                    } else if let Some(dec) = entity.strip_prefix('#') {
+                        dec.parse()
+                    } else {
+                        return Err(format!("unknown entity &{entity}; in {text:?}"));
+                    };
+                    let c = code.ok().and_then(char::from_u32).filter(|&c| is_xml_char(c));
+                    c.ok_or_else(|| format!("bad character reference &{entity}; in {text:?}"))?
+                }
+            };
+            out.push(resolved);
+            rest = &rest[end + 1..];
+        } else {
+            if matches!(c, '<' | '"') {
+                return Err(format!("raw {c:?} in attribute text {text:?}"));
+            }
+            if !is_xml_char(c) {
+                return Err(format!("character U+{:04X} is not allowed in XML 1.0: {text:?}", c as u32));
+            }
+            out.push(if matches!(c, '\t' | '\n' | '\r') { ' ' } else { c });
+            rest = &rest[c.len_utf8()..];
+        }
+    }
+    Ok(out)
+}
+
+/// Arbitrary text (bytes as lossy UTF-8) through `model_description::xml_escape`: the
+/// result must be well-formed attribute text that reads back as the input, characters
+/// XML cannot carry replaced by U+FFFD.
+pub fn xml_escape(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let escaped = reflex_stance::model_description::xml_escape(&text);
+    let read = read_attribute(&escaped).unwrap_or_else(|e| panic!("xml_escape({text:?}) = {escaped:?}: {e}"));
+    let expected: String = text.chars().map(|c| if is_xml_char(c) { c } else { '\u{FFFD}' }).collect();
+    assert_eq!(read, expected, "xml_escape({text:?}) = {escaped:?} does not read back");
+    // In element content as well (a '>' is allowed there but the escape removes it).
+    assert!(!escaped.contains('>') && !escaped.contains('\''), "{escaped:?}");
+}
+
+/// The generated modelDescription.xml: well-formed in the sense [`read_attribute`]
+/// checks for every attribute value, and every character allowed.
+pub fn model_description_attributes_are_well_formed() {
+    let xml = reflex_stance::model_description::generate();
+    assert!(xml.chars().all(is_xml_char));
+    for (i, chunk) in xml.split('"').enumerate() {
+        if i % 2 == 1 {
+            read_attribute(chunk).unwrap_or_else(|e| panic!("attribute value {chunk:?}: {e}"));
+        }
+    }
+}

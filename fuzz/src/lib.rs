@@ -1,0 +1,2 @@
+//! The fuzz properties (see `checks.rs`), as a library for the libFuzzer targets.
+pub mod checks;
