@@ -17,7 +17,11 @@ pub const GUID: &str = env!("REFLEXSTANCE_GUID");
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
 
-/// Escapes text for an XML attribute value.
+/// Escapes text for an XML attribute value (or element content). Tab, newline and
+/// carriage return become character references, since an XML processor turns them into
+/// spaces in an attribute value (XML 1.0, 3.3.3); characters XML 1.0 cannot carry at all
+/// (controls other than those three, U+FFFE, U+FFFF) become U+FFFD, so the output is
+/// always well-formed (found by fuzzing, `fuzz/regressions/xml_escape`).
 pub fn xml_escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for ch in text.chars() {
@@ -27,6 +31,10 @@ pub fn xml_escape(text: &str) -> String {
             '>' => out.push_str("&gt;"),
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&apos;"),
+            '\t' => out.push_str("&#9;"),
+            '\n' => out.push_str("&#10;"),
+            '\r' => out.push_str("&#13;"),
+            '\u{0}'..='\u{1F}' | '\u{FFFE}' | '\u{FFFF}' => out.push('\u{FFFD}'),
             c => out.push(c),
         }
     }
