@@ -26,7 +26,7 @@ fn every_kept_regression_input_passes_its_property() {
             replayed += 1;
         }
     }
-    assert!(replayed >= 3, "only {replayed} regression inputs found");
+    assert!(replayed >= 6, "only {replayed} regression inputs found");
 }
 
 #[test]
@@ -39,4 +39,46 @@ fn xml_escape_gives_well_formed_text_for_controls_and_whitespace() {
     assert_eq!(xml_escape("<&>\"'"), "&lt;&amp;&gt;&quot;&apos;");
     assert_eq!(xml_escape("ümlaut \u{10FFFF}"), "ümlaut \u{10FFFF}");
     checks::model_description_attributes_are_well_formed();
+}
+
+#[test]
+fn a_checksummed_state_with_a_nan_solver_time_is_refused() {
+    // Found by fuzzing fmi2DeSerializeFMUstate behind a valid frame: such a state was
+    // accepted, and the next fmi2DoStep handed NaN to fmi2LastSuccessfulTime.
+    let fmu = Fmu::new("nan time");
+    fmu.initialize();
+    let good = fmu.snapshot_bytes();
+    let before = fmu.snapshot_bytes();
+    let mut data = reflex_stance::fmi2::state::decode(&good).unwrap();
+    assert!(data.check_consistent().is_ok());
+    // The solver time is the first field of the solver; find its 8 bytes (0.0) in the
+    // payload after the simulation's parameters by re-encoding with a marker value.
+    let header = 12 + reflex_stance::model_description::GUID.len() + 8;
+    let payload = &good[header..good.len() - 4];
+    let marker = 0.0f64.to_le_bytes();
+    let mut rejected = 0;
+    for at in 0..payload.len() - 8 {
+        if payload[at..at + 8] != marker {
+            continue;
+        }
+        let mut changed = payload.to_vec();
+        changed[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        let Ok(decoded) = reflex_stance::fmi2::state::decode(&checks::framed(&changed)) else { continue };
+        let mut slot = std::ptr::null_mut();
+        let status = fmu.deserialize(&checks::framed(&changed), &mut slot);
+        if decoded.check_consistent().is_err() {
+            assert_eq!(status, fmi2Status::fmi2Error);
+            assert!(slot.is_null());
+            rejected += 1;
+        } else {
+            // Accepted: then it must behave after a step (the property of the fuzz target).
+            fmu.free_state(slot);
+            checks::deserialize_state(&[&[0u8][..], &changed].concat());
+        }
+    }
+    assert!(fmu.logged(fmi2Status::fmi2Error, &["its solver time or state is not finite"]), "{:?}", fmu.entries());
+    assert!(rejected > 0);
+    assert_eq!(fmu.snapshot_bytes(), before, "refusals changed the instance");
+    data.time = f64::NAN;
+    assert!(data.check_consistent().is_err());
 }
