@@ -82,3 +82,39 @@ fn a_checksummed_state_with_a_nan_solver_time_is_refused() {
     data.time = f64::NAN;
     assert!(data.check_consistent().is_err());
 }
+
+#[test]
+fn a_checksummed_state_in_a_state_the_fmu_never_enters_is_refused() {
+    // Found by libFuzzer: a state whose state machine says "fatal" was accepted; restored,
+    // it left an instance on which even fmi2FreeFMUstate was an illegal call.
+    let fmu = Fmu::new("fatal");
+    let good = fmu.snapshot_bytes();
+    let before = fmu.snapshot_bytes();
+    let data = reflex_stance::fmi2::state::decode(&good).unwrap();
+    // The state machine state is the first field of the payload (a postcard varint):
+    // 0 = instantiated, ... 3 = stepInProgress, 5 = stepCanceled, 8 = fatal.
+    assert_eq!(data.state.name(), "instantiated");
+    let header = 12 + reflex_stance::model_description::GUID.len() + 8;
+    let payload = &good[header..good.len() - 4];
+    assert_eq!(payload[0], 0);
+    for (variant, name) in [(3u8, "stepInProgress"), (5, "stepCanceled"), (8, "fatal")] {
+        let mut changed = payload.to_vec();
+        changed[0] = variant;
+        let blob = checks::framed(&changed);
+        assert_eq!(reflex_stance::fmi2::state::decode(&blob).unwrap().state.name(), name);
+        let mut slot = std::ptr::null_mut();
+        fmu.clear_log();
+        assert_eq!(fmu.deserialize(&blob, &mut slot), fmi2Status::fmi2Error, "{name} accepted");
+        assert!(slot.is_null());
+        fmu.assert_logged(fmi2Status::fmi2Error, &[&format!("its instance state {name} is one this FMU never enters")]);
+    }
+    // The reachable ones still restore.
+    for variant in [1u8, 2, 4, 6, 7] {
+        let mut changed = payload.to_vec();
+        changed[0] = variant;
+        let mut slot = std::ptr::null_mut();
+        assert_eq!(fmu.deserialize(&checks::framed(&changed), &mut slot), fmi2Status::fmi2OK, "variant {variant}");
+        fmu.free_state(slot);
+    }
+    assert_eq!(fmu.snapshot_bytes(), before);
+}

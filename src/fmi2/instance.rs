@@ -109,6 +109,12 @@ impl InstanceData {
     /// Checks a decoded state before it replaces a live one: the checksum proves the bytes
     /// are the ones written, this that they make sense.
     pub fn check_consistent(&self) -> Result<(), String> {
+        // Only states an instance can be in: a restored stepInProgress, stepCanceled or
+        // fatal would leave an instance on which even fmi2FreeFMUstate is illegal (found
+        // by fuzzing fmi2DeSerializeFMUstate).
+        if matches!(self.state, State::StepInProgress | State::StepCanceled | State::Fatal) {
+            return Err(format!("its instance state {} is one this FMU never enters", self.state));
+        }
         if !(self.time.is_finite() && self.last_successful_time.is_finite()) {
             return Err("its time is not finite".into());
         }
