@@ -59,7 +59,10 @@ fn callbacks(log: &Log) -> fmi2CallbackFunctions {
 /// What every message must be: no caught panic, and a safe printf format (every `%` doubled).
 fn check_log(log: &Log) {
     for (status, message) in log.lock().unwrap().iter() {
-        assert!(!message.contains("(a panic, caught)"), "the FMU panicked: {status:?} {message}");
+        // "<function>: internal error (a panic, caught): ..." (the text may also quote
+        // fuzzed strings, so only the start of the message counts).
+        let panicked = message.split_once(": ").is_some_and(|(_, rest)| rest.starts_with("internal error (a panic, caught)"));
+        assert!(!panicked, "the FMU panicked: {status:?} {message}");
         assert!(!message.replace("%%", "").contains('%'), "an unescaped % reached the logger: {message}");
     }
 }
