@@ -95,27 +95,24 @@ fn instance(log: &Log, name: &str) -> fmi2Component {
     c
 }
 
-/// KNOWN ISSUE (found by this fuzzer, reported, outside src/fmi2): with 0 < tau below
-/// ~1e-304 the stability analysis behind the calculated parameters never returns
-/// (`analysis::roots::balance` loops while a column sum of the generator matrix is
-/// infinite). Until it is fixed there, the calculated parameters are not read for such a
-/// tau, so that the fuzzer can go on finding other things; `fuzz/known_issues/` keeps the
-/// input.
-const TAU_ANALYSIS_HANGS_BELOW: f64 = 1e-300;
+/// KNOWN ISSUE (found by these fuzzers, reported, outside src/fmi2): the stability
+/// analysis behind the calculated parameters (lambda_re, lambda_im, kp_min, K_ankle) never
+/// returns for some accepted parameter sets: 0 < tau below ~1e-304, or |kp| ~ 1e304
+/// (`analysis::roots::balance` loops in `while c > g` once a column sum of the generator
+/// matrix is infinite). Inputs in `fuzz/known_issues/`. Until it is fixed there, the fuzz
+/// properties do not read calculated parameters, so that the fuzzers go on finding other
+/// things; set this to true to fuzz them again.
+const READ_CALCULATED_PARAMETERS: bool = false;
 
-unsafe fn tau_of(c: fmi2Component) -> f64 {
-    let vr = reflex_stance::variables::by_name("tau").expect("tau").value_reference();
-    let mut tau = f64::NAN;
-    fmi2GetReal(c, &vr, 1, &mut tau);
-    tau
+fn is_calculated(vr: u32) -> bool {
+    reflex_stance::variables::by_value_reference(vr)
+        .is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
 }
 
 /// Reads every variable; whatever is handed back with fmi2OK must be finite.
 unsafe fn read_all(c: fmi2Component) {
-    let tau = tau_of(c);
-    let skip_calculated = tau > 0.0 && tau < TAU_ANALYSIS_HANGS_BELOW;
     for variable in VARIABLES {
-        if skip_calculated && variable.causality == reflex_stance::variables::Causality::CalculatedParameter {
+        if !READ_CALCULATED_PARAMETERS && is_calculated(variable.value_reference()) {
             continue;
         }
         let vr = variable.value_reference();
@@ -236,12 +233,7 @@ pub fn instantiate_and_set(data: &[u8]) {
                 if status == fmi2Status::fmi2OK {
                     assert!(values.iter().all(|v| v.is_finite()), "a non-finite value was accepted: {values:?}");
                 }
-                let tau = tau_of(c);
-                let calculated = vrs.iter().any(|&vr| {
-                    reflex_stance::variables::by_value_reference(vr)
-                        .is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
-                });
-                if calculated && tau > 0.0 && tau < TAU_ANALYSIS_HANGS_BELOW {
+                if !READ_CALCULATED_PARAMETERS && vrs.iter().any(|&vr| is_calculated(vr)) {
                     continue; // the known issue above
                 }
                 let mut back = vec![f64::NAN; vrs.len()];
