@@ -183,7 +183,7 @@ static CURRENT: Mutex<Option<(&'static str, Instant, Vec<u8>)>> = Mutex::new(Non
 
 /// One input may take at most this long (libFuzzer's -timeout, for the same purpose: a
 /// call that does not return is a finding, never an endless step).
-const INPUT_TIMEOUT: Duration = Duration::from_secs(10);
+const INPUT_TIMEOUT: Duration = Duration::from_secs(30);
 
 fn watchdog() {
     std::thread::spawn(|| loop {

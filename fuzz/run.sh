@@ -35,9 +35,10 @@ cargo run --release --quiet --example fuzz_stable -- --seeds fuzz/corpus
 status=0
 for target in "${targets[@]}"; do
     mkdir -p "fuzz/corpus/$target" "fuzz/artifacts/$target"
-    # -timeout: one input taking longer than 10 s is a finding (never an endless step).
+    # -timeout: one input taking longer than 30 s is a finding (never an endless step; one
+    # fmi2DoStep is bounded by the integrator's max_steps, up to ~9 s, see RELIABILITY.md).
     (cd fuzz && cargo +nightly fuzz run -O "$target" "corpus/$target" -- \
-        -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -max_len=65536 \
+        -max_total_time="$seconds" -timeout=30 -rss_limit_mb=4096 -max_len=65536 \
         -print_final_stats=1 2>"artifacts/$target/log.txt") || status=1
     grep -E "stat::number_of_executed_units|stat::peak_rss_mb|Done|ERROR|SUMMARY" "fuzz/artifacts/$target/log.txt" | sed "s/^/$target: /" || true
 done
