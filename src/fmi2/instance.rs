@@ -109,11 +109,22 @@ impl InstanceData {
     /// Checks a decoded state before it replaces a live one: the checksum proves the bytes
     /// are the ones written, this that they make sense.
     pub fn check_consistent(&self) -> Result<(), String> {
+        // Only states an instance can be in: a restored stepInProgress, stepCanceled or
+        // fatal would leave an instance on which even fmi2FreeFMUstate is illegal (found
+        // by fuzzing fmi2DeSerializeFMUstate).
+        if matches!(self.state, State::StepInProgress | State::StepCanceled | State::Fatal) {
+            return Err(format!("its instance state {} is one this FMU never enters", self.state));
+        }
         if !(self.time.is_finite() && self.last_successful_time.is_finite()) {
             return Err("its time is not finite".into());
         }
         if let Some(sim) = &self.simulation {
             sim.params().validate().map_err(|e| e.to_string())?;
+            // A NaN solver time or state would pass on to fmi2LastSuccessfulTime and the
+            // outputs after the next step (found by fuzzing fmi2DeSerializeFMUstate).
+            if !(sim.time().is_finite() && sim.state().iter().all(|v| v.is_finite())) {
+                return Err("its solver time or state is not finite".into());
+            }
         }
         Ok(())
     }
