@@ -121,9 +121,6 @@ fn call_strategy() -> impl Strategy<Value = Call> {
     ]
 }
 
-fn is_calculated(vr: u32) -> bool {
-    reflex_stance::variables::by_value_reference(vr).is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
-}
 
 /// The driver's side: FMU states it holds and blobs it serialized.
 struct Driver {
@@ -166,11 +163,6 @@ impl Driver {
                 Call::Terminate => ("fmi2Terminate", fmi2Terminate(c)),
                 Call::Reset => ("fmi2Reset", fmi2Reset(c)),
                 Call::GetReal(vrs) => {
-                    // Known issue (RELIABILITY.md, outside src/fmi2): for some absurd but
-                    // accepted parameters the stability analysis behind the calculated
-                    // parameters never returns, so they are not read after random SetReal
-                    // calls; the legal-run property below reads them with sane parameters.
-                    let vrs: Vec<u32> = vrs.iter().copied().filter(|&vr| !is_calculated(vr)).collect();
                     let mut values = vec![f64::NAN; vrs.len()];
                     let (vr_ptr, value_ptr) =
                         if vrs.is_empty() { (null(), null_mut()) } else { (vrs.as_ptr(), values.as_mut_ptr()) };

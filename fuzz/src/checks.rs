@@ -95,14 +95,10 @@ fn instance(log: &Log, name: &str) -> fmi2Component {
     c
 }
 
-/// KNOWN ISSUE (found by these fuzzers, reported, outside src/fmi2): the stability
-/// analysis behind the calculated parameters (lambda_re, lambda_im, kp_min, K_ankle) never
-/// returns for some accepted parameter sets: 0 < tau below ~1e-304, or |kp| ~ 1e304
-/// (`analysis::roots::balance` loops in `while c > g` once a column sum of the generator
-/// matrix is infinite). Inputs in `fuzz/known_issues/`. Until it is fixed there, the fuzz
-/// properties do not read calculated parameters, so that the fuzzers go on finding other
-/// things; set this to true to fuzz them again.
-const READ_CALCULATED_PARAMETERS: bool = false;
+/// The calculated parameters run the stability analysis; reading them is fuzzed too (these
+/// fuzzers found it hanging for tau ~ 1e-305 s and kp ~ -7e304 1/m: fixed in
+/// `analysis::roots`, inputs kept in `fuzz/regressions/`).
+const READ_CALCULATED_PARAMETERS: bool = true;
 
 fn is_calculated(vr: u32) -> bool {
     reflex_stance::variables::by_value_reference(vr)
