@@ -171,6 +171,15 @@ impl LoadedFmu {
         check(unsafe { (self.api.set_real)(self.component, &vr, 1, &value) }, &format!("fmi2SetReal({name})")).map(|_| ())
     }
 
+    /// fmi2SetReal by value references (no name lookup or message formatting per call:
+    /// for loops that set an input every step).
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: live component, buffers of matching length.
+        let status = unsafe { (self.api.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        if status <= 1 { Ok(()) } else { check(status, "fmi2SetReal").map(|_| ()) }
+    }
+
     pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
         assert_eq!(vrs.len(), values.len());
         // SAFETY: live component, buffers of matching length.

@@ -19,6 +19,7 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One accepted step end.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,6 +50,31 @@ pub(crate) struct History<const N: usize> {
     points: VecDeque<HistoryPoint<N>>,
     /// How far back from the newest point values must stay available, [s].
     span: f64,
+    /// Where the last lookup found its segment; not part of the state.
+    #[serde(skip)]
+    hint: SegmentHint,
+}
+
+/// Index of the point just after the segment of the last lookup. The delayed times of one
+/// step (`t_n + c_i h - tau`, `h <= tau`) and of consecutive steps lie in the same or the
+/// next segment, so most lookups check one or two segments instead of a binary search over
+/// the whole span (profiling: the search was ~15% of a step with the default 1 s span).
+/// An atomic (relaxed: plain loads and stores) so that the history stays `Sync` while
+/// `value` takes `&self`; any value is safe, a wrong one only costs the binary search.
+#[derive(Debug, Default)]
+struct SegmentHint(AtomicUsize);
+
+impl Clone for SegmentHint {
+    fn clone(&self) -> Self {
+        SegmentHint(AtomicUsize::new(self.0.load(Ordering::Relaxed)))
+    }
+}
+
+impl PartialEq for SegmentHint {
+    /// A cache: never part of what makes two histories equal.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl<const N: usize> History<N> {
@@ -58,7 +84,7 @@ impl<const N: usize> History<N> {
         let mut points = VecDeque::with_capacity(64);
         // The initial function is constant, so x'(t0-) = 0.
         points.push_back(HistoryPoint { t: t0, x: x0, dx_left: zero, dx_right: zero });
-        History { t0, x0, points, span }
+        History { t0, x0, points, span, hint: SegmentHint::default() }
     }
 
     pub fn newest(&self) -> &HistoryPoint<N> {
@@ -85,9 +111,13 @@ impl<const N: usize> History<N> {
         // Keep the segment that contains `t_new - span`: the oldest kept point must be at or
         // before it, so drop the front while the second point is still at or before it.
         let keep_from = self.newest().t - self.span;
+        let mut dropped = 0;
         while self.points.len() >= 2 && self.points[1].t <= keep_from {
             self.points.pop_front();
+            dropped += 1;
         }
+        let hint = self.hint.0.get_mut();
+        *hint = hint.saturating_sub(dropped);
     }
 
     /// The solution at `t`: the initial function before `t0`, the Hermite interpolant inside.
@@ -101,13 +131,35 @@ impl<const N: usize> History<N> {
         }
         // First point strictly after t; t0 < t < newest.t, so 1 <= upper <= len - 1 unless
         // the segment containing t was pruned.
-        let upper = self.points.partition_point(|p| p.t <= t);
+        let upper = self.segment_after(t);
         if upper == 0 {
             return Lookup::TooOld { oldest: self.oldest_time() };
         }
         let left = &self.points[upper - 1];
         let right = &self.points[upper];
         Lookup::Value(hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t))
+    }
+}
+
+impl<const N: usize> History<N> {
+    /// The index of the first point strictly after `t` (`t` below the newest point's time):
+    /// the hinted segment or the one after it, else a binary search.
+    fn segment_after(&self, t: f64) -> usize {
+        let n = self.points.len();
+        let guess = self.hint.0.load(Ordering::Relaxed);
+        let upper = if guess >= 1 && guess < n && self.points[guess - 1].t <= t {
+            if t < self.points[guess].t {
+                guess
+            } else if guess + 1 < n && t < self.points[guess + 1].t {
+                guess + 1
+            } else {
+                self.points.partition_point(|p| p.t <= t)
+            }
+        } else {
+            self.points.partition_point(|p| p.t <= t)
+        };
+        self.hint.0.store(upper, Ordering::Relaxed);
+        upper
     }
 }
 

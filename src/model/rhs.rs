@@ -137,15 +137,22 @@ impl StanceModel {
     /// Series-elastic (= muscle) force of one muscle of one leg, [N].
     pub fn se_force<T: Scalar>(&self, muscle: Muscle, x: &[T; N_STATES]) -> T {
         let (ia, il) = muscle.indices();
-        let afl = self.active_fraction(x[ia], x[il]);
+        self.se_force_with(muscle, x, self.active_fraction(x[ia], x[il]))
+    }
+
+    /// [`Self::se_force`] given the floored `a Fl` of that muscle (computed once per muscle
+    /// and right-hand side: it is also the CE velocity's, and its `exp` is a large part of
+    /// the cost of an evaluation).
+    fn se_force_with<T: Scalar>(&self, muscle: Muscle, x: &[T; N_STATES], afl: T) -> T {
+        let (_, il) = muscle.indices();
         let spring = self.se_spring(muscle, x[il], x[THETA]);
         max_re(min_re(afl * self.c.c10, spring), T::from(0.0))
     }
 
-    /// CE shortening/lengthening velocity, [l_m0/s], given the SE force.
-    fn ce_velocity<T: Scalar>(&self, a: T, l: T, f_se: T) -> T {
+    /// CE shortening/lengthening velocity, [l_m0/s], given the SE force and the floored
+    /// `a Fl` of the muscle.
+    fn ce_velocity<T: Scalar>(&self, l: T, afl: T, f_se: T) -> T {
         let c = &self.c;
-        let afl = self.active_fraction(a, l);
         let fv = f_se / (afl * c.c5);
         let vmax = ((-afl + 1.0) * (-c.c15) + 1.0) * c.c14;
         let v_con = vmax * c.c4 * (fv - 1.0) / (fv + c.c4);
@@ -165,7 +172,10 @@ impl StanceModel {
         let p = &self.params;
         let s = muscle.stretch_sign();
         let reflex = (xd[THETA] * p.kp + xd[OMEGA] * p.kv) * (s * self.c.c16);
-        let e = reflex + self.se_force(muscle, xd) * p.kf + (p.u + du);
+        // With kf = 0 (the paper's default) the delayed force feedback vanishes: skipping
+        // its evaluation (two exp) gives the same bits, since it is finite.
+        let force_feedback = if p.kf == 0.0 { T::from(0.0) } else { self.se_force(muscle, xd) * p.kf };
+        let e = reflex + force_feedback + (p.u + du);
         min_re(max_re(e, T::from(p.a_min)), T::from(1.0))
     }
 
@@ -191,15 +201,17 @@ impl StanceModel {
         inputs: &Inputs,
     ) -> [T; N_STATES] {
         let c = &self.c;
-        let f_ta = self.se_force(Muscle::TibialisAnterior, x);
-        let f_sol = self.se_force(Muscle::Soleus, x);
+        let afl_ta = self.active_fraction(x[A_TA], x[L_TA]);
+        let afl_sol = self.active_fraction(x[A_SOL], x[L_SOL]);
+        let f_ta = self.se_force_with(Muscle::TibialisAnterior, x, afl_ta);
+        let f_sol = self.se_force_with(Muscle::Soleus, x, afl_sol);
         let e_ta = self.excitation(Muscle::TibialisAnterior, xd, inputs.du_ta);
         let e_sol = self.excitation(Muscle::Soleus, xd, inputs.du_sol);
         let mut dx = [T::from(0.0); N_STATES];
         dx[A_TA] = self.activation_rate(e_ta, x[A_TA]);
         dx[A_SOL] = self.activation_rate(e_sol, x[A_SOL]);
-        dx[L_TA] = self.ce_velocity(x[A_TA], x[L_TA], f_ta);
-        dx[L_SOL] = self.ce_velocity(x[A_SOL], x[L_SOL], f_sol);
+        dx[L_TA] = self.ce_velocity(x[L_TA], afl_ta, f_ta);
+        dx[L_SOL] = self.ce_velocity(x[L_SOL], afl_sol, f_sol);
         dx[THETA] = x[OMEGA];
         dx[OMEGA] = (f_ta - f_sol) * (self.params.n_legs * c.c12)
             + x[THETA].sin() * c.c13
