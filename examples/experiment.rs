@@ -74,6 +74,7 @@ struct Run {
     theta: Vec<f64>,
     fell_at: Option<f64>,
     seconds: f64,
+    cpu_seconds: f64,
     stats: Option<reflex_stance::dde::SolverStats>,
 }
 
@@ -84,7 +85,7 @@ fn through_fmu(fmu: &std::path::Path, args: &Args, torque: &[f64]) -> Result<Run
     instance.set_real("kv", args.kv)?;
     let mut theta = Vec::with_capacity(torque.len() + 1);
     let mut out = [0.0];
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
     instance.initialize(0.0, Some(args.tol))?;
     instance.get_reals(&[theta_vr], &mut out)?;
     theta.push(out[0]);
@@ -98,15 +99,15 @@ fn through_fmu(fmu: &std::path::Path, args: &Args, torque: &[f64]) -> Result<Run
         instance.get_reals(&[theta_vr], &mut out)?;
         theta.push(out[0]);
     }
-    let seconds = start.elapsed().as_secs_f64();
-    Ok(Run { theta, fell_at, seconds, stats: None })
+    let (seconds, cpu_seconds) = (start.elapsed().as_secs_f64(), thread_cpu_seconds() - cpu_start);
+    Ok(Run { theta, fell_at, seconds, cpu_seconds, stats: None })
 }
 
 fn direct(args: &Args, torque: &[f64]) -> Result<Run, String> {
     let params = Params { kp: args.kp, kv: args.kv, ..Params::default() };
     let settings = SimulationSettings { rtol: args.tol, ..SimulationSettings::default() };
     let mut theta = Vec::with_capacity(torque.len() + 1);
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
     let mut sim = Simulation::new(params, settings).map_err(|e| e.to_string())?;
     theta.push(sim.state()[THETA]);
     let mut fell_at = None;
@@ -121,8 +122,23 @@ fn direct(args: &Args, torque: &[f64]) -> Result<Run, String> {
             Err(e) => return Err(e.to_string()),
         }
     }
-    let seconds = start.elapsed().as_secs_f64();
-    Ok(Run { theta, fell_at, seconds, stats: Some(sim.solver_stats()) })
+    let (seconds, cpu_seconds) = (start.elapsed().as_secs_f64(), thread_cpu_seconds() - cpu_start);
+    Ok(Run { theta, fell_at, seconds, cpu_seconds, stats: Some(sim.solver_stats()) })
+}
+
+/// CPU time of this thread [s]: less disturbed than wall time on a machine shared with
+/// other builds (waiting for a core does not count).
+fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid timespec to write into.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted[sorted.len() / 2]
 }
 
 fn main() -> Result<(), String> {
@@ -144,17 +160,16 @@ fn main() -> Result<(), String> {
     if !args.direct && !fmu.is_file() {
         return Err(format!("{} missing: run `cargo run --release -- pack` first", fmu.display()));
     }
-    let mut seconds = Vec::new();
+    let (mut seconds, mut cpu) = (Vec::new(), Vec::new());
     let mut last = None;
     for _ in 0..args.repeat.max(1) {
         let run = if args.direct { direct(&args, &torque)? } else { through_fmu(&fmu, &args, &torque)? };
         seconds.push(run.seconds);
+        cpu.push(run.cpu_seconds);
         last = Some(run);
     }
     let run = last.expect("at least one run");
-    let mut sorted = seconds.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
+    let (median, median_cpu) = (median(&seconds), median(&cpu));
     let simulated = (run.theta.len() - 1) as f64 * args.step;
     if let Some(path) = &args.out {
         let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?);
@@ -169,7 +184,7 @@ fn main() -> Result<(), String> {
         )
     });
     println!(
-        "{{\"seconds\": {seconds:?}, \"median_s\": {median}, \"simulated_s\": {simulated}, \"real_time_factor\": {}, \"fell_at\": {}{}}}",
+        "{{\"seconds\": {seconds:?}, \"median_s\": {median}, \"cpu_seconds\": {cpu:?}, \"median_cpu_s\": {median_cpu}, \"simulated_s\": {simulated}, \"real_time_factor\": {}, \"fell_at\": {}{}}}",
         simulated / median,
         run.fell_at.map_or("null".to_string(), |t| t.to_string()),
         stats.unwrap_or_default()

@@ -1,5 +1,18 @@
 //! A stance simulation: the model, its inputs and the DDE solver, stepped from one
 //! communication point to the next. This is what the FMU runs; it knows nothing of FMI.
+//!
+//! # Communication points and the solver's steps
+//! The simulation's time is the last communication point; the solver may be ahead of it.
+//! While the inputs and gains stay as they are, a communication step does not force the
+//! solver to land on its end: the solver steps past it at the size its error control
+//! chose ([`Solver::set_stop_time_passing`]) and the state at the communication point is
+//! its cubic Hermite dense output. At 1 ms communication steps and ~3 ms solver steps this
+//! saves two thirds of the steps (BENCHMARKS.md). When an input or gain does change at a
+//! communication point the solver is rolled back to it ([`Solver::rollback_to`]: the
+//! history after it is dropped, the dense output there becomes the new point) and the next
+//! communication step lands exactly on its end, since inputs that changed once are likely
+//! to change again at the next point (a sampled signal); inputs held for several points
+//! go back to passing on the following step.
 
 use crate::analysis::{stability_report, AnalysisError, StabilityReport};
 use crate::dde::{DdeSystem, Solver, SolverError, SolverOptions, SolverStats};
@@ -77,6 +90,15 @@ pub struct Simulation {
     #[serde(skip)]
     model: Option<StanceModel>,
     fallen_at: Option<f64>,
+    /// The last communication point reached, [s] (the solver may be ahead of it).
+    time: f64,
+    /// The state at `time`.
+    state: [f64; N_STATES],
+    /// An input or gain changed at `time`: the next step lands on its end.
+    changed_at_time: bool,
+    /// Outputs at `time`, computed on the first request after a step.
+    #[serde(skip)]
+    outputs: Option<Reported>,
 }
 
 fn solver_options(rtol: f64) -> SolverOptions {
@@ -97,7 +119,18 @@ impl Simulation {
         let model = StanceModel::new(params.clone());
         let x0 = model.equilibrium()?.state(params.theta_0, params.omega_0);
         let solver = Solver::new(settings.start_time, x0, settings.max_delay, solver_options(settings.rtol));
-        Ok(Simulation { params, settings, inputs: Inputs::default(), solver, model: Some(model), fallen_at: None })
+        Ok(Simulation {
+            params,
+            settings,
+            inputs: Inputs::default(),
+            solver,
+            model: Some(model),
+            fallen_at: None,
+            time: settings.start_time,
+            state: x0,
+            changed_at_time: true,
+            outputs: None,
+        })
     }
 
     fn model(&mut self) -> &StanceModel {
@@ -119,12 +152,24 @@ impl Simulation {
         &self.inputs
     }
 
+    /// The last communication point reached (or where a fall or solver failure stopped
+    /// the simulation), [s].
     pub fn time(&self) -> f64 {
-        self.solver.t()
+        self.time
     }
 
+    /// The state at [`Self::time`].
     pub fn state(&self) -> [f64; N_STATES] {
-        self.solver.x()
+        self.state
+    }
+
+    /// Brings the solver back to the communication point before the right-hand side
+    /// changes there (it may have stepped past it), and marks the change.
+    fn change_here(&mut self) -> Result<(), SolverError> {
+        self.solver.rollback_to(self.time)?;
+        self.solver.mark_discontinuity(self.solver.t());
+        self.changed_at_time = true;
+        Ok(())
     }
 
     pub fn solver_stats(&self) -> SolverStats {
@@ -144,7 +189,7 @@ impl Simulation {
             }
         }
         if inputs != self.inputs {
-            self.solver.mark_discontinuity(self.solver.t());
+            self.change_here()?;
             self.inputs = inputs;
         }
         Ok(())
@@ -167,9 +212,10 @@ impl Simulation {
             }));
         }
         if params != self.params {
-            self.solver.mark_discontinuity(self.solver.t());
+            self.change_here()?;
             self.model = Some(StanceModel::new(params.clone()));
             self.params = params;
+            self.outputs = None;
         }
         Ok(())
     }
@@ -184,25 +230,55 @@ impl Simulation {
         let theta_fall = self.params.theta_fall;
         self.model();
         let system = StanceSystem { model: self.model.as_ref().expect("model built"), inputs };
-        self.solver.set_stop_time(t_end)?;
+        if t_end < self.time {
+            return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
+        }
+        if self.changed_at_time {
+            self.solver.set_stop_time(t_end)?;
+        } else {
+            self.solver.set_stop_time_passing(t_end)?;
+        }
         loop {
-            let reason = self.solver.step(&system)?;
-            if self.solver.x()[THETA].abs() >= theta_fall {
-                let time = self.solver.t();
-                self.fallen_at = Some(time);
-                return Err(SimulationError::Fell { time, theta_fall });
+            // A fall found by a step that passed the previous communication point is
+            // reported by the communication step that reaches it.
+            let t_solver = self.solver.t();
+            if self.solver.x()[THETA].abs() >= theta_fall && t_solver <= t_end {
+                self.fallen_at = Some(t_solver);
+                (self.time, self.state, self.outputs) = (t_solver, self.solver.x(), None);
+                return Err(SimulationError::Fell { time: t_solver, theta_fall });
             }
-            if reason == crate::dde::StopReason::StopTime {
-                return Ok(());
+            if t_solver >= t_end || self.solver.x()[THETA].abs() >= theta_fall {
+                break;
+            }
+            match self.solver.step(&system) {
+                Ok(crate::dde::StopReason::StopTime) if self.solver.x()[THETA].abs() < theta_fall => break,
+                Ok(_) => {}
+                Err(e) => {
+                    // The simulation stays where the solver is (its last accepted step).
+                    (self.time, self.state, self.outputs) = (self.solver.t(), self.solver.x(), None);
+                    return Err(e.into());
+                }
             }
         }
+        // At or past t_end (or within rounding of it: the stop test's tolerance).
+        let x = self.solver.interpolate(t_end.min(self.solver.t()))?;
+        self.time = t_end;
+        self.state = x;
+        self.changed_at_time = false;
+        self.outputs = None;
+        Ok(())
     }
 
     /// Outputs at the current time (calculated parameters left at zero: see
-    /// [`Self::stability`]).
+    /// [`Self::stability`]); computed once per communication step.
     pub fn outputs(&mut self) -> Reported {
-        let x = self.solver.x();
-        reported_at(self.model(), &x)
+        if let Some(outputs) = self.outputs {
+            return outputs;
+        }
+        let x = self.state;
+        let outputs = reported_at(self.model(), &x);
+        self.outputs = Some(outputs);
+        outputs
     }
 
     /// Stability of the upright equilibrium for the current parameters.

@@ -142,10 +142,44 @@ impl<const N: usize> History<N> {
 }
 
 impl<const N: usize> History<N> {
+    /// Drops the history after `t` (`t0 <= t`, within the stored span) and makes `t` the
+    /// newest point, with the Hermite value and derivative of the segment that contained it
+    /// (the derivative as both left and provisional right derivative). Returns the value at
+    /// `t`, or `None` if `t` is outside the stored history.
+    pub fn truncate_to(&mut self, t: f64) -> Option<SVector<f64, N>> {
+        let newest = self.newest().t;
+        if t >= newest {
+            return (t == newest).then(|| self.newest().x);
+        }
+        let upper = self.points.partition_point(|p| p.t <= t);
+        if upper == 0 {
+            return None;
+        }
+        let left = &self.points[upper - 1];
+        let point = if left.t == t {
+            None
+        } else {
+            let right = &self.points[upper];
+            let x = hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
+            let dx = hermite_derivative(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
+            Some(HistoryPoint { t, x, dx_left: dx, dx_right: dx })
+        };
+        self.points.truncate(upper);
+        if let Some(point) = point {
+            self.points.push_back(point);
+        }
+        self.hint.0.store(0, Ordering::Relaxed);
+        Some(self.newest().x)
+    }
+
     /// The index of the first point strictly after `t` (`t` below the newest point's time):
     /// the hinted segment or the one after it, else a binary search.
     fn segment_after(&self, t: f64) -> usize {
         let n = self.points.len();
+        // The newest segment: dense output at a communication point just passed.
+        if n >= 2 && self.points[n - 2].t <= t {
+            return n - 1;
+        }
         let guess = self.hint.0.load(Ordering::Relaxed);
         let upper = if guess >= 1 && guess < n && self.points[guess - 1].t <= t {
             if t < self.points[guess].t {
@@ -184,6 +218,26 @@ pub(crate) fn hermite<const N: usize>(
     xa * h00 + dxa * (h10 * h) + xb * h01 + dxb * (h11 * h)
 }
 
+/// Time derivative of [`hermite`] at `t`.
+pub(crate) fn hermite_derivative<const N: usize>(
+    ta: f64,
+    xa: &SVector<f64, N>,
+    dxa: &SVector<f64, N>,
+    tb: f64,
+    xb: &SVector<f64, N>,
+    dxb: &SVector<f64, N>,
+    t: f64,
+) -> SVector<f64, N> {
+    let h = tb - ta;
+    let s = (t - ta) / h;
+    let s2 = s * s;
+    let d00 = (6.0 * s2 - 6.0 * s) / h;
+    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+    let d01 = (-6.0 * s2 + 6.0 * s) / h;
+    let d11 = 3.0 * s2 - 2.0 * s;
+    xa * d00 + dxa * d10 + xb * d01 + dxb * d11
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -216,6 +270,31 @@ mod tests {
         }
         assert_eq!(value(&h, -3.0), x(0.0));
         assert_eq!(h.value(2.0 + 1e-9), Lookup::TooNew { newest: 2.0 });
+    }
+
+    #[test]
+    fn truncation_ends_the_history_at_the_dense_output() {
+        // A cubic is reproduced exactly: the truncated point carries its value and slope.
+        let x = |t: f64| 2.0 * t * t * t - t * t + 0.5;
+        let dx = |t: f64| 6.0 * t * t - 2.0 * t;
+        let mut h = History::new(0.0, SVector::<f64, 1>::new(x(0.0)), 10.0);
+        h.set_newest_right_derivative(SVector::<f64, 1>::new(dx(0.0)));
+        for t in [0.4, 0.9, 1.5] {
+            h.push(point(t, x(t), dx(t)));
+        }
+        let cut = 0.7;
+        let v = h.truncate_to(cut).expect("inside the history")[0];
+        assert!((v - x(cut)).abs() < 1e-14);
+        assert_eq!(h.len(), 3);
+        let newest = h.newest();
+        assert_eq!(newest.t, cut);
+        assert!((newest.dx_left[0] - dx(cut)).abs() < 1e-13);
+        assert!((value(&h, 0.55) - x(0.55)).abs() < 1e-14);
+        assert_eq!(h.value(0.8), Lookup::TooNew { newest: cut });
+        // On a stored point nothing is interpolated; before the span there is nothing.
+        assert_eq!(h.truncate_to(0.4).map(|v| v[0]), Some(x(0.4)));
+        assert_eq!(h.len(), 2);
+        assert_eq!(h.truncate_to(-1.0), None);
     }
 
     #[test]

@@ -174,6 +174,9 @@ pub struct Solver<const N: usize> {
     history: History<N>,
     breakpoints: Breakpoints,
     t_stop: Option<f64>,
+    /// Steps pass the stop time instead of landing on it ([`Solver::set_stop_time_passing`]).
+    #[serde(default)]
+    pass_stop: bool,
     /// Accepted steps since the stop time was set (bounded by `max_steps`).
     steps_towards_stop: usize,
     /// Whether the newest history point's right derivative is `f` at the current point for the
@@ -238,6 +241,7 @@ impl<const N: usize> Solver<N> {
             history: History::new(t0, x, max_delay.max(0.0)),
             breakpoints,
             t_stop: None,
+            pass_stop: false,
             steps_towards_stop: 0,
             derivative_current: false,
             jacobian: None,
@@ -286,12 +290,60 @@ impl<const N: usize> Solver<N> {
             return Err(SolverError::StopTimeInPast { time: self.t, stop: t_stop });
         }
         self.t_stop = Some(t_stop);
+        self.pass_stop = false;
         self.steps_towards_stop = 0;
+        Ok(())
+    }
+
+    /// Like [`Self::set_stop_time`], but the step that reaches `t_stop` is not shortened to
+    /// land on it: it is taken at the size the error control chose, its end beyond `t_stop`,
+    /// and `step` reports [`StopReason::StopTime`] once the current time is at or past
+    /// `t_stop`. Values up to the current time come from [`Self::interpolate`] (the cubic
+    /// Hermite dense output, local error `O(h^4)` like the step itself). For callers that
+    /// need the solution at closely spaced times (communication points) while the
+    /// right-hand side stays the same: the step size is then set by accuracy, not by the
+    /// spacing of those times. If the right-hand side does change at such a time after all,
+    /// [`Self::rollback_to`] returns there first. A stop time before the current time is
+    /// already reached (not an error, unlike `set_stop_time`).
+    pub fn set_stop_time_passing(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        if !t_stop.is_finite() {
+            return Err(SolverError::InvalidSetting { name: "stop time", value: t_stop, expected: "a finite time" });
+        }
+        self.t_stop = Some(t_stop);
+        self.pass_stop = true;
+        self.steps_towards_stop = 0;
+        Ok(())
+    }
+
+    /// Moves the solver back to an earlier time `t` within its history: later history is
+    /// dropped and, unless `t` is a stored point, the point at `t` is the Hermite dense
+    /// output (value and derivative of the segment containing it). The derivative there is
+    /// recomputed by the next step, the Jacobian and step size are kept (a W-method takes
+    /// any `W`). The work counters are not rolled back: the dropped steps were done. At or
+    /// after the current time nothing changes.
+    pub fn rollback_to(&mut self, t: f64) -> Result<(), SolverError> {
+        if t >= self.t - time_tolerance(self.t, t) {
+            return Ok(());
+        }
+        let x = self.history.truncate_to(t).ok_or(SolverError::OutsideHistory {
+            t,
+            oldest: self.history.oldest_time(),
+            newest: self.t,
+        })?;
+        self.t = t;
+        self.x = x;
+        self.derivative_current = false;
+        self.h_last = 0.0;
         Ok(())
     }
 
     fn at_stop(&self) -> bool {
         self.t_stop.is_some_and(|s| (s - self.t).abs() <= time_tolerance(s, self.t) || s <= self.t)
+    }
+
+    /// The stop time as a limit on the next step (none when steps may pass it).
+    fn stop_limit(&self) -> Option<f64> {
+        if self.pass_stop { None } else { self.t_stop }
     }
 
     /// Integrates to `t_end` exactly.
@@ -497,7 +549,7 @@ impl<const N: usize> Solver<N> {
         // Where the step must not go past: the next breaking point and the stop time.
         let tol = time_tolerance(self.t, self.t);
         let next_break = self.breakpoints.next_after(self.t, tau, tol);
-        let (limit, limit_is_source) = match (next_break, self.t_stop) {
+        let (limit, limit_is_source) = match (next_break, self.stop_limit()) {
             (Some(b), Some(s)) if s <= b.time => (s, false),
             (Some(b), _) => (b.time, b.is_source),
             (None, Some(s)) => (s, false),

@@ -1,0 +1,210 @@
+"""ReflexStance (through the packed FMU's C API) side by side with jitcdde on the same
+perturbed-stance experiment, at matched accuracy.
+
+    cargo run --release -- pack && cargo build --release --example experiment
+    /tmp/pyenv/bin/python benches/compare_jitcdde.py [--repeat 7] [--quick]
+
+Experiment: start at the upright equilibrium (constant initial history), 60 s of a
+pseudo-random ankle torque M_p, piecewise constant with a new value every 50 ms drawn
+uniformly from [-5, 5] N.m (numpy default_rng(SEED)), theta recorded every 1 ms. Cases:
+the paper's gains (kp=50, kv=10); the clonus region (kp=200, kv=20: an oscillation in
+which the muscles switch off); kp=1000, kv=10 (unstable: run until the body falls,
+|theta| >= 0.5 rad).
+
+ReflexStance: examples/experiment.rs drives the FMU's C API at 1 ms communication steps
+(fmi2SetReal M_p, fmi2DoStep, fmi2GetReal theta), timing fmi2SetupExperiment .. the last
+call (unpacking and dlopen excluded). jitcdde: the independent model of
+tests/python/stance_jitcdde.py; its adaptive steps land exactly on every torque switch
+(where M_p changes and adjust_diff refreshes the derivative), outputs in between come
+from its dense output (get_recent_state), as jitcdde.integrate does; only the integration
+loop is timed, the C compilation is reported separately.
+
+Accuracy: both sides are compared with a tight reference run (ReflexStance in-process at
+rtol = 1e-11), itself checked against jitcdde at 1e-10 (printed). Each side runs a small
+tolerance ladder once; ReflexStance's default tolerance (1e-6) is the operating point, and
+jitcdde's tolerance is the one whose max |theta error| is closest to it (printed side by
+side). Then both sides run alternately --repeat times; medians, spread and ratio printed.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "python"))
+import stance_jitcdde as model  # noqa: E402
+
+SEED = 20261213
+HOLD = 0.05  # [s] torque held this long
+AMPLITUDE = 5.0  # [N.m]
+T_END = 60.0  # [s]
+DT = 1e-3  # [s] communication / output step
+EXAMPLE = ROOT / "target" / "release" / "examples" / "experiment"
+FMU = ROOT / "target" / "fmu" / "ReflexStance.fmu"
+
+CASES = [
+    ("reference kp=50 kv=10", 50.0, 10.0),
+    ("clonus kp=200 kv=20", 200.0, 20.0),
+    ("falls kp=1000 kv=10", 1000.0, 10.0),
+]
+OURS_TOL = 1e-6
+OURS_LADDER = [1e-5, 1e-6, 1e-7]
+JIT_LADDER = [1e-5, 1e-6, 1e-7, 1e-8]
+REF_TOL = 1e-11
+THETA_FALL = 0.5  # [rad] the FMU's default theta_fall
+
+
+def torque_values(t_end=T_END):
+    rng = np.random.default_rng(SEED)
+    return rng.uniform(-AMPLITUDE, AMPLITUDE, int(round(t_end / HOLD)))
+
+
+def write_torque(path: Path, values) -> None:
+    per_hold = int(round(HOLD / DT))
+    np.savetxt(path, np.repeat(values, per_hold), fmt="%.17g")
+
+
+def ours(torque_file: Path, kp, kv, tol, repeat=1, direct=False, out: Path | None = None):
+    cmd = [str(EXAMPLE), "--torque", str(torque_file), "--kp", str(kp), "--kv", str(kv),
+           "--tol", str(tol), "--repeat", str(repeat), "--fmu", str(FMU)]
+    if direct:
+        cmd.append("--direct")
+    if out is not None:
+        cmd += ["--out", str(out)]
+    result = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    theta = np.loadtxt(out)[:, 1] if out is not None else None
+    return result, theta
+
+
+class Jit:
+    """One compiled jitcdde model for a parameter set (compile time kept)."""
+
+    def __init__(self, kp, kv):
+        self.p = model.params(kp=kp, kv=kv)
+        start = time.perf_counter()
+        self.dde = model.build_dde(self.p)
+        self.compile_s = time.perf_counter() - start
+        self.eq = model.equilibrium(self.p)
+
+    def run(self, values, tol):
+        """theta every DT until T_END or the fall; returns (seconds, theta, fell_at)."""
+        dde, core = self.dde, self.dde.DDE
+        n_out = int(round(len(values) * HOLD / DT))
+        theta = np.empty(n_out + 1)
+        theta[0] = self.eq.state[4]
+        start = time.perf_counter()
+        dde.constant_past(self.eq.state, time=0.0)
+        dde.set_integration_parameters(atol=tol * 1e-3, rtol=tol, first_step=1e-4, min_step=1e-14,
+                                       max_step=HOLD)
+        next_out = 1
+        fell_at = None
+        per_hold = int(round(HOLD / DT))
+        for k, m in enumerate(values):
+            dde.set_parameters(float(m))
+            dde.adjust_diff(shift_ratio=model.JUMP_WIDTH_ONSET if k == 0 else model.JUMP_RATIO_OFFSET)
+            seg_end = (k + 1) * HOLD
+            last_out = (k + 1) * per_hold
+            while True:
+                now = core.get_t()
+                remaining = seg_end - now
+                if remaining <= 1e-13 * max(1.0, seg_end):
+                    break
+                if dde.try_single_step(min(dde.dt, remaining)):
+                    core.accept_step()
+                    now = core.get_t()
+                    while next_out <= last_out and next_out * DT <= now + 1e-13:
+                        theta[next_out] = core.get_recent_state(min(next_out * DT, now))[4]
+                        next_out += 1
+                    core.forget(dde.max_delay)
+                    if abs(core.get_current_state()[4]) >= THETA_FALL:
+                        fell_at = now
+                        break
+            if fell_at is not None:
+                break
+        seconds = time.perf_counter() - start
+        return seconds, theta[:next_out], fell_at
+
+
+def error(theta, ref):
+    n = min(len(theta), len(ref))
+    d = np.abs(theta[:n] - ref[:n])
+    return float(d.max()), float(np.sqrt(np.mean(d * d))), n
+
+
+def stats(xs):
+    xs = np.asarray(xs)
+    return float(np.median(xs)), float(xs.min()), float(xs.max())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--quick", action="store_true", help="10 s instead of 60 s, 3 repeats")
+    ap.add_argument("--cases", default="0,1,2")
+    args = ap.parse_args()
+    t_end = 10.0 if args.quick else T_END
+    repeat = 3 if args.quick else args.repeat
+    if not EXAMPLE.is_file() or not FMU.is_file():
+        sys.exit("run `cargo run --release -- pack && cargo build --release --example experiment` first")
+    values = torque_values(t_end)
+    work = Path(tempfile.mkdtemp(prefix="compare_jitcdde_"))
+    torque_file = work / "torque.txt"
+    write_torque(torque_file, values)
+    print(f"experiment: {t_end:g} s, torque U[-{AMPLITUDE:g}, {AMPLITUDE:g}] N.m held {HOLD * 1e3:g} ms "
+          f"(numpy default_rng({SEED})), theta every {DT * 1e3:g} ms; timings are medians of {repeat} "
+          f"alternating runs [min, max] on a shared 2-core machine")
+    summary = []
+    for index in [int(i) for i in args.cases.split(",")]:
+        name, kp, kv = CASES[index]
+        print(f"\n== {name}")
+        ref_run, ref = ours(torque_file, kp, kv, REF_TOL, direct=True, out=work / "ref.txt")
+        jit = Jit(kp, kv)
+        print(f"jitcdde compile (not timed below): {jit.compile_s:.2f} s")
+        # The reference itself, against the independent model at a tight tolerance.
+        _, jit_ref, jit_ref_fell = jit.run(values, 1e-10)
+        e_max, e_rms, n = error(jit_ref, ref)
+        print(f"reference (ours in-process, rtol {REF_TOL:g}; fell at {ref_run['fell_at']}) vs jitcdde 1e-10 "
+              f"(fell at {jit_ref_fell}): max |dtheta| {e_max:.2e} rad, rms {e_rms:.2e} over {n * DT:g} s")
+        ladder_ours = {}
+        for tol in OURS_LADDER:
+            r, th = ours(torque_file, kp, kv, tol, out=work / "ours.txt")
+            ladder_ours[tol] = (error(th, ref)[0], r["median_s"])
+            print(f"  ours    tol {tol:7.0e}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_s'] * 1e3:8.1f} ms")
+        ladder_jit = {}
+        for tol in JIT_LADDER:
+            s, th, _ = jit.run(values, tol)
+            ladder_jit[tol] = (error(th, ref)[0], s)
+            print(f"  jitcdde tol {tol:7.0e}: max err {ladder_jit[tol][0]:.2e} rad, {s * 1e3:8.1f} ms")
+        target = ladder_ours[OURS_TOL][0]
+        jit_tol = min(JIT_LADDER, key=lambda t: abs(math.log(max(ladder_jit[t][0], 1e-300) / max(target, 1e-300))))
+        print(f"matched: ours tol {OURS_TOL:g} (max err {target:.2e}) vs jitcdde tol {jit_tol:g} "
+              f"(max err {ladder_jit[jit_tol][0]:.2e})")
+        t_ours, t_jit = [], []
+        for _ in range(repeat):
+            r, _ = ours(torque_file, kp, kv, OURS_TOL)
+            t_ours.append(r["median_s"])
+            s, _, _ = jit.run(values, jit_tol)
+            t_jit.append(s)
+        mo, mj = stats(t_ours), stats(t_jit)
+        simulated = ref_run["simulated_s"] if ref_run["fell_at"] is None else ref_run["fell_at"]
+        print(f"ReflexStance (C API, 1 ms steps): {mo[0] * 1e3:.1f} ms [{mo[1] * 1e3:.1f}, {mo[2] * 1e3:.1f}]"
+              f" = {simulated / mo[0]:.0f}x real time")
+        print(f"jitcdde:                          {mj[0] * 1e3:.1f} ms [{mj[1] * 1e3:.1f}, {mj[2] * 1e3:.1f}]")
+        print(f"ratio jitcdde / ReflexStance: {mj[0] / mo[0]:.1f}x")
+        summary.append((name, mo[0], mj[0], target, ladder_jit[jit_tol][0], jit_tol))
+    print("\nsummary (median wall, matched max |theta error|):")
+    for name, o, j, eo, ej, jt in summary:
+        print(f"  {name:24s} ours {o * 1e3:7.1f} ms (err {eo:.1e})  jitcdde {j * 1e3:8.1f} ms (tol {jt:g}, err {ej:.1e})"
+              f"  ratio {j / o:5.1f}x")
+
+
+if __name__ == "__main__":
+    main()
