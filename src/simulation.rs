@@ -102,7 +102,11 @@ pub struct Simulation {
 }
 
 fn solver_options(rtol: f64) -> SolverOptions {
-    SolverOptions { rtol, atol: rtol * 1e-3, ..SolverOptions::default() }
+    // A Jacobian serves up to 20 accepted steps (the solver's default is 8): measured on
+    // the 60 s benchmark (BENCHMARKS.md), 20 halves the Jacobian evaluations at the
+    // reference gains and in the clonus case for the same or smaller error; much older
+    // Jacobians cost more (rejected and shorter steps during clonus) than they save.
+    SolverOptions { rtol, atol: rtol * 1e-3, jacobian_max_age: 20, ..SolverOptions::default() }
 }
 
 impl Simulation {
@@ -290,6 +294,8 @@ impl Simulation {
 /// Outputs of the state `x` (calculated parameters left at zero).
 fn reported_at(model: &StanceModel, x: &[f64; N_STATES]) -> Reported {
     let l_m0 = model.params.l_m0;
+    let f_ta = model.se_force(Muscle::TibialisAnterior, x);
+    let f_sol = model.se_force(Muscle::Soleus, x);
     Reported {
         theta: x[THETA],
         omega: x[OMEGA],
@@ -297,9 +303,10 @@ fn reported_at(model: &StanceModel, x: &[f64; N_STATES]) -> Reported {
         a_sol: x[A_SOL],
         l_ce_ta: x[L_TA] * l_m0,
         l_ce_sol: x[L_SOL] * l_m0,
-        f_ta: model.se_force(Muscle::TibialisAnterior, x),
-        f_sol: model.se_force(Muscle::Soleus, x),
-        m_mus: model.muscle_moment(x),
+        f_ta,
+        f_sol,
+        // StanceModel::muscle_moment from the forces just computed (same bits, half the exp).
+        m_mus: (f_ta - f_sol) * (model.params.n_legs * model.params.r),
         ..Reported::default()
     }
 }

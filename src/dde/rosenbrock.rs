@@ -65,6 +65,9 @@ pub(crate) struct Factorization<const N: usize> {
     lu: SMatrix<f64, N, N>,
     /// Row `i` of the factorised matrix is row `perm[i]` of the original.
     perm: [usize; N],
+    /// `1 / U_ii`: the back substitution multiplies (a chain of six dependent divisions
+    /// was a quarter of the integrator's own time in the profile).
+    inv_diag: [f64; N],
 }
 
 impl<const N: usize> Factorization<N> {
@@ -100,8 +103,9 @@ impl<const N: usize> Factorization<N> {
                 }
             }
         }
+        let inv_diag = std::array::from_fn(|i| 1.0 / a[(i, i)]);
         if a.iter().all(|v| v.is_finite()) {
-            Some(Factorization { lu: a, perm })
+            Some(Factorization { lu: a, perm, inv_diag })
         } else {
             None
         }
@@ -122,7 +126,7 @@ impl<const N: usize> Factorization<N> {
             for k in i + 1..N {
                 v -= self.lu[(i, k)] * y[k];
             }
-            y[i] = v / self.lu[(i, i)];
+            y[i] = v * self.inv_diag[i];
         }
         *b = y;
     }

@@ -343,14 +343,15 @@ impl Instance {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
-        let mut params = self.params().clone();
+        // Copied on first use: a master reading outputs every step needs no parameters.
+        let mut params: Option<Params> = None;
         let mut inputs = self.inputs();
         let mut outputs: Option<Reported> = None;
         let mut calculated: Option<Reported> = None;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let variable = lookup(vr)?;
             let value = match variable.binding {
-                Binding::Param(field) => *field(&mut params),
+                Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
                 Binding::Reported(field) => {
                     let source = if variable.causality == Causality::CalculatedParameter {
@@ -382,10 +383,13 @@ impl Instance {
     /// a later call; fmi2ExitInitializationMode checks the whole set).
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status, FmiError> {
         let after_init = self.data.state == State::StepComplete;
-        let mut params = self.params().clone();
+        // Parameters copied on first use: setting an input every step needs no copy.
+        let mut params: Option<Params> = None;
         let mut inputs = self.inputs();
         let (mut params_changed, mut inputs_changed) = (false, false);
-        let mut names = Vec::with_capacity(vrs.len());
+        // The names of the variables set, looked up again only for messages and checks
+        // (no allocation per call).
+        let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
         for (&vr, &value) in vrs.iter().zip(values) {
             let variable = lookup(vr)?;
             if !value.is_finite() {
@@ -396,7 +400,7 @@ impl Instance {
                     if after_init && !variable.settable_after_init() {
                         return Err(FmiError::NotTunable { name: variable.name });
                     }
-                    *field(&mut params) = value;
+                    *field(params.get_or_insert_with(|| self.params().clone())) = value;
                     params_changed = true;
                 }
                 Binding::Input(field) => {
@@ -411,9 +415,8 @@ impl Instance {
                     return Err(FmiError::NotSettable { name: variable.name, what });
                 }
             }
-            names.push(variable.name);
         }
-        if params_changed {
+        if let (true, Some(params)) = (params_changed, params) {
             if params.tau > self.data.max_delay {
                 return Err(FmiError::DelayTooLarge { tau: params.tau, max_delay: self.data.max_delay });
             }
@@ -424,7 +427,7 @@ impl Instance {
                 })?,
                 None => {
                     if let Err(e) = params.validate() {
-                        if names.contains(&param_error_name(&e)) {
+                        if names().any(|name| name == param_error_name(&e)) {
                             return Err(FmiError::InvalidParameter(e));
                         }
                     }
@@ -438,7 +441,7 @@ impl Instance {
                 None => self.data.pending_inputs = inputs,
             }
         }
-        self.logger.event(|| format!("fmi2SetReal: {names:?} = {:?}", &values[..names.len()]));
+        self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
         Ok(Status::Ok)
     }
 

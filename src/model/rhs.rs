@@ -90,14 +90,47 @@ pub struct StanceModel {
 /// Beyond this |SC x| the smoothed step equals 0 or 1 to within 1e-34.
 const SMOOTH_STEP_SATURATION: f64 = 40.0;
 
-/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B).
+/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B), evaluated as the equal
+/// logistic `1 / (1 + exp(-2 SC x))`: one `exp` instead of libm's `tanh` (which goes through
+/// `expm1`), and the four switches were ~20% of the time of a simulation (perf profile).
+/// The two agree to rounding (a few ulps).
 ///
-/// The argument is clipped at +-40 first: dual numbers differentiate tanh through cosh,
-/// which overflows for |SC x| > 710 and would turn the Jacobian into NaN while the value is
-/// still finite; past 40 the slope is below 1e-34 anyway.
+/// The argument is clipped at +-40 first: past it the slope is below 1e-34, and the clip
+/// keeps `exp` (and dual-number derivatives, which once went through cosh and overflowed
+/// for |SC x| > 710) finite.
 fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
-    let z = min_re(max_re(x * sc, T::from(-SMOOTH_STEP_SATURATION)), T::from(SMOOTH_STEP_SATURATION));
-    (z.tanh() + 1.0) * 0.5
+    // Clipped, the value is a constant (no derivative): skip the exp. The constants are
+    // the logistic at +-40 (checked bit for bit by a test).
+    let z = x * sc;
+    if z.re() >= SMOOTH_STEP_SATURATION {
+        return T::from(SMOOTH_STEP_HIGH);
+    }
+    if z.re() <= -SMOOTH_STEP_SATURATION {
+        return T::from(SMOOTH_STEP_LOW);
+    }
+    ((z * -2.0).exp() + 1.0).recip()
+}
+
+/// `1 / (1 + exp(-80))` and `1 / (1 + exp(80))`.
+const SMOOTH_STEP_HIGH: f64 = 1.0;
+const SMOOTH_STEP_LOW: f64 = 1.804_851_387_845_415_3e-35;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
+        let logistic = |z: f64| 1.0 / ((-2.0 * z).exp() + 1.0);
+        assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
+        assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
+        // And the logistic is (1 + tanh)/2, the paper's form.
+        for z in [-39.0, -3.0, -0.1, 0.0, 0.2, 5.0, 39.0] {
+            let paper = 0.5 * (1.0 + f64::tanh(z));
+            // (1 + tanh) cancels for z << 0: compare relatively, to 1e-12.
+            assert!((smooth_step(z, 1.0) - paper).abs() <= 1e-12 * paper.max(1e-16), "{z}");
+        }
+    }
 }
 
 fn max_re<T: Scalar>(a: T, b: T) -> T {
