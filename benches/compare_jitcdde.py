@@ -96,7 +96,7 @@ class Jit:
 
     def run(self, values, tol):
         """theta every DT until T_END or the fall; returns (seconds, theta, fell_at)."""
-        dde, core = self.dde, self.dde.DDE
+        dde = self.dde
         n_out = int(round(len(values) * HOLD / DT))
         theta = np.empty(n_out + 1)
         theta[0] = self.eq.state[4]
@@ -110,6 +110,7 @@ class Jit:
         for k, m in enumerate(values):
             dde.set_parameters(float(m))
             dde.adjust_diff(shift_ratio=model.JUMP_WIDTH_ONSET if k == 0 else model.JUMP_RATIO_OFFSET)
+            core = dde.DDE  # (re)created by the first adjust_diff after constant_past
             seg_end = (k + 1) * HOLD
             last_out = (k + 1) * per_hold
             while True:
