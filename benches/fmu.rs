@@ -33,10 +33,12 @@ fn experiment(fmu: &std::path::Path, gains: (f64, f64), torque: &[f64], step: f6
     instance.set_real("kv", gains.1).unwrap();
     instance.initialize(0.0, None).unwrap();
     let theta = [instance.value_reference("theta").unwrap()];
+    let m_p = [instance.value_reference("M_p").unwrap()];
     let mut out = [0.0];
     let mut sway = 0.0f64;
     for (k, m) in torque.iter().enumerate() {
-        instance.set_real("M_p", *m).unwrap();
+        // By value reference: set_real by name formats a message per call (importer cost).
+        instance.set_reals(&m_p, &[*m]).unwrap();
         if instance.do_step(k as f64 * step, step).unwrap() != 0 {
             break;
         }

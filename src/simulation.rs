@@ -273,6 +273,13 @@ impl Simulation {
         Ok(())
     }
 
+    /// The outputs that are state components (theta, omega, activations, CE lengths), the
+    /// muscle forces and moment left at zero: what a master reading only those needs,
+    /// without the four `exp` of the forces per communication step.
+    pub fn state_outputs(&self) -> Reported {
+        state_reported(self.params.l_m0, &self.state)
+    }
+
     /// Outputs at the current time (calculated parameters left at zero: see
     /// [`Self::stability`]); computed once per communication step.
     pub fn outputs(&mut self) -> Reported {
@@ -297,16 +304,23 @@ fn reported_at(model: &StanceModel, x: &[f64; N_STATES]) -> Reported {
     let f_ta = model.se_force(Muscle::TibialisAnterior, x);
     let f_sol = model.se_force(Muscle::Soleus, x);
     Reported {
+        f_ta,
+        f_sol,
+        // StanceModel::muscle_moment from the forces just computed (same bits, half the exp).
+        m_mus: (f_ta - f_sol) * (model.params.n_legs * model.params.r),
+        ..state_reported(l_m0, x)
+    }
+}
+
+/// The outputs that are state components (forces and moment at zero).
+fn state_reported(l_m0: f64, x: &[f64; N_STATES]) -> Reported {
+    Reported {
         theta: x[THETA],
         omega: x[OMEGA],
         a_ta: x[A_TA],
         a_sol: x[A_SOL],
         l_ce_ta: x[L_TA] * l_m0,
         l_ce_sol: x[L_SOL] * l_m0,
-        f_ta,
-        f_sol,
-        // StanceModel::muscle_moment from the forces just computed (same bits, half the exp).
-        m_mus: (f_ta - f_sol) * (model.params.n_legs * model.params.r),
         ..Reported::default()
     }
 }

@@ -206,6 +206,10 @@ pub fn instantiate(
     Ok(instance)
 }
 
+/// The outputs computed from the muscle forces (`Simulation::outputs`); the others are
+/// state components (`Simulation::state_outputs`).
+const FORCE_OUTPUTS: [&str; 3] = ["F_ta", "F_sol", "M_mus"];
+
 fn lookup(vr: u32) -> Result<&'static Variable, FmiError> {
     by_value_reference(vr).ok_or(FmiError::UnknownValueReference { vr })
 }
@@ -315,8 +319,10 @@ impl Instance {
     }
 
     /// Outputs now: from the simulation, or in initialization mode from the initial state.
+    /// Reading only state outputs (theta, omega, ...) skips the muscle forces.
     fn outputs(&mut self, name: &'static str) -> Result<Reported, FmiError> {
         match self.data.simulation.as_mut() {
+            Some(simulation) if !FORCE_OUTPUTS.contains(&name) => Ok(simulation.state_outputs()),
             Some(simulation) => Ok(simulation.outputs()),
             None => initial_outputs(&self.data.pending_params)
                 .map_err(|e| FmiError::OutputUnavailable { name, reason: e.to_string() }),
@@ -347,6 +353,8 @@ impl Instance {
         let mut params: Option<Params> = None;
         let mut inputs = self.inputs();
         let mut outputs: Option<Reported> = None;
+        // Whether `outputs` holds the forces too (see [`Self::outputs`]).
+        let mut outputs_with_forces = false;
         let mut calculated: Option<Reported> = None;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let variable = lookup(vr)?;
@@ -354,11 +362,12 @@ impl Instance {
                 Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
                 Binding::Reported(field) => {
-                    let source = if variable.causality == Causality::CalculatedParameter {
-                        &mut calculated
-                    } else {
-                        &mut outputs
-                    };
+                    let calculated_parameter = variable.causality == Causality::CalculatedParameter;
+                    if !calculated_parameter && !outputs_with_forces && FORCE_OUTPUTS.contains(&variable.name) {
+                        outputs = None;
+                        outputs_with_forces = true;
+                    }
+                    let source = if calculated_parameter { &mut calculated } else { &mut outputs };
                     if source.is_none() {
                         *source = Some(if variable.causality == Causality::CalculatedParameter {
                             self.calculated_parameters(variable.name)?
@@ -545,4 +554,32 @@ pub fn status_not_available(function: Function, kind: fmi2StatusKind) -> FmiErro
         _ => "the standard defines kinds 0 to 3",
     };
     FmiError::StatusNotAvailable(format!("{name} (kind {}) is not provided by {}: {why}", kind.0, function.name()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::variables::VARIABLES;
+
+    /// Every output not in FORCE_OUTPUTS reads the same from the state-only outputs as
+    /// from the full ones, and every name in FORCE_OUTPUTS is an output.
+    #[test]
+    fn state_outputs_cover_all_outputs_but_the_forces() {
+        let mut simulation = Simulation::new(Params::default(), SimulationSettings::default()).unwrap();
+        simulation.set_inputs(Inputs { m_p: 10.0, ..Inputs::default() }).unwrap();
+        simulation.advance(0.3).unwrap();
+        let (cheap, full) = (simulation.state_outputs(), simulation.outputs());
+        for name in FORCE_OUTPUTS {
+            let variable = crate::variables::by_name(name).expect("a variable of the table");
+            assert_eq!(variable.causality, Causality::Output, "{name}");
+        }
+        for variable in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+            let Binding::Reported(field) = variable.binding else { continue };
+            if !FORCE_OUTPUTS.contains(&variable.name) {
+                assert_eq!(field(&cheap).to_bits(), field(&full).to_bits(), "{}", variable.name);
+            } else {
+                assert!(field(&full) != 0.0, "{} is computed", variable.name);
+            }
+        }
+    }
 }
