@@ -21,15 +21,15 @@ loop is timed, the C compilation is reported separately.
 
 Accuracy: both sides are compared with a tight reference run (ReflexStance in-process at
 rtol = 1e-11), itself checked against jitcdde at 1e-10 (printed). Each side runs a small
-tolerance ladder once; ReflexStance's default tolerance (1e-6) is the operating point, and
-jitcdde's tolerance is the one whose max |theta error| is closest to it (printed side by
-side). Then both sides run alternately --repeat times; medians, spread and ratio printed.
+tolerance ladder once (all printed); ReflexStance's default tolerance (1e-6) is the
+operating point, and jitcdde's is the tightest one of its ladder whose max |theta error|
+is still at least ReflexStance's: jitcdde is never asked to be more accurate than we are,
+so the ratio errs in its favour. Then both sides run alternately --repeat times; medians, spread and ratio printed.
 """
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import subprocess
 import sys
 import tempfile
@@ -50,14 +50,15 @@ DT = 1e-3  # [s] communication / output step
 EXAMPLE = ROOT / "target" / "release" / "examples" / "experiment"
 FMU = ROOT / "target" / "fmu" / "ReflexStance.fmu"
 
+# name, kp, kv, jitcdde tolerance ladder (explicit jitcdde is slow in the stiff clonus
+# cases: ~13 s per run at 1e-5..1e-7, so 1e-8 is left out there).
 CASES = [
-    ("reference kp=50 kv=10", 50.0, 10.0),
-    ("clonus kp=200 kv=20", 200.0, 20.0),
-    ("falls kp=1000 kv=10", 1000.0, 10.0),
+    ("reference kp=50 kv=10", 50.0, 10.0, [1e-5, 1e-6, 1e-7, 1e-8]),
+    ("clonus kp=200 kv=20", 200.0, 20.0, [1e-5, 1e-6, 1e-7]),
+    ("falls kp=1000 kv=10", 1000.0, 10.0, [1e-5, 1e-6, 1e-7]),
 ]
 OURS_TOL = 1e-6
 OURS_LADDER = [1e-5, 1e-6, 1e-7]
-JIT_LADDER = [1e-5, 1e-6, 1e-7, 1e-8]
 REF_TOL = 1e-11
 THETA_FALL = 0.5  # [rad] the FMU's default theta_fall
 
@@ -164,7 +165,7 @@ def main():
           f"alternating runs [min, max] on a shared 2-core machine")
     summary = []
     for index in [int(i) for i in args.cases.split(",")]:
-        name, kp, kv = CASES[index]
+        name, kp, kv, jit_ladder = CASES[index]
         print(f"\n== {name}")
         ref_run, ref = ours(torque_file, kp, kv, REF_TOL, direct=True, out=work / "ref.txt")
         jit = Jit(kp, kv)
@@ -180,12 +181,17 @@ def main():
             ladder_ours[tol] = (error(th, ref)[0], r["median_s"])
             print(f"  ours    tol {tol:7.0e}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_s'] * 1e3:8.1f} ms")
         ladder_jit = {}
-        for tol in JIT_LADDER:
-            s, th, _ = jit.run(values, tol)
+        for tol in jit_ladder:
+            try:
+                s, th, _ = jit.run(values, tol)
+            except ValueError as e:  # chspy refuses an anchor when a step gets tiny
+                print(f"  jitcdde tol {tol:7.0e}: failed ({e})")
+                continue
             ladder_jit[tol] = (error(th, ref)[0], s)
             print(f"  jitcdde tol {tol:7.0e}: max err {ladder_jit[tol][0]:.2e} rad, {s * 1e3:8.1f} ms")
         target = ladder_ours[OURS_TOL][0]
-        jit_tol = min(JIT_LADDER, key=lambda t: abs(math.log(max(ladder_jit[t][0], 1e-300) / max(target, 1e-300))))
+        no_better = [t for t in ladder_jit if ladder_jit[t][0] >= target]
+        jit_tol = min(no_better) if no_better else max(ladder_jit)
         print(f"matched: ours tol {OURS_TOL:g} (max err {target:.2e}) vs jitcdde tol {jit_tol:g} "
               f"(max err {ladder_jit[jit_tol][0]:.2e})")
         t_ours, t_jit = [], []
