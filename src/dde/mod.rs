@@ -41,7 +41,11 @@
 //! behind the current time ([`history`]); values in between come from the cubic Hermite
 //! interpolant (local error `O(h^4)`), found by binary search. The solver lands exactly on the
 //! derivative breaking points `t0 + k tau` and, after [`Solver::mark_discontinuity`]`(s)`, on
-//! `s + k tau`, `k <= 4` ([`breakpoints`]), and exactly on the stop time.
+//! `s + k tau`, `k <= 4` ([`breakpoints`]), and exactly on the stop time
+//! ([`Solver::set_stop_time`]) -- or, for callers that want the solution at closely spaced
+//! times while the right-hand side stays the same, past it ([`Solver::set_stop_time_passing`]:
+//! values up to the current time from the dense output), returning to an earlier time
+//! with [`Solver::rollback_to`] if the right-hand side changes there after all.
 //!
 //! # Error control
 //! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, a PI
@@ -773,5 +777,57 @@ impl<const N: usize> Solver<N> {
             // The right-hand side jumps here: the next step needs f and W from the right.
             self.invalidate_derivative();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `y' = -y(t - 1)`, `y = 1` before 0: `y = 1 - t` on [0, 1],
+    /// `1 - t + (t - 1)^2 / 2` on [1, 2].
+    struct NegativeFeedback;
+
+    impl DdeSystem<1> for NegativeFeedback {
+        fn delay(&self) -> f64 {
+            1.0
+        }
+        fn rhs(&self, _t: f64, _x: &[f64; 1], xd: &[f64; 1]) -> [f64; 1] {
+            [-xd[0]]
+        }
+        fn jacobian(&self, _t: f64, _x: &[f64; 1], _xd: &[f64; 1]) -> SMatrix<f64, 1, 1> {
+            SMatrix::zeros()
+        }
+    }
+
+    fn exact(t: f64) -> f64 {
+        if t <= 1.0 { 1.0 - t } else { 1.0 - t + 0.5 * (t - 1.0) * (t - 1.0) }
+    }
+
+    #[test]
+    fn passing_the_stop_time_and_rolling_back_to_it() {
+        let options = SolverOptions { rtol: 1e-10, atol: 1e-12, ..SolverOptions::default() };
+        let mut solver = Solver::new(0.0, [1.0], 1.0, options);
+        let system = NegativeFeedback;
+        // Passing: the solver ends at or beyond 0.37 and the dense output gives the value there.
+        solver.set_stop_time_passing(0.37).unwrap();
+        while solver.step(&system).unwrap() == StopReason::InternalStep {}
+        assert!(solver.t() >= 0.37);
+        assert!((solver.interpolate(0.37).unwrap()[0] - exact(0.37)).abs() < 1e-12);
+        // A stop time already passed is reached at once, without a step.
+        let steps = solver.stats().steps;
+        solver.set_stop_time_passing(0.2).unwrap();
+        assert_eq!(solver.step(&system).unwrap(), StopReason::StopTime);
+        assert_eq!(solver.stats().steps, steps);
+        // Back to 0.37 (between stored points when the step passed it), then on to 1.5 exactly.
+        solver.rollback_to(0.37).unwrap();
+        assert_eq!(solver.t(), 0.37);
+        assert!((solver.x()[0] - exact(0.37)).abs() < 1e-12);
+        solver.solve_to(&system, 1.5).unwrap();
+        assert_eq!(solver.t(), 1.5);
+        assert!((solver.x()[0] - exact(1.5)).abs() < 1e-9, "{}", solver.x()[0] - exact(1.5));
+        // Rolling back before the kept history is an error that changes nothing.
+        assert!(matches!(solver.rollback_to(-0.5), Err(SolverError::OutsideHistory { .. })));
+        assert_eq!(solver.t(), 1.5);
     }
 }
