@@ -593,12 +593,13 @@ impl<const N: usize> Solver<N> {
                 });
             }
 
-            let (h_w, lu) = self.factorization_for(h)?;
-            let w = self.jacobian.as_ref().expect("Jacobian set above").w;
+            let h_w = self.factorization_for(h)?;
             let mut count = 0;
             let attempt = {
                 let this = &*self;
-                rosenbrock::attempt(self.t, &self.x, &f0, h, &w, &lu, h_w, |ts, xs| {
+                let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
+                let lu = this.factorization.as_ref().expect("factorised above");
+                rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
                     this.eval_rhs(system, tau, ts, xs, &mut count)
                 })
             };
@@ -700,27 +701,29 @@ impl<const N: usize> Solver<N> {
 
     /// The LU of `I - h_w*gamma*W` for a step `h`: the cached one if `h_w` is within
     /// [`LU_REUSE_RATIO`] of `h` (a W-method tolerates the implied `W_eff = (h_w/h) W`).
-    fn factorization_for(&mut self, h: f64) -> Result<(f64, Factorization<N>), SolverError> {
-        let w = self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
+    /// Returns `h_w`; the factorisation is then `self.factorization` (borrowed by the step,
+    /// not copied: a 6x6 LU per attempt was a visible memmove in the profile).
+    fn factorization_for(&mut self, h: f64) -> Result<f64, SolverError> {
+        let w = &self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
         if let Some(h_w) = self.lu_step {
             let ratio = h / h_w;
             if ratio <= LU_REUSE_RATIO && ratio >= 1.0 / LU_REUSE_RATIO {
                 if self.factorization.is_none() {
                     // Restored from a snapshot: the same matrix, so the same bits (not counted
                     // again; the original solver counted it when it was made).
-                    self.factorization = rosenbrock::factorize(&w, h_w);
+                    self.factorization = rosenbrock::factorize(w, h_w);
                 }
-                if let Some(lu) = &self.factorization {
-                    return Ok((h_w, lu.clone()));
+                if self.factorization.is_some() {
+                    return Ok(h_w);
                 }
             }
         }
         self.stats.lu_decompositions += 1;
-        match rosenbrock::factorize(&w, h) {
+        match rosenbrock::factorize(w, h) {
             Some(lu) => {
                 self.lu_step = Some(h);
-                self.factorization = Some(lu.clone());
-                Ok((h, lu))
+                self.factorization = Some(lu);
+                Ok(h)
             }
             None => {
                 self.lu_step = None;
