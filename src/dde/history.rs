@@ -19,6 +19,7 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One accepted step end.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,6 +50,31 @@ pub(crate) struct History<const N: usize> {
     points: VecDeque<HistoryPoint<N>>,
     /// How far back from the newest point values must stay available, [s].
     span: f64,
+    /// Where the last lookup found its segment; not part of the state.
+    #[serde(skip)]
+    hint: SegmentHint,
+}
+
+/// Index of the point just after the segment of the last lookup. The delayed times of one
+/// step (`t_n + c_i h - tau`, `h <= tau`) and of consecutive steps lie in the same or the
+/// next segment, so most lookups check one or two segments instead of a binary search over
+/// the whole span (profiling: the search was ~15% of a step with the default 1 s span).
+/// An atomic (relaxed: plain loads and stores) so that the history stays `Sync` while
+/// `value` takes `&self`; any value is safe, a wrong one only costs the binary search.
+#[derive(Debug, Default)]
+struct SegmentHint(AtomicUsize);
+
+impl Clone for SegmentHint {
+    fn clone(&self) -> Self {
+        SegmentHint(AtomicUsize::new(self.0.load(Ordering::Relaxed)))
+    }
+}
+
+impl PartialEq for SegmentHint {
+    /// A cache: never part of what makes two histories equal.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl<const N: usize> History<N> {
@@ -58,7 +84,7 @@ impl<const N: usize> History<N> {
         let mut points = VecDeque::with_capacity(64);
         // The initial function is constant, so x'(t0-) = 0.
         points.push_back(HistoryPoint { t: t0, x: x0, dx_left: zero, dx_right: zero });
-        History { t0, x0, points, span }
+        History { t0, x0, points, span, hint: SegmentHint::default() }
     }
 
     pub fn newest(&self) -> &HistoryPoint<N> {
@@ -85,9 +111,13 @@ impl<const N: usize> History<N> {
         // Keep the segment that contains `t_new - span`: the oldest kept point must be at or
         // before it, so drop the front while the second point is still at or before it.
         let keep_from = self.newest().t - self.span;
+        let mut dropped = 0;
         while self.points.len() >= 2 && self.points[1].t <= keep_from {
             self.points.pop_front();
+            dropped += 1;
         }
+        let hint = self.hint.0.get_mut();
+        *hint = hint.saturating_sub(dropped);
     }
 
     /// The solution at `t`: the initial function before `t0`, the Hermite interpolant inside.
@@ -101,13 +131,69 @@ impl<const N: usize> History<N> {
         }
         // First point strictly after t; t0 < t < newest.t, so 1 <= upper <= len - 1 unless
         // the segment containing t was pruned.
-        let upper = self.points.partition_point(|p| p.t <= t);
+        let upper = self.segment_after(t);
         if upper == 0 {
             return Lookup::TooOld { oldest: self.oldest_time() };
         }
         let left = &self.points[upper - 1];
         let right = &self.points[upper];
         Lookup::Value(hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t))
+    }
+}
+
+impl<const N: usize> History<N> {
+    /// Drops the history after `t` (`t0 <= t`, within the stored span) and makes `t` the
+    /// newest point, with the Hermite value and derivative of the segment that contained it
+    /// (the derivative as both left and provisional right derivative). Returns the value at
+    /// `t`, or `None` if `t` is outside the stored history.
+    pub fn truncate_to(&mut self, t: f64) -> Option<SVector<f64, N>> {
+        let newest = self.newest().t;
+        if t >= newest {
+            return (t == newest).then(|| self.newest().x);
+        }
+        let upper = self.points.partition_point(|p| p.t <= t);
+        if upper == 0 {
+            return None;
+        }
+        let left = &self.points[upper - 1];
+        let point = if left.t == t {
+            None
+        } else {
+            let right = &self.points[upper];
+            let x = hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
+            let dx = hermite_derivative(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
+            Some(HistoryPoint { t, x, dx_left: dx, dx_right: dx })
+        };
+        self.points.truncate(upper);
+        if let Some(point) = point {
+            self.points.push_back(point);
+        }
+        self.hint.0.store(0, Ordering::Relaxed);
+        Some(self.newest().x)
+    }
+
+    /// The index of the first point strictly after `t` (`t` below the newest point's time):
+    /// the hinted segment or the one after it, else a binary search.
+    fn segment_after(&self, t: f64) -> usize {
+        let n = self.points.len();
+        // The newest segment: dense output at a communication point just passed.
+        if n >= 2 && self.points[n - 2].t <= t {
+            return n - 1;
+        }
+        let guess = self.hint.0.load(Ordering::Relaxed);
+        let upper = if guess >= 1 && guess < n && self.points[guess - 1].t <= t {
+            if t < self.points[guess].t {
+                guess
+            } else if guess + 1 < n && t < self.points[guess + 1].t {
+                guess + 1
+            } else {
+                self.points.partition_point(|p| p.t <= t)
+            }
+        } else {
+            self.points.partition_point(|p| p.t <= t)
+        };
+        self.hint.0.store(upper, Ordering::Relaxed);
+        upper
     }
 }
 
@@ -130,6 +216,26 @@ pub(crate) fn hermite<const N: usize>(
     let h01 = -2.0 * s3 + 3.0 * s2;
     let h11 = s3 - s2;
     xa * h00 + dxa * (h10 * h) + xb * h01 + dxb * (h11 * h)
+}
+
+/// Time derivative of [`hermite`] at `t`.
+pub(crate) fn hermite_derivative<const N: usize>(
+    ta: f64,
+    xa: &SVector<f64, N>,
+    dxa: &SVector<f64, N>,
+    tb: f64,
+    xb: &SVector<f64, N>,
+    dxb: &SVector<f64, N>,
+    t: f64,
+) -> SVector<f64, N> {
+    let h = tb - ta;
+    let s = (t - ta) / h;
+    let s2 = s * s;
+    let d00 = (6.0 * s2 - 6.0 * s) / h;
+    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+    let d01 = (-6.0 * s2 + 6.0 * s) / h;
+    let d11 = 3.0 * s2 - 2.0 * s;
+    xa * d00 + dxa * d10 + xb * d01 + dxb * d11
 }
 
 #[cfg(test)]
@@ -164,6 +270,31 @@ mod tests {
         }
         assert_eq!(value(&h, -3.0), x(0.0));
         assert_eq!(h.value(2.0 + 1e-9), Lookup::TooNew { newest: 2.0 });
+    }
+
+    #[test]
+    fn truncation_ends_the_history_at_the_dense_output() {
+        // A cubic is reproduced exactly: the truncated point carries its value and slope.
+        let x = |t: f64| 2.0 * t * t * t - t * t + 0.5;
+        let dx = |t: f64| 6.0 * t * t - 2.0 * t;
+        let mut h = History::new(0.0, SVector::<f64, 1>::new(x(0.0)), 10.0);
+        h.set_newest_right_derivative(SVector::<f64, 1>::new(dx(0.0)));
+        for t in [0.4, 0.9, 1.5] {
+            h.push(point(t, x(t), dx(t)));
+        }
+        let cut = 0.7;
+        let v = h.truncate_to(cut).expect("inside the history")[0];
+        assert!((v - x(cut)).abs() < 1e-14);
+        assert_eq!(h.len(), 3);
+        let newest = h.newest();
+        assert_eq!(newest.t, cut);
+        assert!((newest.dx_left[0] - dx(cut)).abs() < 1e-13);
+        assert!((value(&h, 0.55) - x(0.55)).abs() < 1e-14);
+        assert_eq!(h.value(0.8), Lookup::TooNew { newest: cut });
+        // On a stored point nothing is interpolated; before the span there is nothing.
+        assert_eq!(h.truncate_to(0.4).map(|v| v[0]), Some(x(0.4)));
+        assert_eq!(h.len(), 2);
+        assert_eq!(h.truncate_to(-1.0), None);
     }
 
     #[test]

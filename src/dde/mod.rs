@@ -41,7 +41,11 @@
 //! behind the current time ([`history`]); values in between come from the cubic Hermite
 //! interpolant (local error `O(h^4)`), found by binary search. The solver lands exactly on the
 //! derivative breaking points `t0 + k tau` and, after [`Solver::mark_discontinuity`]`(s)`, on
-//! `s + k tau`, `k <= 4` ([`breakpoints`]), and exactly on the stop time.
+//! `s + k tau`, `k <= 4` ([`breakpoints`]), and exactly on the stop time
+//! ([`Solver::set_stop_time`]) -- or, for callers that want the solution at closely spaced
+//! times while the right-hand side stays the same, past it ([`Solver::set_stop_time_passing`]:
+//! values up to the current time from the dense output), returning to an earlier time
+//! with [`Solver::rollback_to`] if the right-hand side changes there after all.
 //!
 //! # Error control
 //! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, a PI
@@ -174,6 +178,9 @@ pub struct Solver<const N: usize> {
     history: History<N>,
     breakpoints: Breakpoints,
     t_stop: Option<f64>,
+    /// Steps pass the stop time instead of landing on it ([`Solver::set_stop_time_passing`]).
+    #[serde(default)]
+    pass_stop: bool,
     /// Accepted steps since the stop time was set (bounded by `max_steps`).
     steps_towards_stop: usize,
     /// Whether the newest history point's right derivative is `f` at the current point for the
@@ -238,6 +245,7 @@ impl<const N: usize> Solver<N> {
             history: History::new(t0, x, max_delay.max(0.0)),
             breakpoints,
             t_stop: None,
+            pass_stop: false,
             steps_towards_stop: 0,
             derivative_current: false,
             jacobian: None,
@@ -286,12 +294,60 @@ impl<const N: usize> Solver<N> {
             return Err(SolverError::StopTimeInPast { time: self.t, stop: t_stop });
         }
         self.t_stop = Some(t_stop);
+        self.pass_stop = false;
         self.steps_towards_stop = 0;
+        Ok(())
+    }
+
+    /// Like [`Self::set_stop_time`], but the step that reaches `t_stop` is not shortened to
+    /// land on it: it is taken at the size the error control chose, its end beyond `t_stop`,
+    /// and `step` reports [`StopReason::StopTime`] once the current time is at or past
+    /// `t_stop`. Values up to the current time come from [`Self::interpolate`] (the cubic
+    /// Hermite dense output, local error `O(h^4)` like the step itself). For callers that
+    /// need the solution at closely spaced times (communication points) while the
+    /// right-hand side stays the same: the step size is then set by accuracy, not by the
+    /// spacing of those times. If the right-hand side does change at such a time after all,
+    /// [`Self::rollback_to`] returns there first. A stop time before the current time is
+    /// already reached (not an error, unlike `set_stop_time`).
+    pub fn set_stop_time_passing(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        if !t_stop.is_finite() {
+            return Err(SolverError::InvalidSetting { name: "stop time", value: t_stop, expected: "a finite time" });
+        }
+        self.t_stop = Some(t_stop);
+        self.pass_stop = true;
+        self.steps_towards_stop = 0;
+        Ok(())
+    }
+
+    /// Moves the solver back to an earlier time `t` within its history: later history is
+    /// dropped and, unless `t` is a stored point, the point at `t` is the Hermite dense
+    /// output (value and derivative of the segment containing it). The derivative there is
+    /// recomputed by the next step, the Jacobian and step size are kept (a W-method takes
+    /// any `W`). The work counters are not rolled back: the dropped steps were done. At or
+    /// after the current time nothing changes.
+    pub fn rollback_to(&mut self, t: f64) -> Result<(), SolverError> {
+        if t >= self.t - time_tolerance(self.t, t) {
+            return Ok(());
+        }
+        let x = self.history.truncate_to(t).ok_or(SolverError::OutsideHistory {
+            t,
+            oldest: self.history.oldest_time(),
+            newest: self.t,
+        })?;
+        self.t = t;
+        self.x = x;
+        self.derivative_current = false;
+        self.h_last = 0.0;
         Ok(())
     }
 
     fn at_stop(&self) -> bool {
         self.t_stop.is_some_and(|s| (s - self.t).abs() <= time_tolerance(s, self.t) || s <= self.t)
+    }
+
+    /// The stop time as a limit on the next step (none when steps may pass it).
+    fn stop_limit(&self) -> Option<f64> {
+        if self.pass_stop { None } else { self.t_stop }
     }
 
     /// Integrates to `t_end` exactly.
@@ -497,7 +553,7 @@ impl<const N: usize> Solver<N> {
         // Where the step must not go past: the next breaking point and the stop time.
         let tol = time_tolerance(self.t, self.t);
         let next_break = self.breakpoints.next_after(self.t, tau, tol);
-        let (limit, limit_is_source) = match (next_break, self.t_stop) {
+        let (limit, limit_is_source) = match (next_break, self.stop_limit()) {
             (Some(b), Some(s)) if s <= b.time => (s, false),
             (Some(b), _) => (b.time, b.is_source),
             (None, Some(s)) => (s, false),
@@ -537,12 +593,13 @@ impl<const N: usize> Solver<N> {
                 });
             }
 
-            let (h_w, lu) = self.factorization_for(h)?;
-            let w = self.jacobian.as_ref().expect("Jacobian set above").w;
+            let h_w = self.factorization_for(h)?;
             let mut count = 0;
             let attempt = {
                 let this = &*self;
-                rosenbrock::attempt(self.t, &self.x, &f0, h, &w, &lu, h_w, |ts, xs| {
+                let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
+                let lu = this.factorization.as_ref().expect("factorised above");
+                rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
                     this.eval_rhs(system, tau, ts, xs, &mut count)
                 })
             };
@@ -644,27 +701,29 @@ impl<const N: usize> Solver<N> {
 
     /// The LU of `I - h_w*gamma*W` for a step `h`: the cached one if `h_w` is within
     /// [`LU_REUSE_RATIO`] of `h` (a W-method tolerates the implied `W_eff = (h_w/h) W`).
-    fn factorization_for(&mut self, h: f64) -> Result<(f64, Factorization<N>), SolverError> {
-        let w = self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
+    /// Returns `h_w`; the factorisation is then `self.factorization` (borrowed by the step,
+    /// not copied: a 6x6 LU per attempt was a visible memmove in the profile).
+    fn factorization_for(&mut self, h: f64) -> Result<f64, SolverError> {
+        let w = &self.jacobian.as_ref().expect("Jacobian evaluated before factorising").w;
         if let Some(h_w) = self.lu_step {
             let ratio = h / h_w;
             if ratio <= LU_REUSE_RATIO && ratio >= 1.0 / LU_REUSE_RATIO {
                 if self.factorization.is_none() {
                     // Restored from a snapshot: the same matrix, so the same bits (not counted
                     // again; the original solver counted it when it was made).
-                    self.factorization = rosenbrock::factorize(&w, h_w);
+                    self.factorization = rosenbrock::factorize(w, h_w);
                 }
-                if let Some(lu) = &self.factorization {
-                    return Ok((h_w, lu.clone()));
+                if self.factorization.is_some() {
+                    return Ok(h_w);
                 }
             }
         }
         self.stats.lu_decompositions += 1;
-        match rosenbrock::factorize(&w, h) {
+        match rosenbrock::factorize(w, h) {
             Some(lu) => {
                 self.lu_step = Some(h);
-                self.factorization = Some(lu.clone());
-                Ok((h, lu))
+                self.factorization = Some(lu);
+                Ok(h)
             }
             None => {
                 self.lu_step = None;
@@ -721,5 +780,57 @@ impl<const N: usize> Solver<N> {
             // The right-hand side jumps here: the next step needs f and W from the right.
             self.invalidate_derivative();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `y' = -y(t - 1)`, `y = 1` before 0: `y = 1 - t` on [0, 1],
+    /// `1 - t + (t - 1)^2 / 2` on [1, 2].
+    struct NegativeFeedback;
+
+    impl DdeSystem<1> for NegativeFeedback {
+        fn delay(&self) -> f64 {
+            1.0
+        }
+        fn rhs(&self, _t: f64, _x: &[f64; 1], xd: &[f64; 1]) -> [f64; 1] {
+            [-xd[0]]
+        }
+        fn jacobian(&self, _t: f64, _x: &[f64; 1], _xd: &[f64; 1]) -> SMatrix<f64, 1, 1> {
+            SMatrix::zeros()
+        }
+    }
+
+    fn exact(t: f64) -> f64 {
+        if t <= 1.0 { 1.0 - t } else { 1.0 - t + 0.5 * (t - 1.0) * (t - 1.0) }
+    }
+
+    #[test]
+    fn passing_the_stop_time_and_rolling_back_to_it() {
+        let options = SolverOptions { rtol: 1e-10, atol: 1e-12, ..SolverOptions::default() };
+        let mut solver = Solver::new(0.0, [1.0], 1.0, options);
+        let system = NegativeFeedback;
+        // Passing: the solver ends at or beyond 0.37 and the dense output gives the value there.
+        solver.set_stop_time_passing(0.37).unwrap();
+        while solver.step(&system).unwrap() == StopReason::InternalStep {}
+        assert!(solver.t() >= 0.37);
+        assert!((solver.interpolate(0.37).unwrap()[0] - exact(0.37)).abs() < 1e-12);
+        // A stop time already passed is reached at once, without a step.
+        let steps = solver.stats().steps;
+        solver.set_stop_time_passing(0.2).unwrap();
+        assert_eq!(solver.step(&system).unwrap(), StopReason::StopTime);
+        assert_eq!(solver.stats().steps, steps);
+        // Back to 0.37 (between stored points when the step passed it), then on to 1.5 exactly.
+        solver.rollback_to(0.37).unwrap();
+        assert_eq!(solver.t(), 0.37);
+        assert!((solver.x()[0] - exact(0.37)).abs() < 1e-12);
+        solver.solve_to(&system, 1.5).unwrap();
+        assert_eq!(solver.t(), 1.5);
+        assert!((solver.x()[0] - exact(1.5)).abs() < 1e-9, "{}", solver.x()[0] - exact(1.5));
+        // Rolling back before the kept history is an error that changes nothing.
+        assert!(matches!(solver.rollback_to(-0.5), Err(SolverError::OutsideHistory { .. })));
+        assert_eq!(solver.t(), 1.5);
     }
 }

@@ -217,6 +217,10 @@ pub fn instantiate(
     Ok(instance)
 }
 
+/// The outputs computed from the muscle forces (`Simulation::outputs`); the others are
+/// state components (`Simulation::state_outputs`).
+const FORCE_OUTPUTS: [&str; 3] = ["F_ta", "F_sol", "M_mus"];
+
 fn lookup(vr: u32) -> Result<&'static Variable, FmiError> {
     by_value_reference(vr).ok_or(FmiError::UnknownValueReference { vr })
 }
@@ -326,8 +330,10 @@ impl Instance {
     }
 
     /// Outputs now: from the simulation, or in initialization mode from the initial state.
+    /// Reading only state outputs (theta, omega, ...) skips the muscle forces.
     fn outputs(&mut self, name: &'static str) -> Result<Reported, FmiError> {
         match self.data.simulation.as_mut() {
+            Some(simulation) if !FORCE_OUTPUTS.contains(&name) => Ok(simulation.state_outputs()),
             Some(simulation) => Ok(simulation.outputs()),
             None => initial_outputs(&self.data.pending_params)
                 .map_err(|e| FmiError::OutputUnavailable { name, reason: e.to_string() }),
@@ -354,21 +360,25 @@ impl Instance {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
-        let mut params = self.params().clone();
+        // Copied on first use: a master reading outputs every step needs no parameters.
+        let mut params: Option<Params> = None;
         let mut inputs = self.inputs();
         let mut outputs: Option<Reported> = None;
+        // Whether `outputs` holds the forces too (see [`Self::outputs`]).
+        let mut outputs_with_forces = false;
         let mut calculated: Option<Reported> = None;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let variable = lookup(vr)?;
             let value = match variable.binding {
-                Binding::Param(field) => *field(&mut params),
+                Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
                 Binding::Reported(field) => {
-                    let source = if variable.causality == Causality::CalculatedParameter {
-                        &mut calculated
-                    } else {
-                        &mut outputs
-                    };
+                    let calculated_parameter = variable.causality == Causality::CalculatedParameter;
+                    if !calculated_parameter && !outputs_with_forces && FORCE_OUTPUTS.contains(&variable.name) {
+                        outputs = None;
+                        outputs_with_forces = true;
+                    }
+                    let source = if calculated_parameter { &mut calculated } else { &mut outputs };
                     if source.is_none() {
                         *source = Some(if variable.causality == Causality::CalculatedParameter {
                             self.calculated_parameters(variable.name)?
@@ -393,10 +403,13 @@ impl Instance {
     /// a later call; fmi2ExitInitializationMode checks the whole set).
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status, FmiError> {
         let after_init = self.data.state == State::StepComplete;
-        let mut params = self.params().clone();
+        // Parameters copied on first use: setting an input every step needs no copy.
+        let mut params: Option<Params> = None;
         let mut inputs = self.inputs();
         let (mut params_changed, mut inputs_changed) = (false, false);
-        let mut names = Vec::with_capacity(vrs.len());
+        // The names of the variables set, looked up again only for messages and checks
+        // (no allocation per call).
+        let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
         for (&vr, &value) in vrs.iter().zip(values) {
             let variable = lookup(vr)?;
             if !value.is_finite() {
@@ -407,7 +420,7 @@ impl Instance {
                     if after_init && !variable.settable_after_init() {
                         return Err(FmiError::NotTunable { name: variable.name });
                     }
-                    *field(&mut params) = value;
+                    *field(params.get_or_insert_with(|| self.params().clone())) = value;
                     params_changed = true;
                 }
                 Binding::Input(field) => {
@@ -422,9 +435,8 @@ impl Instance {
                     return Err(FmiError::NotSettable { name: variable.name, what });
                 }
             }
-            names.push(variable.name);
         }
-        if params_changed {
+        if let (true, Some(params)) = (params_changed, params) {
             if params.tau > self.data.max_delay {
                 return Err(FmiError::DelayTooLarge { tau: params.tau, max_delay: self.data.max_delay });
             }
@@ -435,7 +447,7 @@ impl Instance {
                 })?,
                 None => {
                     if let Err(e) = params.validate() {
-                        if names.contains(&param_error_name(&e)) {
+                        if names().any(|name| name == param_error_name(&e)) {
                             return Err(FmiError::InvalidParameter(e));
                         }
                     }
@@ -449,7 +461,7 @@ impl Instance {
                 None => self.data.pending_inputs = inputs,
             }
         }
-        self.logger.event(|| format!("fmi2SetReal: {names:?} = {:?}", &values[..names.len()]));
+        self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
         Ok(Status::Ok)
     }
 
@@ -553,4 +565,32 @@ pub fn status_not_available(function: Function, kind: fmi2StatusKind) -> FmiErro
         _ => "the standard defines kinds 0 to 3",
     };
     FmiError::StatusNotAvailable(format!("{name} (kind {}) is not provided by {}: {why}", kind.0, function.name()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::variables::VARIABLES;
+
+    /// Every output not in FORCE_OUTPUTS reads the same from the state-only outputs as
+    /// from the full ones, and every name in FORCE_OUTPUTS is an output.
+    #[test]
+    fn state_outputs_cover_all_outputs_but_the_forces() {
+        let mut simulation = Simulation::new(Params::default(), SimulationSettings::default()).unwrap();
+        simulation.set_inputs(Inputs { m_p: 10.0, ..Inputs::default() }).unwrap();
+        simulation.advance(0.3).unwrap();
+        let (cheap, full) = (simulation.state_outputs(), simulation.outputs());
+        for name in FORCE_OUTPUTS {
+            let variable = crate::variables::by_name(name).expect("a variable of the table");
+            assert_eq!(variable.causality, Causality::Output, "{name}");
+        }
+        for variable in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+            let Binding::Reported(field) = variable.binding else { continue };
+            if !FORCE_OUTPUTS.contains(&variable.name) {
+                assert_eq!(field(&cheap).to_bits(), field(&full).to_bits(), "{}", variable.name);
+            } else {
+                assert!(field(&full) != 0.0, "{} is computed", variable.name);
+            }
+        }
+    }
 }

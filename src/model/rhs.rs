@@ -90,14 +90,47 @@ pub struct StanceModel {
 /// Beyond this |SC x| the smoothed step equals 0 or 1 to within 1e-34.
 const SMOOTH_STEP_SATURATION: f64 = 40.0;
 
-/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B).
+/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B), evaluated as the equal
+/// logistic `1 / (1 + exp(-2 SC x))`: one `exp` instead of libm's `tanh` (which goes through
+/// `expm1`), and the four switches were ~20% of the time of a simulation (perf profile).
+/// The two agree to rounding (a few ulps).
 ///
-/// The argument is clipped at +-40 first: dual numbers differentiate tanh through cosh,
-/// which overflows for |SC x| > 710 and would turn the Jacobian into NaN while the value is
-/// still finite; past 40 the slope is below 1e-34 anyway.
+/// The argument is clipped at +-40 first: past it the slope is below 1e-34, and the clip
+/// keeps `exp` (and dual-number derivatives, which once went through cosh and overflowed
+/// for |SC x| > 710) finite.
 fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
-    let z = min_re(max_re(x * sc, T::from(-SMOOTH_STEP_SATURATION)), T::from(SMOOTH_STEP_SATURATION));
-    (z.tanh() + 1.0) * 0.5
+    // Clipped, the value is a constant (no derivative): skip the exp. The constants are
+    // the logistic at +-40 (checked bit for bit by a test).
+    let z = x * sc;
+    if z.re() >= SMOOTH_STEP_SATURATION {
+        return T::from(SMOOTH_STEP_HIGH);
+    }
+    if z.re() <= -SMOOTH_STEP_SATURATION {
+        return T::from(SMOOTH_STEP_LOW);
+    }
+    ((z * -2.0).exp() + 1.0).recip()
+}
+
+/// `1 / (1 + exp(-80))` and `1 / (1 + exp(80))`.
+const SMOOTH_STEP_HIGH: f64 = 1.0;
+const SMOOTH_STEP_LOW: f64 = 1.804_851_387_845_415_3e-35;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
+        let logistic = |z: f64| 1.0 / ((-2.0 * z).exp() + 1.0);
+        assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
+        assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
+        // And the logistic is (1 + tanh)/2, the paper's form.
+        for z in [-39.0, -3.0, -0.1, 0.0, 0.2, 5.0, 39.0] {
+            let paper = 0.5 * (1.0 + f64::tanh(z));
+            // (1 + tanh) cancels for z << 0: compare relatively, to 1e-12.
+            assert!((smooth_step(z, 1.0) - paper).abs() <= 1e-12 * paper.max(1e-16), "{z}");
+        }
+    }
 }
 
 fn max_re<T: Scalar>(a: T, b: T) -> T {
@@ -137,15 +170,22 @@ impl StanceModel {
     /// Series-elastic (= muscle) force of one muscle of one leg, [N].
     pub fn se_force<T: Scalar>(&self, muscle: Muscle, x: &[T; N_STATES]) -> T {
         let (ia, il) = muscle.indices();
-        let afl = self.active_fraction(x[ia], x[il]);
+        self.se_force_with(muscle, x, self.active_fraction(x[ia], x[il]))
+    }
+
+    /// [`Self::se_force`] given the floored `a Fl` of that muscle (computed once per muscle
+    /// and right-hand side: it is also the CE velocity's, and its `exp` is a large part of
+    /// the cost of an evaluation).
+    fn se_force_with<T: Scalar>(&self, muscle: Muscle, x: &[T; N_STATES], afl: T) -> T {
+        let (_, il) = muscle.indices();
         let spring = self.se_spring(muscle, x[il], x[THETA]);
         max_re(min_re(afl * self.c.c10, spring), T::from(0.0))
     }
 
-    /// CE shortening/lengthening velocity, [l_m0/s], given the SE force.
-    fn ce_velocity<T: Scalar>(&self, a: T, l: T, f_se: T) -> T {
+    /// CE shortening/lengthening velocity, [l_m0/s], given the SE force and the floored
+    /// `a Fl` of the muscle.
+    fn ce_velocity<T: Scalar>(&self, l: T, afl: T, f_se: T) -> T {
         let c = &self.c;
-        let afl = self.active_fraction(a, l);
         let fv = f_se / (afl * c.c5);
         let vmax = ((-afl + 1.0) * (-c.c15) + 1.0) * c.c14;
         let v_con = vmax * c.c4 * (fv - 1.0) / (fv + c.c4);
@@ -165,7 +205,10 @@ impl StanceModel {
         let p = &self.params;
         let s = muscle.stretch_sign();
         let reflex = (xd[THETA] * p.kp + xd[OMEGA] * p.kv) * (s * self.c.c16);
-        let e = reflex + self.se_force(muscle, xd) * p.kf + (p.u + du);
+        // With kf = 0 (the paper's default) the delayed force feedback vanishes: skipping
+        // its evaluation (two exp) gives the same bits, since it is finite.
+        let force_feedback = if p.kf == 0.0 { T::from(0.0) } else { self.se_force(muscle, xd) * p.kf };
+        let e = reflex + force_feedback + (p.u + du);
         min_re(max_re(e, T::from(p.a_min)), T::from(1.0))
     }
 
@@ -191,15 +234,17 @@ impl StanceModel {
         inputs: &Inputs,
     ) -> [T; N_STATES] {
         let c = &self.c;
-        let f_ta = self.se_force(Muscle::TibialisAnterior, x);
-        let f_sol = self.se_force(Muscle::Soleus, x);
+        let afl_ta = self.active_fraction(x[A_TA], x[L_TA]);
+        let afl_sol = self.active_fraction(x[A_SOL], x[L_SOL]);
+        let f_ta = self.se_force_with(Muscle::TibialisAnterior, x, afl_ta);
+        let f_sol = self.se_force_with(Muscle::Soleus, x, afl_sol);
         let e_ta = self.excitation(Muscle::TibialisAnterior, xd, inputs.du_ta);
         let e_sol = self.excitation(Muscle::Soleus, xd, inputs.du_sol);
         let mut dx = [T::from(0.0); N_STATES];
         dx[A_TA] = self.activation_rate(e_ta, x[A_TA]);
         dx[A_SOL] = self.activation_rate(e_sol, x[A_SOL]);
-        dx[L_TA] = self.ce_velocity(x[A_TA], x[L_TA], f_ta);
-        dx[L_SOL] = self.ce_velocity(x[A_SOL], x[L_SOL], f_sol);
+        dx[L_TA] = self.ce_velocity(x[L_TA], afl_ta, f_ta);
+        dx[L_SOL] = self.ce_velocity(x[L_SOL], afl_sol, f_sol);
         dx[THETA] = x[OMEGA];
         dx[OMEGA] = (f_ta - f_sol) * (self.params.n_legs * c.c12)
             + x[THETA].sin() * c.c13
