@@ -167,6 +167,13 @@ impl Simulation {
         self.state
     }
 
+    /// Whether the communication-point time and state and the solver's own (possibly
+    /// ahead) time and state are all finite: a restored snapshot must be.
+    pub fn is_finite(&self) -> bool {
+        let finite = |x: &[f64; N_STATES]| x.iter().all(|v| v.is_finite());
+        self.time.is_finite() && finite(&self.state) && self.solver.t().is_finite() && finite(&self.solver.x())
+    }
+
     /// Brings the solver back to the communication point before the right-hand side
     /// changes there (it may have stepped past it), and marks the change.
     fn change_here(&mut self) -> Result<(), SolverError> {

@@ -122,7 +122,7 @@ impl InstanceData {
             sim.params().validate().map_err(|e| e.to_string())?;
             // A NaN solver time or state would pass on to fmi2LastSuccessfulTime and the
             // outputs after the next step (found by fuzzing fmi2DeSerializeFMUstate).
-            if !(sim.time().is_finite() && sim.state().iter().all(|v| v.is_finite())) {
+            if !sim.is_finite() {
                 return Err("its solver time or state is not finite".into());
             }
         }
