@@ -273,6 +273,10 @@ impl Simulation {
         }
         // At or past t_end (or within rounding of it: the stop test's tolerance).
         let x = self.solver.interpolate(t_end.min(self.solver.t()))?;
+        if !x.iter().all(|v| v.is_finite()) {
+            // Only a damaged restored history can do this; keep the last good point.
+            return Err(SolverError::NonFinite { time: t_end }.into());
+        }
         self.time = t_end;
         self.state = x;
         self.changed_at_time = false;

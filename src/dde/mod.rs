@@ -329,6 +329,11 @@ impl<const N: usize> Solver<N> {
         if t >= self.t - time_tolerance(self.t, t) {
             return Ok(());
         }
+        // Checked before the history is cut, so that a refusal changes nothing (only a
+        // damaged restored history interpolates to a non-finite value).
+        if !self.interpolate(t)?.iter().all(|v| v.is_finite()) {
+            return Err(SolverError::NonFinite { time: t });
+        }
         let x = self.history.truncate_to(t).ok_or(SolverError::OutsideHistory {
             t,
             oldest: self.history.oldest_time(),
