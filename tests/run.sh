@@ -17,5 +17,12 @@ fi
 echo "== Rust tests"
 cargo test --release
 
+echo "== fuzzing, short form (stable driver, fixed seed, 20 s per target)"
+FUZZ_ENGINE=stable bash fuzz/run.sh 20
+
+echo "== valgrind: leaks and invalid accesses of the packed FMU"
+command -v valgrind >/dev/null || { apt-get update -qq && apt-get install -y -qq valgrind >/dev/null; }
+bash tests/leaks/run.sh
+
 echo "== Python tests on the packed FMU"
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest tests/python -q
