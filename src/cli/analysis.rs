@@ -6,7 +6,7 @@ use crate::analysis::figures::{gain_chart, GainChartRequest};
 use crate::analysis::roots::{rightmost_roots, RootOptions};
 use crate::analysis::ReflexLoop;
 use crate::model::Params;
-use std::collections::BTreeMap;
+use super::options::Options;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -47,99 +47,6 @@ summary (figures.json) of the special points.";
 /// and those further left need a finer discretisation to be found at all.
 const CLI_NODES: usize = 24;
 
-/// Parsed `--name value` options and flags.
-struct Options {
-    values: BTreeMap<String, String>,
-    flags: Vec<String>,
-}
-
-impl Options {
-    fn parse(args: &[String], with_value: &[&str], flags: &[&str], usage: &str) -> Result<Options, String> {
-        let mut values = BTreeMap::new();
-        let mut found_flags = Vec::new();
-        let mut i = 0;
-        while i < args.len() {
-            let arg = &args[i];
-            if arg == "-h" || arg == "--help" {
-                return Err(usage.to_string());
-            }
-            let (name, inline) = match arg.split_once('=') {
-                Some((n, v)) if n.starts_with('-') => (n.to_string(), Some(v.to_string())),
-                _ => (arg.clone(), None),
-            };
-            if with_value.contains(&name.as_str()) {
-                let value = match inline {
-                    Some(v) => v,
-                    None => {
-                        i += 1;
-                        args.get(i).cloned().ok_or_else(|| format!("option {name} needs a value\n\n{usage}"))?
-                    }
-                };
-                if values.insert(name.clone(), value).is_some() {
-                    return Err(format!("option {name} given twice"));
-                }
-            } else if flags.contains(&name.as_str()) && inline.is_none() {
-                found_flags.push(name);
-            } else {
-                return Err(format!("unknown option `{arg}`\n\n{usage}"));
-            }
-            i += 1;
-        }
-        Ok(Options { values, flags: found_flags })
-    }
-
-    fn flag(&self, name: &str) -> bool {
-        self.flags.iter().any(|f| f == name)
-    }
-
-    fn number(&self, name: &str) -> Result<Option<f64>, String> {
-        self.values.get(name).map(|v| parse_number(name, v)).transpose()
-    }
-
-    fn list(&self, name: &str) -> Result<Option<Vec<f64>>, String> {
-        self.values
-            .get(name)
-            .map(|v| {
-                let items: Result<Vec<f64>, String> = v.split(',').map(|s| parse_number(name, s.trim())).collect();
-                let items = items?;
-                if items.is_empty() {
-                    return Err(format!("{name}: empty list"));
-                }
-                Ok(items)
-            })
-            .transpose()
-    }
-
-    fn count(&self, name: &str, default: usize, max: usize) -> Result<usize, String> {
-        match self.values.get(name) {
-            None => Ok(default),
-            Some(v) => {
-                let n: usize = v.parse().map_err(|_| format!("{name}: `{v}` is not a whole number"))?;
-                if n == 0 || n > max {
-                    return Err(format!("{name} = {n} must be between 1 and {max}"));
-                }
-                Ok(n)
-            }
-        }
-    }
-
-    fn range(&self, name: &str) -> Result<Option<(f64, f64)>, String> {
-        match self.list(name)? {
-            None => Ok(None),
-            Some(v) if v.len() == 2 && v[1] > v[0] => Ok(Some((v[0], v[1]))),
-            Some(_) => Err(format!("{name} takes two increasing numbers A,B")),
-        }
-    }
-}
-
-fn parse_number(name: &str, text: &str) -> Result<f64, String> {
-    let v: f64 = text.parse().map_err(|_| format!("{name}: `{text}` is not a number"))?;
-    if !v.is_finite() {
-        return Err(format!("{name}: `{text}` is not a finite number"));
-    }
-    Ok(v)
-}
-
 /// Parameters from the scalar options among `--kp --kv --u --kf --tau` named in `scalars`.
 fn params_from(options: &Options, scalars: &[&str]) -> Result<Params, String> {
     let mut p = Params::default();
@@ -177,8 +84,8 @@ struct ParamsJson {
 pub fn run_roots(args: &[String]) -> Result<(), String> {
     let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes"], &["--json", "--pade"], ROOTS_USAGE)?;
     let params = params_from(&options, &["--kp", "--kv", "--u", "--kf", "--tau"])?;
-    let count = options.count("--count", 6, 100)?;
-    let nodes = options.count("--nodes", CLI_NODES, 400)?;
+    let count = options.count("--count", 6, 1, 100)?;
+    let nodes = options.count("--nodes", CLI_NODES, 1, 400)?;
     let reflex_loop = ReflexLoop::new(&params).map_err(|e| e.to_string())?;
     let dde = reflex_loop.dde_at_params().map_err(|e| e.to_string())?;
     let roots = rightmost_roots(&dde, count, &RootOptions { nodes: nodes.max(count / 2) }).map_err(|e| e.to_string())?;

@@ -10,7 +10,7 @@ use crate::analysis::cycles::continuation::continue_from_hopf;
 use crate::analysis::cycles::{Floquet, PeriodicOrbit};
 use crate::model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
-use std::collections::BTreeMap;
+use super::options::{parse_number, Options};
 use std::fmt::Write as _;
 
 /// The trivial multiplier must be this close to 1 for the others to be trusted: beyond it
@@ -52,73 +52,6 @@ Floquet multipliers of every orbit.
   --intervals N  mesh intervals (default 40)
   -o FILE        chart (SVG): frequency and amplitude along the branch, coloured by stability
   --json         one JSON object (schema: docs/cycles.md)";
-
-struct Options {
-    values: BTreeMap<String, String>,
-    flags: Vec<String>,
-}
-
-impl Options {
-    fn parse(args: &[String], with_value: &[&str], flags: &[&str], usage: &str) -> Result<Options, String> {
-        let mut values = BTreeMap::new();
-        let mut found = Vec::new();
-        let mut i = 0;
-        while i < args.len() {
-            let arg = &args[i];
-            if arg == "-h" || arg == "--help" {
-                return Err(usage.to_string());
-            }
-            let (name, inline) = match arg.split_once('=') {
-                Some((n, v)) if n.starts_with('-') => (n.to_string(), Some(v.to_string())),
-                _ => (arg.clone(), None),
-            };
-            if with_value.contains(&name.as_str()) {
-                let value = match inline {
-                    Some(v) => v,
-                    None => {
-                        i += 1;
-                        args.get(i).cloned().ok_or_else(|| format!("option {name} needs a value\n\n{usage}"))?
-                    }
-                };
-                if values.insert(name.clone(), value).is_some() {
-                    return Err(format!("option {name} given twice"));
-                }
-            } else if flags.contains(&name.as_str()) && inline.is_none() {
-                found.push(name);
-            } else {
-                return Err(format!("unknown option `{arg}`\n\n{usage}"));
-            }
-            i += 1;
-        }
-        Ok(Options { values, flags: found })
-    }
-    fn flag(&self, name: &str) -> bool {
-        self.flags.iter().any(|f| f == name)
-    }
-    fn number(&self, name: &str) -> Result<Option<f64>, String> {
-        self.values.get(name).map(|v| parse_number(name, v)).transpose()
-    }
-    fn count(&self, name: &str, default: usize, min: usize, max: usize) -> Result<usize, String> {
-        match self.values.get(name) {
-            None => Ok(default),
-            Some(v) => {
-                let n: usize = v.parse().map_err(|_| format!("{name}: `{v}` is not a whole number"))?;
-                if n < min || n > max {
-                    return Err(format!("{name} = {n} must be between {min} and {max}"));
-                }
-                Ok(n)
-            }
-        }
-    }
-}
-
-fn parse_number(name: &str, text: &str) -> Result<f64, String> {
-    let v: f64 = text.parse().map_err(|_| format!("{name}: `{text}` is not a number"))?;
-    if !v.is_finite() {
-        return Err(format!("{name}: `{text}` is not a finite number"));
-    }
-    Ok(v)
-}
 
 fn params_from(options: &Options) -> Result<Params, String> {
     let mut p = Params { a_min: CYCLE_A_MIN, ..Params::default() };

@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod cycle;
 pub mod importer;
+pub mod options;
 pub mod pack;
 pub mod pulse;
 pub mod simulate;
