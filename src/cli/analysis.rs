@@ -6,6 +6,7 @@ use crate::analysis::figures::{gain_chart, GainChartRequest};
 use crate::analysis::roots::{rightmost_roots, RootOptions};
 use crate::analysis::ReflexLoop;
 use crate::model::Params;
+use super::emit;
 use super::options::Options;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -61,16 +62,6 @@ fn params_from(options: &Options, scalars: &[&str]) -> Result<Params, String> {
     Ok(p)
 }
 
-/// Writes to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
-fn emit(text: &str) -> Result<(), String> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(format!("cannot write to stdout: {e}")),
-    }
-}
 
 #[derive(serde::Serialize)]
 struct ParamsJson {

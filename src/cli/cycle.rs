@@ -10,6 +10,7 @@ use crate::analysis::cycles::continuation::continue_from_hopf;
 use crate::analysis::cycles::{Floquet, PeriodicOrbit};
 use crate::model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
+use super::emit;
 use super::options::{parse_number, Options};
 use std::fmt::Write as _;
 
@@ -64,15 +65,6 @@ fn params_from(options: &Options) -> Result<Params, String> {
     Ok(p)
 }
 
-fn emit(text: &str) -> Result<(), String> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(format!("cannot write to stdout: {e}")),
-    }
-}
 
 /// `Some(stable)` when the multipliers are trusted, else `None`.
 fn stability_verdict(floquet: &Floquet) -> Option<bool> {
