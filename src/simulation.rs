@@ -61,8 +61,21 @@ pub enum SimulationError {
 /// The stance DDE as the solver sees it: model plus the inputs as functions of time
 /// (held, or the Taylor polynomials a master gave through fmi2SetRealInputDerivatives).
 pub struct StanceSystem<'a> {
-    pub model: &'a StanceModel,
-    pub inputs: InputSignal,
+    model: &'a StanceModel,
+    inputs: &'a InputSignal,
+    /// The inputs when they are held constant (the common case): no polynomial to
+    /// evaluate at each stage.
+    held: Option<Inputs>,
+}
+
+impl<'a> StanceSystem<'a> {
+    pub fn new(model: &'a StanceModel, inputs: &'a InputSignal) -> Self {
+        StanceSystem { model, inputs, held: inputs.is_held().then(|| inputs.at(f64::NAN)) }
+    }
+
+    fn inputs_at(&self, t: f64) -> Inputs {
+        self.held.unwrap_or_else(|| self.inputs.at(t))
+    }
 }
 
 impl DdeSystem<N_STATES> for StanceSystem<'_> {
@@ -70,10 +83,10 @@ impl DdeSystem<N_STATES> for StanceSystem<'_> {
         self.model.params.tau
     }
     fn rhs(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> [f64; N_STATES] {
-        self.model.rhs(x, xd, &self.inputs.at(t))
+        self.model.rhs(x, xd, &self.inputs_at(t))
     }
     fn jacobian(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> Matrix6 {
-        self.model.jacobian_current(x, xd, &self.inputs.at(t))
+        self.model.jacobian_current(x, xd, &self.inputs_at(t))
     }
 }
 
@@ -283,10 +296,9 @@ impl Simulation {
         if let Some(time) = self.fallen_at {
             return Err(SimulationError::Fell { time, theta_fall: self.params.theta_fall });
         }
-        let inputs = self.inputs;
         let theta_fall = self.params.theta_fall;
         self.model();
-        let system = StanceSystem { model: self.model.as_ref().expect("model built"), inputs };
+        let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);
         if t_end < self.time {
             return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
         }

@@ -2,12 +2,21 @@
 //!
 //! Each accepted step end is stored as `(t, x, x'_left, x'_right)`. Between two stored points the
 //! solution is the cubic Hermite interpolant through `x` and the derivatives at both ends
-//! (`x'_right` of the older point, `x'_left` of the newer one). The two derivatives differ only
+//! (`x'_right` of the older point, `x'_left` of the newer one), plus the segment's quartic
+//! correction where the method has one (DOPRI5). The two derivatives differ only
 //! where the right-hand side jumps (an input or gain change marked with
 //! `Solver::mark_discontinuity`): `x` is continuous there, `x'` is not, and each segment must use
 //! the derivative from its own side. The cubic Hermite interpolant has a local error
-//! `O(h^4)`, matching the order 3 of the integrator, so delayed values do not limit the global
-//! order.
+//! `O(h^4)`, matching the order 3 of the Rosenbrock method, so delayed values do not limit
+//! the global order.
+//!
+//! Each segment also keeps its dense output in powers of `s = (t - t_start) / h`
+//! ([`SegmentPolynomial`]), built once when the segment is stored: a lookup is then a
+//! Horner evaluation with a stored `1/h`, with no division. The solver looks values up far
+//! more often than it stores them (every stage of every step at `t - tau`, and every
+//! communication point passed), and the two divisions of the Hermite form were the larger
+//! part of a lookup (BENCHMARKS.md). The polynomial is derived data: it is not serialized,
+//! and is rebuilt from the stored points when a history is loaded.
 //!
 //! Before the start time the history is the constant initial function `x(t) = x0`
 //! (MODEL-NOTES.md item 8), held separately so that pruning never loses it.
@@ -37,6 +46,67 @@ pub(crate) struct HistoryPoint<const N: usize> {
     /// (DOPRI5 has: [`super::explicit`]).
     #[serde(default = "SVector::zeros")]
     pub quartic: SVector<f64, N>,
+    /// The dense output on the segment ending here, derived from the fields above and the
+    /// previous point ([`History`] keeps it up to date; unused for the oldest point).
+    #[serde(skip)]
+    pub segment: SegmentPolynomial<N>,
+}
+
+impl<const N: usize> HistoryPoint<N> {
+    /// A step end whose segment polynomial is still to be built by the history.
+    pub fn new(t: f64, x: SVector<f64, N>, dx_left: SVector<f64, N>, dx_right: SVector<f64, N>, quartic: SVector<f64, N>) -> Self {
+        HistoryPoint { t, x, dx_left, dx_right, quartic, segment: SegmentPolynomial::default() }
+    }
+}
+
+/// The dense output of one segment `[t_start, t_start + h]` in powers of
+/// `s = (t - t_start) / h`: `x = c0 + s (c1 + s (c2 + s (c3 + s c4)))`, the cubic Hermite
+/// interpolant plus `s^2 (1 - s)^2 q` written out. Exact at `s = 0` (`c0` is the start
+/// value); at `s = 1` it gives the end value to rounding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SegmentPolynomial<const N: usize> {
+    t_start: f64,
+    inverse_step: f64,
+    coefficients: [SVector<f64, N>; 5],
+}
+
+impl<const N: usize> Default for SegmentPolynomial<N> {
+    fn default() -> Self {
+        SegmentPolynomial { t_start: 0.0, inverse_step: 0.0, coefficients: [SVector::zeros(); 5] }
+    }
+}
+
+impl<const N: usize> SegmentPolynomial<N> {
+    /// The segment from `left` (its right derivative) to `right` (its left derivative and
+    /// quartic correction).
+    fn between(left: &HistoryPoint<N>, right: &HistoryPoint<N>) -> Self {
+        let h = right.t - left.t;
+        let (xa, xb, q) = (left.x, right.x, right.quartic);
+        let (slope_a, slope_b) = (left.dx_right * h, right.dx_left * h);
+        let rise = xb - xa;
+        // Hermite basis in powers of s: h00 = 1 - 3s^2 + 2s^3, h10 = s - 2s^2 + s^3,
+        // h01 = 3s^2 - 2s^3, h11 = s^3 - s^2; s^2 (1 - s)^2 = s^2 - 2s^3 + s^4.
+        let c2 = rise * 3.0 - slope_a * 2.0 - slope_b + q;
+        let c3 = rise * -2.0 + slope_a + slope_b - q * 2.0;
+        SegmentPolynomial { t_start: left.t, inverse_step: 1.0 / h, coefficients: [xa, slope_a, c2, c3, q] }
+    }
+
+    #[inline]
+    fn value(&self, t: f64) -> SVector<f64, N> {
+        let s = (t - self.t_start) * self.inverse_step;
+        let [c0, c1, c2, c3, c4] = &self.coefficients;
+        let mut x = *c4;
+        for (((v, &b3), &b2), (&b1, &b0)) in x.iter_mut().zip(c3.iter()).zip(c2.iter()).zip(c1.iter().zip(c0.iter())) {
+            *v = (((*v * s + b3) * s + b2) * s + b1) * s + b0;
+        }
+        x
+    }
+
+    fn derivative(&self, t: f64) -> SVector<f64, N> {
+        let s = (t - self.t_start) * self.inverse_step;
+        let [_, c1, c2, c3, c4] = &self.coefficients;
+        ((((c4 * (4.0 * s)) + c3 * 3.0) * s + c2 * 2.0) * s + c1) * self.inverse_step
+    }
 }
 
 /// Where a requested time lies relative to the stored history.
@@ -50,6 +120,7 @@ pub(crate) enum Lookup<const N: usize> {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "StoredHistory<N>")]
 pub(crate) struct History<const N: usize> {
     t0: f64,
     x0: SVector<f64, N>,
@@ -83,13 +154,32 @@ impl PartialEq for SegmentHint {
     }
 }
 
+/// A history as serialized: the same fields, segment polynomials not yet built.
+#[derive(Deserialize)]
+struct StoredHistory<const N: usize> {
+    t0: f64,
+    x0: SVector<f64, N>,
+    points: VecDeque<HistoryPoint<N>>,
+    span: f64,
+}
+
+impl<const N: usize> From<StoredHistory<N>> for History<N> {
+    fn from(stored: StoredHistory<N>) -> Self {
+        let StoredHistory { t0, x0, mut points, span } = stored;
+        for i in 1..points.len() {
+            points[i].segment = SegmentPolynomial::between(&points[i - 1], &points[i]);
+        }
+        History { t0, x0, points, span, hint: SegmentHint::default() }
+    }
+}
+
 impl<const N: usize> History<N> {
     /// History holding only the initial point; `x'` there is set by the first step.
     pub fn new(t0: f64, x0: SVector<f64, N>, span: f64) -> Self {
         let zero = SVector::<f64, N>::zeros();
         let mut points = VecDeque::with_capacity(64);
         // The initial function is constant, so x'(t0-) = 0.
-        points.push_back(HistoryPoint { t: t0, x: x0, dx_left: zero, dx_right: zero, quartic: zero });
+        points.push_back(HistoryPoint::new(t0, x0, zero, zero, zero));
         History { t0, x0, points, span, hint: SegmentHint::default() }
     }
 
@@ -113,12 +203,22 @@ impl<const N: usize> History<N> {
     /// Sets the quartic correction of the newest segment (the step just accepted).
     pub fn set_newest_quartic(&mut self, quartic: SVector<f64, N>) {
         self.points.back_mut().expect("history always holds the current point").quartic = quartic;
+        self.rebuild_newest_segment();
+    }
+
+    /// The polynomial of the segment ending at the newest point, from the points.
+    fn rebuild_newest_segment(&mut self) {
+        let n = self.points.len();
+        if n >= 2 {
+            self.points[n - 1].segment = SegmentPolynomial::between(&self.points[n - 2], &self.points[n - 1]);
+        }
     }
 
     /// Appends an accepted step end and drops points no longer needed.
     pub fn push(&mut self, point: HistoryPoint<N>) {
         debug_assert!(point.t > self.newest().t);
         self.points.push_back(point);
+        self.rebuild_newest_segment();
         // Keep the segment that contains `t_new - span`: the oldest kept point must be at or
         // before it, so drop the front while the second point is still at or before it.
         let keep_from = self.newest().t - self.span;
@@ -146,9 +246,7 @@ impl<const N: usize> History<N> {
         if upper == 0 {
             return Lookup::TooOld { oldest: self.oldest_time() };
         }
-        let left = &self.points[upper - 1];
-        let right = &self.points[upper];
-        Lookup::Value(dense(left, right, t))
+        Lookup::Value(self.points[upper].segment.value(t))
     }
 }
 
@@ -171,17 +269,18 @@ impl<const N: usize> History<N> {
             None
         } else {
             let right = &self.points[upper];
-            let x = dense(left, right, t);
-            let dx = dense_derivative(left, right, t);
+            let x = right.segment.value(t);
+            let dx = right.segment.derivative(t);
             // The quartic restricted to [left.t, t] is again Hermite + s'^2 (1 - s')^2 q'
             // with the same leading coefficient: q' = q (h'/h)^4.
             let r = (t - left.t) / (right.t - left.t);
             let quartic = right.quartic * (r * r * r * r);
-            Some(HistoryPoint { t, x, dx_left: dx, dx_right: dx, quartic })
+            Some(HistoryPoint::new(t, x, dx, dx, quartic))
         };
         self.points.truncate(upper);
         if let Some(point) = point {
             self.points.push_back(point);
+            self.rebuild_newest_segment();
         }
         self.hint.0.store(0, Ordering::Relaxed);
         Some(self.newest().x)
@@ -229,81 +328,58 @@ impl<const N: usize> History<N> {
             let oldest = &self.points[0];
             return if oldest.t == t { Lookup::Value(oldest.dx_left) } else { Lookup::TooOld { oldest: oldest.t } };
         }
-        let left = &self.points[upper - 1];
-        let right = &self.points[upper];
-        Lookup::Value(dense_derivative(left, right, t))
+        Lookup::Value(self.points[upper].segment.derivative(t))
     }
-}
-
-/// The dense output between two stored points at `t`: the cubic Hermite interpolant plus the
-/// segment's quartic correction.
-#[inline]
-fn dense<const N: usize>(left: &HistoryPoint<N>, right: &HistoryPoint<N>, t: f64) -> SVector<f64, N> {
-    let x = hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
-    if right.quartic.iter().all(|v| *v == 0.0) {
-        return x;
-    }
-    let s = (t - left.t) / (right.t - left.t);
-    let w = s * (1.0 - s);
-    x + right.quartic * (w * w)
-}
-
-/// Time derivative of [`dense`].
-fn dense_derivative<const N: usize>(left: &HistoryPoint<N>, right: &HistoryPoint<N>, t: f64) -> SVector<f64, N> {
-    let h = right.t - left.t;
-    let dx = hermite_derivative(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, t);
-    let s = (t - left.t) / h;
-    dx + right.quartic * (2.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / h)
-}
-
-/// Cubic Hermite interpolant on `[ta, tb]` through `(xa, dxa)` and `(xb, dxb)`, at `t`.
-pub(crate) fn hermite<const N: usize>(
-    ta: f64,
-    xa: &SVector<f64, N>,
-    dxa: &SVector<f64, N>,
-    tb: f64,
-    xb: &SVector<f64, N>,
-    dxb: &SVector<f64, N>,
-    t: f64,
-) -> SVector<f64, N> {
-    let h = tb - ta;
-    let s = (t - ta) / h;
-    let s2 = s * s;
-    let s3 = s2 * s;
-    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let h10 = s3 - 2.0 * s2 + s;
-    let h01 = -2.0 * s3 + 3.0 * s2;
-    let h11 = s3 - s2;
-    xa * h00 + dxa * (h10 * h) + xb * h01 + dxb * (h11 * h)
-}
-
-/// Time derivative of [`hermite`] at `t`.
-pub(crate) fn hermite_derivative<const N: usize>(
-    ta: f64,
-    xa: &SVector<f64, N>,
-    dxa: &SVector<f64, N>,
-    tb: f64,
-    xb: &SVector<f64, N>,
-    dxb: &SVector<f64, N>,
-    t: f64,
-) -> SVector<f64, N> {
-    let h = tb - ta;
-    let s = (t - ta) / h;
-    let s2 = s * s;
-    let d00 = (6.0 * s2 - 6.0 * s) / h;
-    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
-    let d01 = (-6.0 * s2 + 6.0 * s) / h;
-    let d11 = 3.0 * s2 - 2.0 * s;
-    xa * d00 + dxa * d10 + xb * d01 + dxb * d11
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Cubic Hermite interpolant on `[ta, tb]` through `(xa, dxa)` and `(xb, dxb)`, at `t`.
+    fn hermite<const N: usize>(
+        ta: f64,
+        xa: &SVector<f64, N>,
+        dxa: &SVector<f64, N>,
+        tb: f64,
+        xb: &SVector<f64, N>,
+        dxb: &SVector<f64, N>,
+        t: f64,
+    ) -> SVector<f64, N> {
+        let h = tb - ta;
+        let s = (t - ta) / h;
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        xa * h00 + dxa * (h10 * h) + xb * h01 + dxb * (h11 * h)
+    }
+
+    /// Time derivative of [`hermite`] at `t`.
+    fn hermite_derivative<const N: usize>(
+        ta: f64,
+        xa: &SVector<f64, N>,
+        dxa: &SVector<f64, N>,
+        tb: f64,
+        xb: &SVector<f64, N>,
+        dxb: &SVector<f64, N>,
+        t: f64,
+    ) -> SVector<f64, N> {
+        let h = tb - ta;
+        let s = (t - ta) / h;
+        let s2 = s * s;
+        let d00 = (6.0 * s2 - 6.0 * s) / h;
+        let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+        let d01 = (-6.0 * s2 + 6.0 * s) / h;
+        let d11 = 3.0 * s2 - 2.0 * s;
+        xa * d00 + dxa * d10 + xb * d01 + dxb * d11
+    }
+
     fn point(t: f64, x: f64, dx: f64) -> HistoryPoint<1> {
         let v = |a: f64| SVector::<f64, 1>::new(a);
-        HistoryPoint { t, x: v(x), dx_left: v(dx), dx_right: v(dx), quartic: v(0.0) }
+        HistoryPoint::new(t, v(x), v(dx), v(dx), v(0.0))
     }
 
     fn value(h: &History<1>, t: f64) -> f64 {
@@ -368,5 +444,59 @@ mod tests {
         assert!(h.oldest_time() <= newest - 0.1);
         assert!((value(&h, newest - 0.1) - (newest - 0.1).sin()).abs() < 1e-12);
         assert!(matches!(h.value(newest - 0.2), Lookup::TooOld { .. }));
+    }
+
+    #[test]
+    fn segment_polynomial_is_the_hermite_interpolant_plus_the_quartic() {
+        // Arbitrary ends, slopes and quartic per component, on a short and a long segment:
+        // the power form agrees with the Hermite basis form to rounding, value and slope.
+        let v3 = |a: f64, b: f64, c: f64| SVector::<f64, 3>::new(a, b, c);
+        for (ta, tb) in [(0.3, 0.3 + 2.5e-4), (-1.0, 0.75)] {
+            let h = tb - ta;
+            let left = HistoryPoint::new(ta, v3(0.2, -1.5, 3.0), v3(9.0, 0.4, -2.0), v3(7.0, 0.5, -2.5), v3(0.0, 0.0, 0.0));
+            let right = HistoryPoint::new(tb, v3(0.2 + 3.0 * h, -1.4, 2.0), v3(1.0, -0.3, 4.0), v3(1.0, -0.3, 4.0), v3(0.05, -2.0, 0.7));
+            let segment = SegmentPolynomial::between(&left, &right);
+            for i in 0..=20 {
+                let t = ta + h * i as f64 / 20.0;
+                let s = (t - ta) / h;
+                let w = s * (1.0 - s);
+                let expected = hermite(ta, &left.x, &left.dx_right, tb, &right.x, &right.dx_left, t) + right.quartic * (w * w);
+                let expected_slope = hermite_derivative(ta, &left.x, &left.dx_right, tb, &right.x, &right.dx_left, t)
+                    + right.quartic * (2.0 * w * (1.0 - 2.0 * s) / h);
+                let (value, slope) = (segment.value(t), segment.derivative(t));
+                for k in 0..3 {
+                    assert!((value[k] - expected[k]).abs() <= 1e-14 * (1.0 + expected[k].abs()), "value {k} at s = {s}");
+                    // Differentiating an interpolant divides the rounding of the values by h.
+                    let rounding = 1e-14 * (1.0 + expected_slope[k].abs() + 3.0 / h);
+                    assert!((slope[k] - expected_slope[k]).abs() <= rounding, "slope {k} at s = {s}: {} vs {}", slope[k], expected_slope[k]);
+                }
+            }
+            // The start value exactly; the end value and both end slopes (the derivative from
+            // each point's own side) to rounding.
+            assert_eq!(segment.value(ta), left.x);
+            assert!((segment.value(tb) - right.x).amax() < 1e-14);
+            assert!((segment.derivative(ta) - left.dx_right).amax() < 1e-14 * (10.0 + 3.0 / h));
+            assert!((segment.derivative(tb) - right.dx_left).amax() < 1e-14 * (10.0 + 3.0 / h));
+        }
+    }
+
+    #[test]
+    fn a_loaded_history_rebuilds_its_segments() {
+        let x = |t: f64| (3.0 * t).sin();
+        let dx = |t: f64| 3.0 * (3.0 * t).cos();
+        let mut h = History::new(0.0, SVector::<f64, 1>::new(x(0.0)), 10.0);
+        h.set_newest_right_derivative(SVector::<f64, 1>::new(dx(0.0)));
+        for t in [0.1, 0.25, 0.3, 0.5] {
+            h.push(point(t, x(t), dx(t)));
+            h.set_newest_quartic(SVector::<f64, 1>::new(t * 1e-3));
+        }
+        let json = serde_json::to_string(&h).expect("serializes");
+        assert!(!json.contains("segment"), "derived data stays out of the stored form: {json}");
+        let loaded: History<1> = serde_json::from_str(&json).expect("loads");
+        assert_eq!(loaded, h);
+        for i in 0..=50 {
+            let t = 0.01 * i as f64;
+            assert_eq!(value(&loaded, t), value(&h, t), "t = {t}");
+        }
     }
 }

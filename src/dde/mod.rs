@@ -940,7 +940,7 @@ impl<const N: usize> Solver<N> {
         f_new: SVector<f64, N>,
         err: f64,
     ) {
-        self.history.push(HistoryPoint { t: t_new, x: x_new, dx_left: f_new, dx_right: f_new, quartic: SVector::zeros() });
+        self.history.push(HistoryPoint::new(t_new, x_new, f_new, f_new, SVector::zeros()));
         self.t = t_new;
         self.x = x_new;
         self.h_last = h;
