@@ -193,6 +193,11 @@ impl Simulation {
         self.inputs.at(self.time)
     }
 
+    /// The inputs if they are held constant (no input derivatives in force).
+    pub fn held_inputs(&self) -> Option<Inputs> {
+        self.inputs.is_held().then(|| self.inputs.at(self.time))
+    }
+
     /// The inputs as functions of time.
     pub fn input_signal(&self) -> &InputSignal {
         &self.inputs
@@ -241,6 +246,9 @@ impl Simulation {
             if !value.is_finite() {
                 return Err(SimulationError::InputNotFinite { name, value });
             }
+        }
+        if self.held_inputs() == Some(inputs) {
+            return Ok(());
         }
         self.set_input_signal(InputSignal::held(self.time, inputs))
     }
@@ -297,12 +305,18 @@ impl Simulation {
             return Err(SimulationError::Fell { time, theta_fall: self.params.theta_fall });
         }
         let theta_fall = self.params.theta_fall;
-        self.model();
-        let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);
         if t_end < self.time {
             return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
         }
         let land = self.changed_at_time && self.changed_at_previous;
+        if !land && self.solver.t() > t_end && t_end.is_finite() {
+            // The solver is already past t_end (a step passed it and nothing changed since):
+            // the communication point is on its dense output, no step to take. Most of the
+            // communication steps of a 1 ms master are this (BENCHMARKS.md).
+            return self.reach_on_dense_output(t_end);
+        }
+        self.model();
+        let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);
         if land {
             self.solver.set_stop_time(t_end)?;
         } else {
@@ -339,6 +353,12 @@ impl Simulation {
             }
         }
         // At or past t_end (or within rounding of it: the stop test's tolerance).
+        self.reach_on_dense_output(t_end)
+    }
+
+    /// Makes `t_end` (at or within rounding before the solver's time) the communication
+    /// point, its state from the dense output.
+    fn reach_on_dense_output(&mut self, t_end: f64) -> Result<(), SimulationError> {
         let x = self.solver.interpolate(t_end.min(self.solver.t()))?;
         if !x.iter().all(|v| v.is_finite()) {
             // Only a damaged restored history can do this; keep the last good point.

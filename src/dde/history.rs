@@ -95,9 +95,12 @@ impl<const N: usize> SegmentPolynomial<N> {
     fn value(&self, t: f64) -> SVector<f64, N> {
         let s = (t - self.t_start) * self.inverse_step;
         let [c0, c1, c2, c3, c4] = &self.coefficients;
+        // Estrin's scheme: (c0 + c1 s) + s^2 ((c2 + c3 s) + c4 s^2), four dependent
+        // operations instead of Horner's eight (a lookup is latency-bound: BENCHMARKS.md).
+        let s2 = s * s;
         let mut x = *c4;
         for (((v, &b3), &b2), (&b1, &b0)) in x.iter_mut().zip(c3.iter()).zip(c2.iter()).zip(c1.iter().zip(c0.iter())) {
-            *v = (((*v * s + b3) * s + b2) * s + b1) * s + b0;
+            *v = (b0 + b1 * s) + s2 * ((b2 + b3 * s) + *v * s2);
         }
         x
     }

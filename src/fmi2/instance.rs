@@ -473,16 +473,15 @@ impl Instance {
         if self.data.state == State::StepComplete {
             // Only for held inputs: setting an input whose derivatives were set earlier
             // resets them (fmi2SetRealInputDerivatives), a change even at the same value.
-            if let Some(simulation) = self.data.simulation.as_ref().filter(|s| s.input_signal().is_held()) {
-                let mut inputs = simulation.inputs();
-                let all_inputs = vrs.iter().zip(values).all(|(&vr, &value)| match by_value_reference(vr) {
-                    Some(Variable { binding: Binding::Input(field), .. }) if value.is_finite() => {
-                        *field(&mut inputs) = value;
-                        true
-                    }
+            if let Some(held) = self.data.simulation.as_ref().and_then(|s| s.held_inputs()) {
+                let mut current = held;
+                // Each value compared where it is read (writing it into a copy and comparing
+                // the copies made the CPU wait for the store: a quarter of the call's time).
+                let unchanged = vrs.iter().zip(values).all(|(&vr, &value)| match by_value_reference(vr) {
+                    Some(Variable { binding: Binding::Input(field), .. }) => *field(&mut current) == value,
                     _ => false,
                 });
-                if all_inputs && inputs == simulation.inputs() {
+                if unchanged {
                     let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
                     self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
                     return Ok(Status::Ok);
