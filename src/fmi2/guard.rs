@@ -48,18 +48,20 @@ pub unsafe fn guard(
     if instance.tag != LIVE_TAG {
         return fmi2Status::fmi2Error;
     }
-    let outcome = catch_unwind(AssertUnwindSafe(|| {
+    // The error leaves catch_unwind boxed: its result passes through memory, and copying a
+    // whole Result<Status, FmiError> out of it after the work had written only its tag
+    // and status stalled the CPU on the stores (three quarters of an empty call's ~17 ns).
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Status, Box<FmiError>> {
         let state = instance.data.state;
         if !function.legal_states().contains(state) {
-            return Err(FmiError::IllegalCall { state, hint: function.illegal_call_hint() });
+            return Err(Box::new(FmiError::IllegalCall { state, hint: function.illegal_call_hint() }));
         }
-        work(&mut *instance)
+        work(&mut *instance).map_err(Box::new)
     }));
     let result = match outcome {
-        // The common case leaves at once: nothing to log, no state change (moving the
-        // whole Result into the logging path cost a visible share of a 40 ns call).
+        // The common case leaves at once: nothing to log, no state change.
         Ok(Ok(status)) => return status.to_c(),
-        Ok(error) => error,
+        Ok(Err(error)) => Err(*error),
         Err(payload) => Err(FmiError::Panic(panic_message(&*payload))),
     };
     // Logging calls back into the importer: guarded too, in case it panics here.
