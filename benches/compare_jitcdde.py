@@ -25,7 +25,8 @@ tolerance ladder once (all printed); ReflexStance's default tolerance (1e-6) is 
 operating point, and jitcdde's is the tightest one of its ladder whose max |theta error|
 is still at least ReflexStance's: jitcdde is never asked to be more accurate than we are,
 so the ratio errs in its favour. A work-precision table also pairs every jitcdde ladder
-point with our cheapest ladder point that is at least as accurate. Then both sides run alternately --repeat times; medians, spread and ratio printed.
+point with our cheapest ladder point that is at least as accurate (thread CPU time), and the
+pair at jitcdde's loosest point is timed in the same alternation. Then both sides run alternately --repeat times; medians, spread and ratio printed.
 """
 from __future__ import annotations
 
@@ -59,7 +60,9 @@ CASES = [
     ("falls kp=1000 kv=10", 1000.0, 10.0, [1e-5, 1e-6, 1e-7]),
 ]
 OURS_TOL = 1e-6
-OURS_LADDER = [1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 1e-9]
+# Dense near the operating point, so that "our cheapest run at least as accurate as
+# jitcdde's" is not a whole factor of 3 more accurate than needed.
+OURS_LADDER = [1e-5, 5e-6, 3e-6, 2e-6, 1.5e-6, 1e-6, 7e-7, 5e-7, 3e-7, 2e-7, 1e-7, 3e-8, 1e-8, 1e-9]
 REF_TOL = 1e-11
 THETA_FALL = 0.5  # [rad] the FMU's default theta_fall
 
@@ -176,29 +179,34 @@ def main():
         e_max, e_rms, n = error(jit_ref, ref)
         print(f"reference (ours in-process, rtol {REF_TOL:g}; fell at {ref_run['fell_at']}) vs jitcdde 1e-10 "
               f"(fell at {jit_ref_fell}): max |dtheta| {e_max:.2e} rad, rms {e_rms:.2e} over {n * DT:g} s")
+        # Ladder timings are thread CPU time (ours: median of 3 runs in one process;
+        # jitcdde: one run): on a shared machine single wall times once ranked a tight
+        # tolerance of ours cheaper than a loose one.
         ladder_ours = {}
         for tol in OURS_LADDER:
             r, th = ours(torque_file, kp, kv, tol, repeat=3, out=work / "ours.txt")
-            ladder_ours[tol] = (error(th, ref)[0], r["median_s"])
-            print(f"  ours    tol {tol:7.0e}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_s'] * 1e3:8.1f} ms")
+            ladder_ours[tol] = (error(th, ref)[0], r["median_cpu_s"])
+            print(f"  ours    tol {tol:7.1g}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_cpu_s'] * 1e3:8.1f} ms CPU")
         ladder_jit = {}
         for tol in jit_ladder:
             try:
-                s, th, _, _ = jit.run(values, tol)
+                _, th, _, c = jit.run(values, tol)
             except ValueError as e:  # chspy refuses an anchor when a step gets tiny
                 print(f"  jitcdde tol {tol:7.0e}: failed ({e})")
                 continue
-            ladder_jit[tol] = (error(th, ref)[0], s)
-            print(f"  jitcdde tol {tol:7.0e}: max err {ladder_jit[tol][0]:.2e} rad, {s * 1e3:8.1f} ms")
+            ladder_jit[tol] = (error(th, ref)[0], c)
+            print(f"  jitcdde tol {tol:7.0e}: max err {ladder_jit[tol][0]:.2e} rad, {c * 1e3:8.1f} ms CPU")
         # Work-precision: at every jitcdde ladder point, our cheapest run that is at least
-        # as accurate (single ladder runs, so rougher than the alternating medians below).
-        print("  equal accuracy at each jitcdde tolerance (ours: cheapest ladder point with error <= jitcdde's):")
+        # as accurate (ladder runs, so rougher than the alternating medians below).
+        print("  equal accuracy at each jitcdde tolerance (ours: cheapest ladder point with error <= jitcdde's; CPU):")
+        equal_accuracy = {}
         for tol, (e_jit, s_jit) in ladder_jit.items():
             good = [(s_o, t_o, e_o) for t_o, (e_o, s_o) in ladder_ours.items() if e_o <= e_jit]
             if not good:
                 print(f"    jitcdde {tol:7.0e} ({e_jit:.1e} rad, {s_jit * 1e3:7.1f} ms): no ladder point of ours that accurate")
                 continue
             s_o, t_o, e_o = min(good)
+            equal_accuracy[tol] = t_o
             print(f"    jitcdde {tol:7.0e} ({e_jit:.1e} rad, {s_jit * 1e3:7.1f} ms) vs ours {t_o:7.0e} "
                   f"({e_o:.1e} rad, {s_o * 1e3:6.1f} ms): {s_jit / s_o:5.1f}x")
         target = ladder_ours[OURS_TOL][0]
@@ -210,11 +218,17 @@ def main():
         # runs in this process), then one jitcdde run. Wall and thread CPU time of both:
         # on a machine shared with other builds, CPU time is the work, wall what the load
         # left of it.
-        t_ours, t_jit, c_ours, c_jit = [], [], [], []
+        # Also, alternated the same way, ours at the tolerance that matches jitcdde's
+        # loosest ladder point in accuracy (the work-precision pairing above).
+        loosest = max(ladder_jit)
+        ours_equal = equal_accuracy.get(loosest)
+        t_ours, t_jit, c_ours, c_jit, c_equal = [], [], [], [], []
         for _ in range(repeat):
             r, _ = ours(torque_file, kp, kv, OURS_TOL, repeat=3)
             t_ours.append(r["median_s"])
             c_ours.append(r["median_cpu_s"])
+            if ours_equal is not None and ours_equal != OURS_TOL:
+                c_equal.append(ours(torque_file, kp, kv, ours_equal, repeat=3)[0]["median_cpu_s"])
             s, _, _, c = jit.run(values, jit_tol)
             t_jit.append(s)
             c_jit.append(c)
@@ -227,6 +241,11 @@ def main():
         print(f"ratio jitcdde / ReflexStance: {mj[0] / mo[0]:.1f}x (wall)")
         print(f"thread CPU: ReflexStance {co[0] * 1e3:.1f} ms [{co[1] * 1e3:.1f}, {co[2] * 1e3:.1f}], "
               f"jitcdde {cj[0] * 1e3:.1f} ms [{cj[1] * 1e3:.1f}, {cj[2] * 1e3:.1f}]: ratio {cj[0] / co[0]:.1f}x (CPU)")
+        if c_equal and jit_tol == loosest:
+            ce = stats(c_equal)
+            print(f"equal accuracy: ours tol {ours_equal:g} (max err {ladder_ours[ours_equal][0]:.2e}) "
+                  f"{ce[0] * 1e3:.1f} ms CPU [{ce[1] * 1e3:.1f}, {ce[2] * 1e3:.1f}] vs jitcdde tol {jit_tol:g} "
+                  f"(max err {ladder_jit[jit_tol][0]:.2e}): ratio {cj[0] / ce[0]:.1f}x (CPU)")
         summary.append((name, mo[0], mj[0], target, ladder_jit[jit_tol][0], jit_tol, co[0], cj[0]))
     print("\nsummary (medians, matched max |theta error|; wall, then thread CPU):")
     for name, o, j, eo, ej, jt, co, cj in summary:
