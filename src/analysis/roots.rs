@@ -220,8 +220,10 @@ pub const RESOLVED_RESIDUAL: f64 = 1e-9;
 ///
 /// If Newton does not converge from some of the discretised estimates (the roots are too
 /// far out, `|lambda tau| >> N`, e.g. for absurd gains), the degree is doubled up to
-/// [`MAX_NODES`]; if they still do not converge this is an error, never a silently wrong
-/// root.
+/// [`MAX_NODES`]; if the rightmost still does not converge this is an error, never a
+/// silently wrong root. If only roots further left than the resolved ones stay unresolved
+/// (a short delay, whose own roots lie near `Re ~ ln(tau)/tau`), the resolved rightmost
+/// roots are returned: fewer than `count`.
 pub fn rightmost_roots(
     dde: &LinearDde,
     count: usize,
@@ -235,6 +237,13 @@ pub fn rightmost_roots(
             return Ok(roots);
         }
         if nodes >= MAX_NODES {
+            // The rightmost roots resolved, only those further left not (a short delay: the
+            // delay's own roots lie near Re ~ ln(tau)/tau, beyond any degree): the resolved
+            // ones are the rightmost roots, and fewer than asked is the honest answer.
+            let resolved_prefix = roots.iter().take_while(|r| r.residual <= RESOLVED_RESIDUAL).count();
+            if resolved_prefix > 0 {
+                return Ok(roots[..resolved_prefix].to_vec());
+            }
             let worst = roots.iter().map(|r| r.residual).fold(0.0, f64::max);
             return Err(AnalysisError::Numerical(format!(
                 "characteristic roots not resolved with {nodes} history nodes (residual {worst:.1e}): the rightmost roots are too far from the origin for the delay tau = {} s",
@@ -274,6 +283,29 @@ fn rightmost_roots_at(dde: &LinearDde, count: usize, nodes: usize) -> Result<Vec
             .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
         if !duplicate {
             roots.push(root);
+        }
+    }
+    // The undelayed eigenvalues (of A0 + A1) as further Newton starts: for a short delay
+    // they lie next to the rightmost roots, while the generator's eigenvalues, scaled by
+    // 2/tau, can lose them (tau = 3e-10 s, kv = -10: the unstable pair became two real
+    // estimates and Newton went to a stable root). Only converged roots count: these are
+    // starts, not estimates of the DDE's roots.
+    if dde.tau > 0.0 {
+        for start in eigenvalues(&dde.a0 + &dde.a1)?.into_iter().filter(|l| l.im >= 0.0) {
+            let mut root = dde.refine(start);
+            if !root.converged || root.residual > RESOLVED_RESIDUAL || !root.lambda.re.is_finite() || !root.lambda.im.is_finite() {
+                continue;
+            }
+            if root.lambda.im.abs() <= 1e-10 * (1.0 + root.lambda.re.abs()) {
+                root.lambda.im = 0.0;
+            }
+            root.lambda.im = root.lambda.im.abs();
+            let duplicate = roots
+                .iter()
+                .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
+            if !duplicate {
+                roots.push(root);
+            }
         }
     }
     roots.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));

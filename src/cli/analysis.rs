@@ -144,6 +144,9 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
             r.residual
         );
     }
+    if roots.len() < count {
+        let _ = writeln!(out, "({} of the {count} roots asked for: the others lie too far left to resolve for tau = {} s)", roots.len(), params.tau);
+    }
     if let Some(p) = pade {
         for order in ["2/3", "3/3"] {
             let root = &p[order];
