@@ -62,7 +62,7 @@ fn stability_report_fields_are_consistent() {
     let params = Params { kp: 80.0, kv: 12.0, ..Params::default() };
     let report = stability_report(&params).unwrap();
     let reflex_loop = ReflexLoop::new(&params).unwrap();
-    assert_eq!(report.kp_min, reflex_loop.fold_kp().unwrap());
+    assert_eq!(report.kp_min, Some(reflex_loop.fold_kp().unwrap()));
     assert_eq!(report.k_ankle, reflex_loop.ankle_stiffness(80.0, 12.0));
     assert!(report.lambda_im >= 0.0);
     // Below the fold the stiffness is negative and a real root is in the right half plane.
@@ -71,8 +71,16 @@ fn stability_report_fields_are_consistent() {
 }
 
 #[test]
-fn saturated_reflexes_are_reported_as_an_error() {
-    // u = 0, kf = 0: the excitation is clipped at a_min, the reflexes cannot act.
-    let error = stability_report(&Params { u: 0.0, ..Params::default() }).unwrap_err();
+fn saturated_reflexes_have_no_fold_gain_but_roots_and_stiffness() {
+    // u = 0, kf = 0: the excitation is clipped at a_min, the reflexes cannot act: no fold
+    // gain (the loop says why), but the passive pendulum still has its roots: a real pair
+    // +-sqrt(-K_ankle / I) to the precision of the activation dynamics.
+    let params = Params { u: 0.0, ..Params::default() };
+    let error = ReflexLoop::new(&params).unwrap().fold_kp().unwrap_err();
     assert!(error.to_string().contains("no effect"), "{error}");
+    let report = stability_report(&params).unwrap();
+    assert_eq!(report.kp_min, None);
+    assert!(report.k_ankle < 0.0, "{report:?}");
+    let pendulum = (-report.k_ankle / params.inertia).sqrt();
+    assert!((report.lambda_re - pendulum).abs() < 1e-3 && report.lambda_im == 0.0, "{report:?} vs {pendulum}");
 }

@@ -259,6 +259,33 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
     }
 }
 
+#[test]
+fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavailable() {
+    // Probe: at u = 0 the excitation sits at its floor and the reflexes cannot act, so there
+    // is no fold gain; but the body is an inverted pendulum on passive muscles whose
+    // rightmost root is real and positive, sqrt((m g l - K_muscles) / I) (the CLI prints
+    // 2.5405). The FMU refused lambda_re, lambda_im and K_ankle along with kp_min, and a
+    // simulate_fmu asking for lambda_re failed.
+    let fmu = Fmu::new("saturated");
+    assert_eq!(fmu.set("u", 0.0), fmi2Status::fmi2OK);
+    fmu.initialize();
+    let p = reflex_stance::model::Params { u: 0.0, ..Default::default() };
+    let k_ankle = fmu.get("K_ankle");
+    // Gravity dominates: the muscles at the activation floor add almost nothing.
+    assert!(k_ankle < 0.0 && (k_ankle - p.gravity_stiffness()).abs() < 1.0, "K_ankle = {k_ankle}");
+    let expected = (-k_ankle / p.inertia).sqrt();
+    let lambda_re = fmu.get("lambda_re");
+    assert!((lambda_re - expected).abs() < 1e-3, "lambda_re = {lambda_re}, expected {expected}");
+    assert_eq!(fmu.get("lambda_im"), 0.0);
+    fmu.clear_log();
+    let (status, _) = fmu.try_get("kp_min");
+    assert_eq!(status, fmi2Status::fmi2Error);
+    assert_logged(&fmu, fmi2Status::fmi2Error, "kp_min is unavailable");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "no effect");
+    // Still readable afterwards, and a gain change recomputes.
+    assert_eq!(fmu.get("lambda_re"), lambda_re);
+}
+
 // ---------------------------------------------------------------------------------------
 // Call sequences and logging
 // ---------------------------------------------------------------------------------------

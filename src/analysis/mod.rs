@@ -39,7 +39,9 @@ pub struct StabilityReport {
     /// Imaginary part (>= 0) of the rightmost characteristic root, [rad/s].
     pub lambda_im: f64,
     /// Fold gain: smallest kp with positive total ankle stiffness at the current u, kf, [1/m].
-    pub kp_min: f64,
+    /// `None` where the reflexes cannot act (the excitation is clipped at the equilibrium,
+    /// e.g. u = 0): no gain changes the stiffness, yet the roots and the stiffness exist.
+    pub kp_min: Option<f64>,
     /// Total static ankle stiffness, muscles plus gravity, [N.m/rad].
     pub k_ankle: f64,
 }
@@ -62,7 +64,8 @@ pub enum AnalysisError {
 }
 
 /// Stability of the upright equilibrium for `params`: the rightmost characteristic root,
-/// the fold gain and the static ankle stiffness. About 0.1 ms (see benches/analysis.rs).
+/// the fold gain (if the reflexes can act) and the static ankle stiffness. About 0.1 ms
+/// (see benches/analysis.rs).
 pub fn stability_report(params: &Params) -> Result<StabilityReport, AnalysisError> {
     let reflex_loop = ReflexLoop::new(params)?;
     let dde = reflex_loop.dde_at_params()?;
@@ -70,7 +73,11 @@ pub fn stability_report(params: &Params) -> Result<StabilityReport, AnalysisErro
     let root = roots
         .first()
         .ok_or_else(|| AnalysisError::Numerical("no characteristic root found".into()))?;
-    let kp_min = reflex_loop.fold_kp()?;
+    let kp_min = match reflex_loop.fold_kp() {
+        Ok(kp) => Some(kp),
+        Err(AnalysisError::ReflexSaturated { .. }) => None,
+        Err(e) => return Err(e),
+    };
     let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
     if !k_ankle.is_finite() {
         return Err(AnalysisError::Numerical(format!("static ankle stiffness is not finite ({k_ankle})")));

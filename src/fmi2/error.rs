@@ -96,6 +96,8 @@ pub enum FmiError {
     StatusNotAvailable(String),
     #[error("{name} is unavailable: the stability analysis failed: {reason}")]
     Analysis { name: &'static str, reason: String },
+    #[error("kp_min is unavailable: there is no fold gain: {reason} (lambda_re, lambda_im and K_ankle are available)")]
+    NoFoldGain { reason: String },
     #[error("{name} could not be computed: {reason}")]
     OutputUnavailable { name: &'static str, reason: String },
     #[error("{name} = {value} is not finite; a NaN is never handed back")]

@@ -63,7 +63,9 @@ struct ReportValues {
 
 impl From<StabilityReport> for ReportValues {
     fn from(r: StabilityReport) -> Self {
-        ReportValues { lambda_re: r.lambda_re, lambda_im: r.lambda_im, kp_min: r.kp_min, k_ankle: r.k_ankle }
+        // No fold gain (saturated reflexes) is kept as NaN, so that the state format stays
+        // as it is; fmi2GetReal never hands it back (see `get_real_general`).
+        ReportValues { lambda_re: r.lambda_re, lambda_im: r.lambda_im, kp_min: r.kp_min.unwrap_or(f64::NAN), k_ankle: r.k_ankle }
     }
 }
 
@@ -455,6 +457,14 @@ impl Instance {
                 }
             };
             if !value.is_finite() {
+                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                    // kp_min where the reflexes cannot act: the analysis says why.
+                    let reason = crate::analysis::ReflexLoop::new(self.params())
+                        .and_then(|l| l.fold_kp())
+                        .err()
+                        .map_or_else(String::new, |e| e.to_string());
+                    return Err(FmiError::NoFoldGain { reason });
+                }
                 return Err(FmiError::OutputNotFinite { name: variable.name, value });
             }
             *slot = value;
@@ -621,6 +631,14 @@ impl Instance {
             }
             let value = field(&derivatives.as_ref().expect("just computed")[order as usize - 1]);
             if !value.is_finite() {
+                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                    // kp_min where the reflexes cannot act: the analysis says why.
+                    let reason = crate::analysis::ReflexLoop::new(self.params())
+                        .and_then(|l| l.fold_kp())
+                        .err()
+                        .map_or_else(String::new, |e| e.to_string());
+                    return Err(FmiError::NoFoldGain { reason });
+                }
                 return Err(FmiError::OutputNotFinite { name: variable.name, value });
             }
             *slot = value;
