@@ -286,6 +286,35 @@ fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavaila
     assert_eq!(fmu.get("lambda_re"), lambda_re);
 }
 
+#[test]
+fn a_tolerance_too_loose_for_the_model_is_capped_with_a_warning() {
+    // Probe: fmi2SetupExperiment accepted tolerance = 0.5 (and 1, 10), and 1 s after a
+    // 0.01 rad start theta came out -0.043 rad instead of -0.0019: the step-size control
+    // no longer controls anything. Such a tolerance is now capped, with a warning.
+    let run = |tolerance: f64| {
+        let fmu = Fmu::with_logging("loose", true);
+        assert_eq!(fmu.set("theta_0", 0.01), fmi2Status::fmi2OK);
+        let status = fmu.setup(tolerance, None);
+        assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
+        assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
+        for k in 0..1000 {
+            assert_eq!(fmu.step(k as f64 * 1e-3, 1e-3), fmi2Status::fmi2OK);
+        }
+        (status, fmu.get("theta"), fmu.entries())
+    };
+    let (status, reference, _) = run(1e-9);
+    assert_eq!(status, fmi2Status::fmi2OK);
+    for tolerance in [0.5, 1.0, 10.0] {
+        let (status, theta, entries) = run(tolerance);
+        assert_eq!(status, fmi2Status::fmi2Warning, "tolerance {tolerance}");
+        assert!(
+            entries.iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("fmi2SetupExperiment: tolerance")),
+            "{entries:#?}"
+        );
+        assert!((theta - reference).abs() < 0.1 * reference.abs(), "tolerance {tolerance}: theta = {theta}, reference {reference}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Call sequences and logging
 // ---------------------------------------------------------------------------------------

@@ -52,6 +52,10 @@ impl Default for Experiment {
     }
 }
 
+/// Loosest relative tolerance the integrator runs at, [-]: at 1e-2 theta is within 5 % after
+/// a 0.01 rad start, at 0.1 four times too large.
+pub const LOOSEST_TOLERANCE: f64 = 1e-2;
+
 /// The stability report as cached (a serde mirror of [`StabilityReport`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct ReportValues {
@@ -324,6 +328,20 @@ impl Instance {
                 return Err(FmiError::InvalidExperiment(format!("tolerance = {tol} is not a positive finite number")));
             }
         }
+        // Beyond LOOSEST_TOLERANCE the step-size control controls nothing (tolerance 0.5:
+        // theta 20 times too large 1 s after a 0.01 rad start); the integrator is held there.
+        let mut status = Status::Ok;
+        let tolerance = match tolerance {
+            Some(tol) if tol > LOOSEST_TOLERANCE => {
+                status = Status::Warning;
+                self.logger.log(
+                    Status::Warning,
+                    &format!("fmi2SetupExperiment: tolerance = {tol} is too loose for this model (errors of the size of the sway itself); the integrator uses {LOOSEST_TOLERANCE}"),
+                );
+                Some(LOOSEST_TOLERANCE)
+            }
+            other => other,
+        };
         if let Some(stop) = stop_time {
             if !(stop.is_finite() && stop >= start_time) {
                 return Err(FmiError::InvalidExperiment(format!(
@@ -335,7 +353,7 @@ impl Instance {
         self.data.time = start_time;
         self.data.last_successful_time = start_time;
         self.logger.event(|| format!("fmi2SetupExperiment: {:?}", self.data.experiment));
-        Ok(Status::Ok)
+        Ok(status)
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<Status, FmiError> {
