@@ -133,3 +133,34 @@ fn set_reaches_the_model_parameters_and_respects_the_models_invariances() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+fn simulate_summary(args: &[&str]) -> (f64, f64) {
+    let (code, out, err) = run(&[&["simulate"], args].concat());
+    assert_eq!(code, 0, "{err}");
+    let number_after = |key: &str| -> f64 {
+        let rest = &out[out.find(key).unwrap_or_else(|| panic!("no `{key}` in {out}")) + key.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    (number_after("simulated "), number_after("peak sway "))
+}
+
+#[test]
+fn simulate_applies_the_push_and_reaches_the_stop_time_off_the_communication_grid() {
+    // Probe: with --step 0.3 the push of 1.0..1.1 s fell between the communication points
+    // 0.9 and 1.2 and was never applied (peak sway 0.0000 deg), and the run stopped at
+    // 9.9 s instead of 10 s. The push edges and the stop time are communication points.
+    let (simulated, reference_peak) = simulate_summary(&["--stop-time", "3"]);
+    assert_eq!(simulated, 3.0);
+    for step in ["0.3", "0.07", "0.0007"] {
+        let (simulated, peak) = simulate_summary(&["--stop-time", "3", "--step", step]);
+        assert_eq!(simulated, 3.0, "step {step}");
+        // Sampled at coarser points the peak can only be lower, but the push happened.
+        assert!(peak > 0.3 * reference_peak && peak <= reference_peak * 1.001, "step {step}: peak {peak} deg, reference {reference_peak}");
+    }
+    let (code, _, err) = run(&["simulate", "--onset", "20"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("onset"), "{err}");
+    let (code, _, err) = run(&["simulate", "--rtol", "10"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("rtol"), "{err}");
+}

@@ -81,7 +81,37 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     if !(e.step.is_finite() && e.step > 0.0 && e.stop_time.is_finite() && e.stop_time > e.step) {
         return Err(format!("need 0 < step < stop-time, got step = {} s, stop-time = {} s", e.step, e.stop_time));
     }
+    if e.onset >= e.stop_time {
+        return Err(format!("--onset = {} s is not before --stop-time = {} s: the push would never be applied", e.onset, e.stop_time));
+    }
     Ok(e)
+}
+
+impl PulseExperiment {
+    /// The communication points from 0 to the stop time: every `step`, plus the push's
+    /// onset and end and the stop time when they fall between two of them. M_p is held over
+    /// a communication step, so a push whose edges are not communication points would be
+    /// shifted, stretched or (a push shorter than the step) lost altogether.
+    pub fn communication_times(&self) -> Vec<f64> {
+        // Points closer than this merge into one (no sliver steps from rounding).
+        let merge = 1e-6 * self.step;
+        let regular = (self.stop_time / self.step + 1e-9).floor() as usize;
+        let mut times: Vec<f64> = (0..=regular).map(|k| k as f64 * self.step).collect();
+        for edge in [self.onset, self.onset + self.duration, self.stop_time] {
+            if edge > 0.0 && edge <= self.stop_time && !times.iter().any(|t| (t - edge).abs() <= merge) {
+                times.push(edge);
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        times.retain(|&t| t <= self.stop_time + merge);
+        times
+    }
+
+    /// M_p held over the communication step from `t` to `t_next`, [N.m].
+    pub fn moment_over(&self, t: f64, t_next: f64) -> f64 {
+        let middle = 0.5 * (t + t_next);
+        if middle > self.onset && middle < self.onset + self.duration { self.amplitude } else { 0.0 }
+    }
 }
 
 /// The recorded run: time and outputs per communication point.
@@ -125,21 +155,19 @@ pub fn run_on_fmu(fmu: &std::path::Path, e: &PulseExperiment) -> Result<PulseRun
     let root_vrs = [instance.value_reference("lambda_re")?, instance.value_reference("lambda_im")?];
     let mut root = [0.0; 2];
     let root = instance.get_reals(&root_vrs, &mut root).ok().map(|_| (root[0], root[1]));
-    let steps = (e.stop_time / e.step).round() as usize;
-    let mut run = PulseRun { time: Vec::with_capacity(steps + 1), moment: Vec::new(), outputs: Vec::new(), fell_at: None, root };
+    let times = e.communication_times();
+    let mut run = PulseRun { time: Vec::with_capacity(times.len()), moment: Vec::new(), outputs: Vec::new(), fell_at: None, root };
     let mut values = [0.0; OUTPUTS.len()];
-    for k in 0..=steps {
-        let t = k as f64 * e.step;
-        let moment = if t >= e.onset - 1e-12 && t < e.onset + e.duration - 1e-12 { e.amplitude } else { 0.0 };
+    for (k, &t) in times.iter().enumerate() {
+        let next = times.get(k + 1).copied();
+        let moment = next.map_or(0.0, |t_next| e.moment_over(t, t_next));
         instance.get_reals(&vrs, &mut values)?;
         run.time.push(t);
         run.moment.push(moment);
         run.outputs.push(values);
-        if k == steps {
-            break;
-        }
+        let Some(t_next) = next else { break };
         instance.set_real("M_p", moment)?;
-        if instance.do_step(t, e.step)? == DISCARD {
+        if instance.do_step(t, t_next - t)? == DISCARD {
             run.fell_at = Some(t);
             break;
         }

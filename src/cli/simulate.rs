@@ -7,6 +7,7 @@ use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
 use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
+use crate::fmi2::instance::LOOSEST_TOLERANCE;
 use crate::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {
@@ -29,6 +30,9 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         if a == "--rtol" {
             let v = it.next().ok_or("--rtol needs a value")?;
             rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
+            if rtol > LOOSEST_TOLERANCE {
+                return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
+            }
         } else {
             rest.push(a.clone());
         }
@@ -36,15 +40,14 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
     let e = parse(&rest)?;
     let params = params_of(&e)?;
     let mut sim = Simulation::new(params, SimulationSettings { rtol, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
-    let steps = (e.stop_time / e.step).round() as usize;
+    let times = e.communication_times();
     let started = std::time::Instant::now();
     let mut peak: f64 = 0.0;
     let mut fell = None;
-    for k in 0..steps {
-        let t = k as f64 * e.step;
-        let m_p = if t >= e.onset - 1e-12 && t < e.onset + e.duration - 1e-12 { e.amplitude } else { 0.0 };
+    for pair in times.windows(2) {
+        let m_p = e.moment_over(pair[0], pair[1]);
         sim.set_inputs(Inputs { m_p, ..Inputs::default() }).map_err(|e| e.to_string())?;
-        match sim.advance((k + 1) as f64 * e.step) {
+        match sim.advance(pair[1]) {
             Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
             Err(SimulationError::Fell { time, .. }) => {
                 fell = Some(time);
