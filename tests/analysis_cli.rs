@@ -164,3 +164,20 @@ fn simulate_applies_the_push_and_reaches_the_stop_time_off_the_communication_gri
     assert_ne!(code, 0);
     assert!(err.contains("rtol"), "{err}");
 }
+
+#[test]
+fn cycle_below_the_fold_does_not_call_the_falling_posture_stable() {
+    // Probe: `cycle --kp 5` (below kp_min = 11.73: a real root 0.58 1/s, the body falls)
+    // said "the upright posture is stable: rightmost pair -8.3627 +- 5.0895j": the verdict
+    // looked at the rightmost complex pair only.
+    let (code, _, err) = run(&["cycle", "--kp", "5"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("fell"), "{err}");
+    assert!(!err.contains("is stable"), "{err}");
+    assert!(err.contains("unstable") && err.contains("0.58"), "{err}");
+    // Above the Hopf curve: unstable too; at the reference set: stable.
+    let (_, _, err) = run(&["cycle", "--kp", "1000"]);
+    assert!(err.contains("unstable") && err.contains("6.8791"), "{err}");
+    let (_, _, err) = run(&["cycle"]);
+    assert!(err.contains("is stable") && err.contains("-1.4559"), "{err}");
+}

@@ -99,6 +99,20 @@ fn finite_or_error(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() { Ok(v) } else { Err(format!("{name} came out non-finite")) }
 }
 
+/// Why the simulation may have found no cycle: the stability of the upright posture by its
+/// rightmost root, real or complex (the rightmost complex pair alone, which the Hopf
+/// analysis follows, calls a posture below the fold stable while a real root makes it fall).
+fn posture(params: &Params) -> String {
+    match crate::analysis::stability_report(params) {
+        Ok(r) => {
+            let root = if r.lambda_im > 0.0 { format!("{:.4} +- {:.4}j", r.lambda_re, r.lambda_im) } else { format!("{:.4} (real)", r.lambda_re) };
+            let verdict = if r.lambda_re < 0.0 { "stable" } else { "unstable" };
+            format!(" (the upright posture is {verdict}: rightmost root {root})")
+        }
+        Err(_) => String::new(),
+    }
+}
+
 pub fn run_cycle(args: &[String]) -> Result<(), String> {
     let options = Options::parse(
         args,
@@ -119,14 +133,7 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     }
     let root = rightmost_pair(&params).map_err(|e| e.to_string())?;
     let settle_options = SettleOptions { theta_0, duration, ..SettleOptions::default() };
-    let settled = settle(&params, &settle_options, 2000).map_err(|e| {
-        let posture = match root {
-            Some((re, im)) if re < 0.0 => format!(" (the upright posture is stable: rightmost pair {re:.4} +- {im:.4}j)"),
-            Some((re, im)) => format!(" (rightmost pair {re:.4} +- {im:.4}j)"),
-            None => String::new(),
-        };
-        format!("{e}{posture}")
-    })?;
+    let settled = settle(&params, &settle_options, 2000).map_err(|e| format!("{e}{}", posture(&params)))?;
     let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, intervals, degree);
     let passes = options.count("--remesh", 8, 0, 20)?;
     let adaptation = crate::analysis::cycles::MeshAdaptation { passes, ..Default::default() };
