@@ -181,3 +181,21 @@ fn cycle_below_the_fold_does_not_call_the_falling_posture_stable() {
     let (_, _, err) = run(&["cycle"]);
     assert!(err.contains("is stable") && err.contains("-1.4559"), "{err}");
 }
+
+#[test]
+fn help_is_printed_on_stdout_with_success() {
+    // Probe: `<command> --help` printed "error: <usage>" on stderr and exited with 1, and
+    // `simulate --help` showed the usage of `pulse` without its own --rtol.
+    for command in ["pack", "pulse", "simulate", "roots", "chart", "figures", "cycle", "cycle-branch", "cycle-map"] {
+        let (code, out, err) = run(&[command, "--help"]);
+        assert_eq!(code, 0, "{command}: {err}");
+        assert!(out.contains(command) && !out.contains("error"), "{command}: {out}");
+        assert!(err.is_empty(), "{command}: {err}");
+    }
+    let (_, out, _) = run(&["simulate", "--help"]);
+    assert!(out.contains("--rtol"), "{out}");
+    // An error is still an error.
+    let (code, _, err) = run(&["roots", "--kp", "x"]);
+    assert_eq!(code, 1);
+    assert!(err.starts_with("error: "), "{err}");
+}

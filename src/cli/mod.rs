@@ -33,7 +33,10 @@ pub fn main(args: Vec<String>) -> ExitCode {
         eprintln!("{USAGE}");
         return ExitCode::from(2);
     };
-    let rest = &args[2..];
+    // `<command> --help`: the usage, which the commands return as their error, is no error.
+    let help_asked = args[2..].iter().any(|a| a == "-h" || a == "--help");
+    let help_only = ["--help".to_string()];
+    let rest = if help_asked { &help_only[..] } else { &args[2..] };
     let result = match command.as_str() {
         "pack" => pack::run_pack(rest),
         "model-description" => {
@@ -56,6 +59,10 @@ pub fn main(args: Vec<String>) -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(usage) if help_asked && command != "model-description" => {
+            println!("{}", usage.trim_start_matches("usage: "));
+            ExitCode::SUCCESS
+        }
         Err(message) => {
             eprintln!("error: {message}");
             ExitCode::from(1)

@@ -22,11 +22,23 @@ fn params_of(e: &PulseExperiment) -> Result<Params, String> {
     Ok(params)
 }
 
+const SIMULATE_USAGE: &str = "reflex-stance simulate [--rtol X] [pulse options]
+
+The pulse experiment on the native simulation (no FMU), with the integrator's work: internal
+steps per simulated second, rejections, Jacobians, wall time.
+
+  --rtol X    relative tolerance of the integrator, 0 < X <= 1e-2 (default 1e-6)
+  pulse options: [--amplitude N.m] [--onset s] [--duration s] [--stop-time s] [--step s]
+                 [--set NAME=VALUE]... [--kp X] [--kv X] (any parameter as --NAME X)";
+
 pub fn run_simulate(args: &[String]) -> Result<(), String> {
     let mut rtol = DEFAULT_RTOL;
     let mut rest = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
+        if a == "-h" || a == "--help" {
+            return Err(SIMULATE_USAGE.to_string());
+        }
         if a == "--rtol" {
             let v = it.next().ok_or("--rtol needs a value")?;
             rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
