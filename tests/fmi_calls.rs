@@ -315,6 +315,27 @@ fn a_tolerance_too_loose_for_the_model_is_capped_with_a_warning() {
     }
 }
 
+#[test]
+fn delays_too_short_for_the_integrator_are_refused_with_a_reason() {
+    // Probe: tau = 1e-8 s took 1 GB of history after 0.05 s (a 5 s run was OOM-killed) and
+    // tau = 1e-10 s ended in "more than 1000000 steps": the integrator's steps are at most
+    // tau long (see the ignored test in tests/simulation.rs). Refused up front instead.
+    let fmu = Fmu::new("short delay");
+    assert_eq!(fmu.setup(1e-6, None), fmi2Status::fmi2OK);
+    assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
+    for tau in [1e-10, 1e-8, 9.9e-6] {
+        fmu.clear_log();
+        assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2Error, "tau = {tau}");
+        assert_logged(&fmu, fmi2Status::fmi2Error, "shorter than");
+        assert_eq!(fmu.get("tau"), 0.05, "the value is unchanged");
+    }
+    for tau in [0.0, 0.2, 1e-5] {
+        assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2OK, "tau = {tau}");
+    }
+    assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
+    assert_eq!(fmu.step(0.0, 1e-2), fmi2Status::fmi2OK);
+}
+
 // ---------------------------------------------------------------------------------------
 // Call sequences and logging
 // ---------------------------------------------------------------------------------------

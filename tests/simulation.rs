@@ -271,3 +271,22 @@ fn zero_delay_is_an_ode_and_still_integrates() {
     assert!(run.iter().all(|(_, th)| th.is_finite()));
     assert!(run.last().unwrap().1.abs() < 0.01);
 }
+
+#[test]
+#[ignore = "BUG (src/dde, lead): steps are capped at tau and the history keeps max_delay = 1 s of points, so a short delay costs 1/tau steps and 200 B/tau of memory per simulated second (tau = 1e-8: 1 GB after 0.05 s, OOM in a 5 s run; tau = 1e-10: fmi2Discard 'more than 1000000 steps'). The FMU and `simulate` refuse 0 < tau < 1e-5 s until this is fixed."]
+fn a_short_delay_costs_no_more_steps_than_the_dynamics_need() {
+    // The undelayed model needs a handful of steps for 10 ms at rtol 1e-6 (tau = 0 below);
+    // a delay of 1e-7 s changes the solution by ~1e-7 relative and should cost about as much.
+    let run = |tau: f64| {
+        let p = Params { tau, theta_0: 0.01, ..Params::default() };
+        let mut sim = Simulation::new(p, SimulationSettings::default()).unwrap();
+        for k in 1..=10 {
+            sim.advance(k as f64 * 1e-3).unwrap();
+        }
+        (sim.solver_stats().steps, sim.state()[THETA])
+    };
+    let (steps_undelayed, theta_undelayed) = run(0.0);
+    let (steps, theta) = run(1e-7);
+    assert!((theta - theta_undelayed).abs() < 1e-8, "{theta} vs {theta_undelayed}");
+    assert!(steps <= 20 * steps_undelayed.max(10), "{steps} steps at tau = 1e-7 s, {steps_undelayed} at tau = 0");
+}
