@@ -73,3 +73,41 @@ def test_fold_gain_and_static_stiffness(slave_factory, params):
     assert got["K_ankle"] == pytest.approx(independent.static_ankle_stiffness(p), rel=1e-6)
     if not params:
         assert got["kp_min"] == pytest.approx(11.7, abs=0.05), "paper: fold at kp = 11.7"
+
+
+def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave_factory):
+    """Probe: at u = 0 the reflexes cannot act (no fold gain), and the FMU refused
+    lambda_re with the kp_min error, so simulate_fmu asking for it failed. The root is the
+    passive pendulum's: the independent linearisation has A1 = 0 there (nothing is fed
+    back), so the roots are the eigenvalues of A0. The simulation from a lean small enough
+    that the reflex stays below the clip (kp r |theta| + kv r |omega| < a_min = 1e-5: theta
+    below ~4e-6 rad) grows at that rate; from 1e-4 rad the stretched muscle's reflex acts
+    and the sway decays (docs/analysis.md)."""
+    res = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=1.0,
+                       output_interval=1e-3, relative_tolerance=1e-9,
+                       start_values={"u": 0.0, "theta_0": 1e-7},
+                       output=["theta", "lambda_re", "lambda_im", "K_ankle"])
+    a0, a1 = independent.linearization(independent.params(u=0.0))
+    assert np.abs(a1).max() == 0.0
+    eigenvalues = np.linalg.eigvals(a0)
+    root = eigenvalues[np.argmax(eigenvalues.real)]
+    assert res["lambda_re"][-1] == pytest.approx(root.real, rel=1e-6)
+    assert res["lambda_im"][-1] == 0.0 and abs(root.imag) < 1e-9
+    # Released from rest, the inverted pendulum on passive muscles: theta_0 cosh(lambda t).
+    assert res["theta"][-1] == pytest.approx(1e-7 * np.cosh(root.real * res["time"][-1]), rel=1e-2)
+    slave = slave_factory("saturated")
+    slave.initialize(u=0.0)
+    n = len(slave.messages)
+    with pytest.raises(Exception):
+        slave.get("kp_min")
+    assert any("no fold gain" in m for _, _, m in slave.messages[n:]), slave.messages[n:]
+
+
+def test_delays_the_integrator_cannot_take_are_refused_before_they_exhaust_memory(slave_factory):
+    """Probe: tau = 1e-8 s took 1 GB after 0.05 s of simulated time (steps are at most tau
+    long, the history holds 1 s of them); now refused when set, with the reason."""
+    slave = slave_factory("short delay")
+    n = len(slave.messages)
+    with pytest.raises(Exception):
+        slave.set(tau=1e-8)
+    assert any("shorter than" in m for _, _, m in slave.messages[n:]), slave.messages[n:]
