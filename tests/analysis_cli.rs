@@ -199,3 +199,14 @@ fn help_is_printed_on_stdout_with_success() {
     assert_eq!(code, 1);
     assert!(err.starts_with("error: "), "{err}");
 }
+
+#[test]
+fn cycle_map_names_the_rows_it_has_no_points_for() {
+    // Probe: at tau = 0.2 s the Hopf curve ends below kv = 18.7 s/m, and the kv = 20 row
+    // of `cycle-map --kv-from 10 --kv-to 20 --kv-steps 2` vanished from the table without a
+    // word. (The row kv = 10 has its Hopf point and falls at both kp: quick.)
+    let (code, out, err) = run(&["cycle-map", "--tau", "0.2", "--kv-from", "10", "--kv-to", "20", "--kv-steps", "2", "--kp-steps", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("no points at kv = 20 s/m"), "{out}");
+    assert!(!out.contains("no points at kv = 10"), "{out}");
+}

@@ -437,6 +437,12 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
             }
         }
     }
+    // Rows without a Hopf point (or without region-IV points) have no points: say so rather
+    // than leave the reader to count rows.
+    let empty: Vec<String> = map_options.kv_values.iter().filter(|&&kv| !points.iter().any(|p| p.kv == kv)).map(|kv| format!("{kv}")).collect();
+    if !empty.is_empty() {
+        let _ = writeln!(out, "no points at kv = {} s/m: no Hopf point for kp in ({:.3}, {kp_to}], or no region-IV point on the row", empty.join(", "), curve.fold_kp);
+    }
     emit(&out)
 }
 
