@@ -243,3 +243,18 @@ fn the_external_moment_acts_like_the_perturbation_moment() {
     let c11 = Params::default().constants().c11;
     assert!(((push[5] - rest[5]) - 3.0 * c11).abs() < 1e-12 * (3.0 * c11).abs().max(1.0));
 }
+
+#[test]
+fn a_fall_threshold_beyond_the_horizontal_is_refused() {
+    // Probe: theta_fall = 100 rad was accepted, and a body without reflexes swung through
+    // the floor to 6 rad (343 deg) and back, the muscles still pulling. At pi/2 the body
+    // lies on the ground: the model ends there.
+    for theta_fall in [1.6, 3.5, 100.0] {
+        let p = Params { theta_fall, ..Params::default() };
+        match p.validate() {
+            Err(ParamError::OutOfRange { name, .. }) => assert_eq!(name, "theta_fall"),
+            other => panic!("theta_fall = {theta_fall}: {other:?}"),
+        }
+    }
+    assert!(Params { theta_fall: std::f64::consts::FRAC_PI_2, ..Params::default() }.validate().is_ok());
+}

@@ -38,8 +38,8 @@ pub struct Params {
     pub theta_0: f64,
     /// Initial angular velocity, [rad/s]. Default: 0.
     pub omega_0: f64,
-    /// |theta| beyond which the body counts as fallen, \[rad\]. Default: 0.5 (28.6 deg): a
-    /// person has lost balance long before; the model is only integrated up to here.
+    /// |theta| beyond which the body counts as fallen, \[rad\], in (0, pi/2]. Default: 0.5
+    /// (28.6 deg): a person has lost balance long before; the model is only integrated up to here.
     pub theta_fall: f64,
 
     // --- segment (Appendix A) ---
@@ -167,7 +167,13 @@ impl Params {
         ] {
             check(name, value, value > 0.0, "must be > 0")?;
         }
-        check("theta_fall", self.theta_fall, self.theta_fall > 0.0, "theta_fall > 0 rad")?;
+        // Beyond pi/2 the body would swing through the floor (and the muscles wrap round).
+        check(
+            "theta_fall",
+            self.theta_fall,
+            self.theta_fall > 0.0 && self.theta_fall <= std::f64::consts::FRAC_PI_2,
+            "0 < theta_fall <= pi/2 rad (lying on the ground)",
+        )?;
         check(
             "theta_0",
             self.theta_0,
