@@ -210,3 +210,22 @@ fn cycle_map_names_the_rows_it_has_no_points_for() {
     assert!(out.contains("no points at kv = 20 s/m"), "{out}");
     assert!(!out.contains("no points at kv = 10"), "{out}");
 }
+
+#[test]
+fn pulse_says_when_its_communication_step_is_too_coarse_to_read_the_sway() {
+    // Probe: `pulse --stop-time 1e6 --step 100` printed "peak sway: 0.0234 deg" (true peak
+    // 0.0953 deg) and "settling time 0.100 s" (true 2.475 s) without a hint that both were
+    // read at communication points 100 s apart; and `--duration 0` reported a push that
+    // "did not settle" when there was no push at all.
+    use reflex_stance::cli::pulse::{parse, sampling_note};
+    let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let root = Some((-1.4559, 4.5393)); // period 1.384 s
+    assert!(sampling_note(1e-3, root).is_none());
+    assert!(sampling_note(0.05, root).is_none());
+    let note = sampling_note(100.0, root).expect("a note at 100 s steps");
+    assert!(note.contains("100") && note.contains("1.38"), "{note}");
+    assert!(sampling_note(0.5, Some((-3.0, 0.0))).is_some(), "a real root: time constant 0.33 s");
+    assert!(sampling_note(100.0, None).is_none(), "without a root there is no time scale to compare");
+    assert!(parse(&args(&["--duration", "0"])).is_err());
+    assert!(parse(&args(&["--duration", "0.1"])).is_ok());
+}

@@ -81,6 +81,9 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     if !(e.step.is_finite() && e.step > 0.0 && e.stop_time.is_finite() && e.stop_time > e.step) {
         return Err(format!("need 0 < step < stop-time, got step = {} s, stop-time = {} s", e.step, e.stop_time));
     }
+    if e.duration == 0.0 {
+        return Err("--duration = 0 s: a push of no length is no push".into());
+    }
     if e.onset >= e.stop_time {
         return Err(format!("--onset = {} s is not before --stop-time = {} s: the push would never be applied", e.onset, e.stop_time));
     }
@@ -112,6 +115,18 @@ impl PulseExperiment {
         let middle = 0.5 * (t + t_next);
         if middle > self.onset && middle < self.onset + self.duration { self.amplitude } else { 0.0 }
     }
+}
+
+/// A warning when the communication step is too coarse for the sway's own time scale (the
+/// period 2 pi / im of the rightmost root, or 1 / |re| for a real one): the peak and the
+/// settling time are read at the communication points and miss the motion between them
+/// (`--step 100`: peak 0.0234 deg instead of 0.0953, settling 0.1 s instead of 2.475 s).
+pub fn sampling_note(step: f64, root: Option<(f64, f64)>) -> Option<String> {
+    let (re, im) = root?;
+    let (scale, what) = if im > 0.0 { (2.0 * std::f64::consts::PI / im, "period") } else { (1.0 / re.abs(), "time constant") };
+    (scale.is_finite() && step > scale / 20.0).then(|| {
+        format!("note: the communication step {step} s is coarse for the sway ({what} {scale:.3} s): the peak and the settling time are read at the communication points and miss the motion between them")
+    })
 }
 
 /// The recorded run: time and outputs per communication point.
@@ -246,6 +261,9 @@ pub fn run_pulse(args: &[String]) -> Result<(), String> {
     }
     if let Some((re, im)) = run.root {
         println!("rightmost root reported by the FMU: {re:.4} ± {im:.4}j 1/s");
+    }
+    if let Some(note) = sampling_note(experiment.step, run.root) {
+        println!("{note}");
     }
     println!("wrote {} and {}", csv.display(), svg.display());
     Ok(())
