@@ -229,3 +229,15 @@ fn pulse_says_when_its_communication_step_is_too_coarse_to_read_the_sway() {
     assert!(parse(&args(&["--duration", "0"])).is_err());
     assert!(parse(&args(&["--duration", "0.1"])).is_ok());
 }
+
+#[test]
+fn cycle_explains_a_failed_collocation_on_a_decaying_oscillation() {
+    // Probe: `cycle --kp 300 --kv 20 --tau 0`: the upright posture is stable (-0.768 +-
+    // 11.585j) and the push decays (amplitude 1e-8 rad after 20 s, still above the 1e-9 rad
+    // "died out" bound), so the collocation started from no cycle at all and the message was
+    // only "Newton did not converge". It now says that the oscillation was still decaying
+    // and that the posture is stable.
+    let (code, _, err) = run(&["cycle", "--kp", "300", "--kv", "20", "--tau", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("decay") && err.contains("is stable") && err.contains("-0.7682"), "{err}");
+}

@@ -138,7 +138,17 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     let passes = options.count("--remesh", 8, 0, 20)?;
     let adaptation = crate::analysis::cycles::MeshAdaptation { passes, ..Default::default() };
     let orbit_options = crate::analysis::cycles::stance::OrbitOptions { intervals, degree, adaptation, ..Default::default() };
-    let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| format!("collocation from the simulated orbit (T = {:.4} s): {e}", settled.period))?;
+    let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| {
+        // A simulation whose amplitude still changes a lot from period to period had not
+        // settled on a cycle (a push that decays slowly above the 1e-9 rad "died out" bound
+        // starts the collocation from no cycle at all): say so, with the posture's verdict.
+        let unsettled = if settled.amplitude_drift > 0.05 {
+            format!("; the simulated oscillation had not settled (its amplitude, {:.2e} deg, still changed by {:.0} % over three periods: it may decay){}", settled.theta_amplitude_deg, 100.0 * settled.amplitude_drift.min(99.99), posture(&params))
+        } else {
+            String::new()
+        };
+        format!("collocation from the simulated orbit (T = {:.4} s): {e}{unsettled}", settled.period)
+    })?;
     let s = &cycle.summary;
     for (name, v) in [("period", s.period), ("amplitude", s.theta_amplitude_deg), ("peak force", s.peak_force_ta.max(s.peak_force_sol))] {
         finite_or_error(name, v)?;
