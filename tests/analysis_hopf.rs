@@ -162,3 +162,42 @@ fn chart_shading_agrees_with_the_fold_and_hopf_curves() {
     }
     assert!(checked > 300, "only {checked} cells checked");
 }
+
+#[test]
+fn regions_at_tiny_delays_are_those_of_the_undelayed_system() {
+    // Probe: below tau ~ 1e-9 s the generator's eigenvalues (scaled by 2/tau) lost accuracy
+    // and classify put 46 of 820 (tau, kp, kv) points in the wrong region (kp = 2000, kv = 0,
+    // tau = 1e-11: II instead of IV; kp = 5, kv = 10, tau = 1e-10: III although a real root
+    // is unstable). For tau (|A0| + |A1|) << 1 every right-half-plane root is a continuation
+    // of an eigenvalue of A0 + A1 (|lambda| <= |A0| + |A1| there), so those decide, away from
+    // the region boundaries.
+    use reflex_stance::analysis::roots::eigenvalues;
+    let mut wrong = Vec::new();
+    for i in 0..=20 {
+        let tau = 10f64.powf(-12.0 + 4.0 * i as f64 / 20.0);
+        for kv in [-10.0, -2.0, 0.0, 10.0, 50.0] {
+            for kp in [5.0, 50.0, 300.0, 2000.0] {
+                let reflex_loop = ReflexLoop::new(&Params { tau, kp, kv, ..Params::default() }).unwrap();
+                let dde = reflex_loop.dde(kp, kv).unwrap();
+                let undelayed = eigenvalues(&dde.a0 + &dde.a1).unwrap();
+                // Only points clearly inside a region: no eigenvalue within 1e-3 of the axis.
+                if undelayed.iter().any(|l| l.re.abs() < 1e-3) {
+                    continue;
+                }
+                let real = undelayed.iter().any(|l| l.re > 0.0 && l.im == 0.0);
+                let pair = undelayed.iter().any(|l| l.re > 0.0 && l.im != 0.0);
+                let expected = match (real, pair) {
+                    (true, true) => Region::I,
+                    (true, false) => Region::II,
+                    (false, false) => Region::III,
+                    (false, true) => Region::IV,
+                };
+                let got = classify(&reflex_loop, kp, kv).unwrap();
+                if got != expected {
+                    wrong.push(format!("tau {tau:.1e} kp {kp} kv {kv}: {got:?} instead of {expected:?}"));
+                }
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{} misclassified: {wrong:#?}", wrong.len());
+}

@@ -286,6 +286,14 @@ pub const CLASSIFY_NODES: usize = 8;
 /// Number of characteristic roots in the open right half plane: (real, complex pairs).
 pub fn unstable_root_counts(reflex_loop: &ReflexLoop, kp: f64, kv: f64) -> Result<(usize, usize), AnalysisError> {
     let dde = reflex_loop.dde(kp, kv)?;
+    if crate::analysis::roots::delay_is_short(&dde) {
+        // The generator's eigenvalues are unreliable there; the right-half-plane roots are
+        // the continuations of the undelayed eigenvalues (roots::SHORT_DELAY_SCALE).
+        let roots = crate::analysis::roots::roots_from_undelayed(&dde)?;
+        let unstable = roots.iter().filter(|r| r.lambda.re > 0.0);
+        let real = unstable.clone().filter(|r| r.lambda.im == 0.0).count();
+        return Ok((real, unstable.count() - real));
+    }
     let values = generator_eigenvalues(&dde, &RootOptions { nodes: CLASSIFY_NODES })?;
     let unstable = values.iter().filter(|l| l.re > 0.0);
     let real = unstable.clone().filter(|l| l.im.abs() <= 1e-9 * (1.0 + l.re.abs())).count();

@@ -209,6 +209,39 @@ pub fn generator_eigenvalues(dde: &LinearDde, options: &RootOptions) -> Result<V
     Ok(values)
 }
 
+/// Below this `tau (|A0| + |A1|)` (Frobenius norms) the delay is short: every root with
+/// `Re lambda >= 0` is an eigenvalue of `A0 + A1 exp(-lambda tau)`, so `|lambda| <= |A0| +
+/// |A1|` and `exp(-lambda tau) = 1 + O(1e-4)` there, and those roots are the continuations of
+/// the eigenvalues of `A0 + A1`; the delay's own roots lie far to the left. The generator,
+/// scaled by `2/tau`, loses accuracy long before (wrong regions from tau (|A0| + |A1|) ~ 2e-7).
+pub const SHORT_DELAY_SCALE: f64 = 1e-4;
+
+/// Whether the delay is short in the sense of [`SHORT_DELAY_SCALE`].
+pub fn delay_is_short(dde: &LinearDde) -> bool {
+    dde.tau * (dde.a0.norm() + dde.a1.norm()) < SHORT_DELAY_SCALE
+}
+
+/// The roots Newton reaches from the eigenvalues of `A0 + A1` (the undelayed system), one
+/// per conjugate pair (`im >= 0`), converged and resolved only (the eigenvalues are starts,
+/// not estimates of the DDE's roots), duplicates merged, in no particular order.
+pub fn roots_from_undelayed(dde: &LinearDde) -> Result<Vec<RefinedRoot>, AnalysisError> {
+    let mut roots: Vec<RefinedRoot> = Vec::new();
+    for start in eigenvalues(&dde.a0 + &dde.a1)?.into_iter().filter(|l| l.im >= 0.0) {
+        let mut root = dde.refine(start);
+        if !root.converged || root.residual > RESOLVED_RESIDUAL || !root.lambda.re.is_finite() || !root.lambda.im.is_finite() {
+            continue;
+        }
+        if root.lambda.im.abs() <= 1e-10 * (1.0 + root.lambda.re.abs()) {
+            root.lambda.im = 0.0;
+        }
+        root.lambda.im = root.lambda.im.abs();
+        if !roots.iter().any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm())) {
+            roots.push(root);
+        }
+    }
+    Ok(roots)
+}
+
 /// Largest history degree tried when the roots at the requested degree do not converge.
 pub const MAX_NODES: usize = 192;
 
@@ -288,18 +321,9 @@ fn rightmost_roots_at(dde: &LinearDde, count: usize, nodes: usize) -> Result<Vec
     // The undelayed eigenvalues (of A0 + A1) as further Newton starts: for a short delay
     // they lie next to the rightmost roots, while the generator's eigenvalues, scaled by
     // 2/tau, can lose them (tau = 3e-10 s, kv = -10: the unstable pair became two real
-    // estimates and Newton went to a stable root). Only converged roots count: these are
-    // starts, not estimates of the DDE's roots.
+    // estimates and Newton went to a stable root).
     if dde.tau > 0.0 {
-        for start in eigenvalues(&dde.a0 + &dde.a1)?.into_iter().filter(|l| l.im >= 0.0) {
-            let mut root = dde.refine(start);
-            if !root.converged || root.residual > RESOLVED_RESIDUAL || !root.lambda.re.is_finite() || !root.lambda.im.is_finite() {
-                continue;
-            }
-            if root.lambda.im.abs() <= 1e-10 * (1.0 + root.lambda.re.abs()) {
-                root.lambda.im = 0.0;
-            }
-            root.lambda.im = root.lambda.im.abs();
+        for root in roots_from_undelayed(dde)? {
             let duplicate = roots
                 .iter()
                 .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
