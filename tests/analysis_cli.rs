@@ -241,3 +241,17 @@ fn cycle_explains_a_failed_collocation_on_a_decaying_oscillation() {
     assert_ne!(code, 0);
     assert!(err.contains("decay") && err.contains("is stable") && err.contains("-0.7682"), "{err}");
 }
+
+#[test]
+fn headers_write_very_large_and_small_parameters_in_exponent_form() {
+    // Probe: `roots --kf 1e-300` printed kf as "0.000...0001" (300 digits) and
+    // `--set mass=1e25` as a 26-digit integer.
+    let (code, out, err) = run(&["roots", "--kf", "1e-300", "--count", "1", "--set", "mass=1e25", "--set", "inertia=1e26"]);
+    assert_eq!(code, 0, "{err}");
+    let header: String = out.lines().take(2).collect::<Vec<_>>().join("\n");
+    assert!(header.contains("kf = 1e-300 1/N") && header.contains("mass = 1e25"), "{header}");
+    assert!(header.len() < 300, "{header}");
+    // Ordinary values stay as they were.
+    let (_, out, _) = run(&["roots", "--count", "1"]);
+    assert!(out.starts_with("rightmost characteristic roots at u = 0.1, kp = 50 1/m, kv = 10 s/m, kf = 0 1/N, tau = 0.05 s"), "{out}");
+}

@@ -7,7 +7,7 @@ use crate::analysis::roots::{rightmost_roots, RootOptions};
 use crate::analysis::ReflexLoop;
 use crate::model::Params;
 use super::emit;
-use super::options::{non_default_parameters, parameter_map, Options, SET_USAGE};
+use super::options::{non_default_parameters, parameter_map, show, Options, SET_USAGE};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -118,7 +118,7 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
     let mut out = String::new();
     let _ = writeln!(out, 
         "rightmost characteristic roots at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s",
-        params.u, params.kp, params.kv, params.kf, params.tau
+        show(params.u), show(params.kp), show(params.kv), show(params.kf), show(params.tau)
     );
     let others = non_default_parameters(&params, &["u", "kp", "kv", "kf", "tau"]);
     if !others.is_empty() {

@@ -11,7 +11,7 @@ use crate::analysis::cycles::{Floquet, PeriodicOrbit};
 use crate::model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
 use super::emit;
-use super::options::{non_default_parameters, parameter_map, parse_number, Options, SET_USAGE};
+use super::options::{non_default_parameters, parameter_map, parse_number, show, Options, SET_USAGE};
 use std::fmt::Write as _;
 
 /// The trivial multiplier must be this close to 1 for the others to be trusted: beyond it
@@ -179,7 +179,7 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
         return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(out, "limit cycle at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s (a_min = {})", params.u, params.kp, params.kv, params.kf, params.tau, params.a_min);
+    let _ = writeln!(out, "limit cycle at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s (a_min = {})", show(params.u), show(params.kp), show(params.kv), show(params.kf), show(params.tau), show(params.a_min));
     let others = non_default_parameters(&params, &["u", "kp", "kv", "kf", "tau", "a_min"]);
     if !others.is_empty() {
         let _ = writeln!(out, "  other parameters (SI): {others}");
@@ -430,7 +430,7 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
         return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(out, "limit cycles over region IV (u = {}, kf = {}, tau = {} s, a_min = {}); fold line kp = {:.3}", params.u, params.kf, params.tau, params.a_min, curve.fold_kp);
+    let _ = writeln!(out, "limit cycles over region IV (u = {}, kf = {}, tau = {} s, a_min = {}); fold line kp = {:.3}", show(params.u), show(params.kf), show(params.tau), show(params.a_min), curve.fold_kp);
     let _ = writeln!(out, "{:>9} {:>7} {:>9} {:>8} {:>11} {:>9} {:>9}  stable  start", "kp", "kv", "T [s]", "f [Hz]", "theta [deg]", "|mu|max", "|mu0-1|");
     for (p, r) in points.iter().zip(&rows) {
         match (&p.summary, &p.floquet) {

@@ -165,6 +165,12 @@ pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_js
         .collect()
 }
 
+/// A parameter value for text: as written when ordinary, in exponent form when very large
+/// or small (`{}` writes 1e-300 with 300 digits).
+pub(crate) fn show(value: f64) -> String {
+    if value == 0.0 || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
+}
+
 /// The parameters that differ from the defaults, as `name = value` (for text headers).
 pub(crate) fn non_default_parameters(params: &Params, shown_already: &[&str]) -> String {
     let (mut copy, mut defaults) = (params.clone(), Params::default());
@@ -172,7 +178,7 @@ pub(crate) fn non_default_parameters(params: &Params, shown_already: &[&str]) ->
         .iter()
         .filter(|v| !shown_already.contains(&v.name))
         .filter_map(|v| match v.binding {
-            Binding::Param(field) if *field(&mut copy) != *field(&mut defaults) => Some(format!("{} = {}", v.name, *field(&mut copy))),
+            Binding::Param(field) if *field(&mut copy) != *field(&mut defaults) => Some(format!("{} = {}", v.name, show(*field(&mut copy)))),
             _ => None,
         })
         .collect();

@@ -250,7 +250,7 @@ pub fn run_pulse(args: &[String]) -> Result<(), String> {
     let svg = experiment.out_dir.join("pulse.svg");
     write_csv(&csv, &run)?;
     write_svg(&svg, &run, &experiment)?;
-    let params: Vec<String> = experiment.parameters.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+    let params: Vec<String> = experiment.parameters.iter().map(|(n, v)| format!("{n} = {}", super::options::show(*v))).collect();
     println!("pulse of {} N.m at {} s for {} s; {}", experiment.amplitude, experiment.onset, experiment.duration, params.join(", "));
     let (t_peak, peak) = run.peak_sway();
     println!("peak sway: {:.4} deg at t = {:.3} s", peak.to_degrees(), t_peak);
