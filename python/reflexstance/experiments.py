@@ -38,7 +38,7 @@ from typing import Mapping
 import numpy as np
 
 from . import identify, linear, signals
-from .fmu import Run, run
+from .fmu import FmuError, Run, run
 
 DEG = 180.0 / math.pi
 # File type of the plots ("png" or "svg"); the command line sets it with --format.
@@ -538,6 +538,17 @@ def main(argv=None) -> int:
         key, _, value = item.partition("=")
         params[key] = float(value)
     common = dict(fmu=args.fmu, out=args.out, params=params, kv=args.kv, tau=args.tau)
+    try:
+        _run_experiment(args, common)
+    except (FmuError, ValueError) as error:
+        # A refused parameter or a bad schedule is the user's input: its reason, not a traceback.
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}/")
+    return 0
+
+
+def _run_experiment(args, common: dict) -> None:
     e = args.experiment
     if e == "pulse":
         pulse(args.amplitude, args.duration, args.onset, args.t_end, args.h, kp=args.kp, **common)
@@ -553,8 +564,6 @@ def main(argv=None) -> int:
     elif e == "gain-change":
         gain_change(args.low_kp, args.high_kp, args.raise_at, args.lower_at, args.t_end, args.kick, h=args.h,
                     **common)
-    print(f"wrote {args.out}/")
-    return 0
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ fn params_of(e: &PulseExperiment) -> Result<Params, String> {
     }
     params.validate().map_err(|e| e.to_string())?;
     if params.tau > 0.0 && params.tau < SHORTEST_DELAY {
-        return Err(format!("tau = {} s is shorter than the {SHORTEST_DELAY} s the integrator supports (as in the FMU); tau = 0 is the undelayed model", params.tau));
+        return Err(format!("tau = {:e} s is shorter than the {SHORTEST_DELAY:e} s the integrator supports (as in the FMU); tau = 0 is the undelayed model", params.tau));
     }
     Ok(params)
 }

@@ -24,3 +24,14 @@ def test_schedule_and_inputs_are_checked(fmu_path):
 def test_a_failing_sweep_point_is_a_row_not_a_crash(fmu_path):
     row = sweep.pulse_task(50.0, 10.0, -0.05, fmu_path.read_bytes())
     assert row["status"].startswith("error") and "tau" in row["status"]
+
+
+def test_the_command_line_reports_a_refused_parameter_without_a_traceback(fmu_path, capsys):
+    """Probe: `python -m reflexstance.experiments --tau 1e-8 pulse` ended in a Python
+    traceback; a command line prints the FMU's reason and exits with status 1."""
+    from reflexstance import experiments
+    code = experiments.main(["--fmu", str(fmu_path), "--out", "/tmp/reflexstance-bad-input",
+                             "--set", "theta_fall=3", "pulse"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "theta_fall" in err and "Traceback" not in err
