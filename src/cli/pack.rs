@@ -95,14 +95,17 @@ Verdaasdonk, Koopman, van Gils, van der Helm, "Bifurcation and stability analysi
 musculoskeletal systems: a study in human stance", Biological Cybernetics (2004), Appendix A,
 with the tanh smoothing of Appendix B (steepness <code>SC</code>). The model is a delay
 differential equation with six states; the FMU integrates it with an L-stable linearly implicit
-Rosenbrock method with error control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6).</p>
+Rosenbrock method with error control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6;
+above 1e-2 it is held at 1e-2, with a warning). <code>tau</code> is 0 (no delay) or between 1e-5 s and
+1 s; <code>theta_fall</code> at most pi/2 rad.</p>
 <p>At initialization the muscles start at the upright equilibrium for <code>u</code> and
 <code>kf</code> (the angle at <code>theta_0</code>, the velocity at <code>omega_0</code>); the history
 before the start time is this initial state. Drive the perturbation moment <code>M_p</code> (N.m)
 and read the sway <code>theta</code> (rad). <code>kp</code>, <code>kv</code>, <code>kf</code>,
 <code>u</code> are tunable during the run. The calculated parameters <code>lambda_re</code>,
 <code>lambda_im</code> report the rightmost characteristic root of the upright equilibrium,
-<code>kp_min</code> the fold gain, <code>K_ankle</code> the total static ankle stiffness.
+<code>kp_min</code> the fold gain (an error, with the reason, where the reflexes cannot act, e.g.
+<code>u</code> = 0), <code>K_ankle</code> the total static ankle stiffness.
 When |theta| reaches <code>theta_fall</code> the body has fallen: <code>fmi2DoStep</code> returns
 <code>fmi2Discard</code> and <code>fmi2Terminated</code> is true.</p>
 <h2>Coupling with other models</h2>
