@@ -133,3 +133,125 @@ fn set_reaches_the_model_parameters_and_respects_the_models_invariances() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+fn simulate_summary(args: &[&str]) -> (f64, f64) {
+    let (code, out, err) = run(&[&["simulate"], args].concat());
+    assert_eq!(code, 0, "{err}");
+    let number_after = |key: &str| -> f64 {
+        let rest = &out[out.find(key).unwrap_or_else(|| panic!("no `{key}` in {out}")) + key.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    (number_after("simulated "), number_after("peak sway "))
+}
+
+#[test]
+fn simulate_applies_the_push_and_reaches_the_stop_time_off_the_communication_grid() {
+    // Probe: with --step 0.3 the push of 1.0..1.1 s fell between the communication points
+    // 0.9 and 1.2 and was never applied (peak sway 0.0000 deg), and the run stopped at
+    // 9.9 s instead of 10 s. The push edges and the stop time are communication points.
+    let (simulated, reference_peak) = simulate_summary(&["--stop-time", "3"]);
+    assert_eq!(simulated, 3.0);
+    for step in ["0.3", "0.07", "0.0007"] {
+        let (simulated, peak) = simulate_summary(&["--stop-time", "3", "--step", step]);
+        assert_eq!(simulated, 3.0, "step {step}");
+        // Sampled at coarser points the peak can only be lower, but the push happened.
+        assert!(peak > 0.3 * reference_peak && peak <= reference_peak * 1.001, "step {step}: peak {peak} deg, reference {reference_peak}");
+    }
+    let (code, _, err) = run(&["simulate", "--onset", "20"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("onset"), "{err}");
+    let (code, _, err) = run(&["simulate", "--rtol", "10"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("rtol"), "{err}");
+}
+
+#[test]
+fn cycle_below_the_fold_does_not_call_the_falling_posture_stable() {
+    // Probe: `cycle --kp 5` (below kp_min = 11.73: a real root 0.58 1/s, the body falls)
+    // said "the upright posture is stable: rightmost pair -8.3627 +- 5.0895j": the verdict
+    // looked at the rightmost complex pair only.
+    let (code, _, err) = run(&["cycle", "--kp", "5"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("fell"), "{err}");
+    assert!(!err.contains("is stable"), "{err}");
+    assert!(err.contains("unstable") && err.contains("0.58"), "{err}");
+    // Above the Hopf curve: unstable too; at the reference set: stable.
+    let (_, _, err) = run(&["cycle", "--kp", "1000"]);
+    assert!(err.contains("unstable") && err.contains("6.8791"), "{err}");
+    let (_, _, err) = run(&["cycle"]);
+    assert!(err.contains("is stable") && err.contains("-1.4559"), "{err}");
+}
+
+#[test]
+fn help_is_printed_on_stdout_with_success() {
+    // Probe: `<command> --help` printed "error: <usage>" on stderr and exited with 1, and
+    // `simulate --help` showed the usage of `pulse` without its own --rtol.
+    for command in ["pack", "pulse", "simulate", "roots", "chart", "figures", "cycle", "cycle-branch", "cycle-map"] {
+        let (code, out, err) = run(&[command, "--help"]);
+        assert_eq!(code, 0, "{command}: {err}");
+        assert!(out.contains(command) && !out.contains("error"), "{command}: {out}");
+        assert!(err.is_empty(), "{command}: {err}");
+    }
+    let (_, out, _) = run(&["simulate", "--help"]);
+    assert!(out.contains("--rtol"), "{out}");
+    // An error is still an error.
+    let (code, _, err) = run(&["roots", "--kp", "x"]);
+    assert_eq!(code, 1);
+    assert!(err.starts_with("error: "), "{err}");
+}
+
+#[test]
+fn cycle_map_names_the_rows_it_has_no_points_for() {
+    // Probe: at tau = 0.2 s the Hopf curve ends below kv = 18.7 s/m, and the kv = 20 row
+    // of `cycle-map --kv-from 10 --kv-to 20 --kv-steps 2` vanished from the table without a
+    // word. (The row kv = 10 has its Hopf point and falls at both kp: quick.)
+    let (code, out, err) = run(&["cycle-map", "--tau", "0.2", "--kv-from", "10", "--kv-to", "20", "--kv-steps", "2", "--kp-steps", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("no points at kv = 20 s/m"), "{out}");
+    assert!(!out.contains("no points at kv = 10"), "{out}");
+}
+
+#[test]
+fn pulse_says_when_its_communication_step_is_too_coarse_to_read_the_sway() {
+    // Probe: `pulse --stop-time 1e6 --step 100` printed "peak sway: 0.0234 deg" (true peak
+    // 0.0953 deg) and "settling time 0.100 s" (true 2.475 s) without a hint that both were
+    // read at communication points 100 s apart; and `--duration 0` reported a push that
+    // "did not settle" when there was no push at all.
+    use reflex_stance::cli::pulse::{parse, sampling_note};
+    let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let root = Some((-1.4559, 4.5393)); // period 1.384 s
+    assert!(sampling_note(1e-3, root).is_none());
+    assert!(sampling_note(0.05, root).is_none());
+    let note = sampling_note(100.0, root).expect("a note at 100 s steps");
+    assert!(note.contains("100") && note.contains("1.38"), "{note}");
+    assert!(sampling_note(0.5, Some((-3.0, 0.0))).is_some(), "a real root: time constant 0.33 s");
+    assert!(sampling_note(100.0, None).is_none(), "without a root there is no time scale to compare");
+    assert!(parse(&args(&["--duration", "0"])).is_err());
+    assert!(parse(&args(&["--duration", "0.1"])).is_ok());
+}
+
+#[test]
+fn cycle_explains_a_failed_collocation_on_a_decaying_oscillation() {
+    // Probe: `cycle --kp 300 --kv 20 --tau 0`: the upright posture is stable (-0.768 +-
+    // 11.585j) and the push decays (amplitude 1e-8 rad after 20 s, still above the 1e-9 rad
+    // "died out" bound), so the collocation started from no cycle at all and the message was
+    // only "Newton did not converge". It now says that the oscillation was still decaying
+    // and that the posture is stable.
+    let (code, _, err) = run(&["cycle", "--kp", "300", "--kv", "20", "--tau", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("decay") && err.contains("is stable") && err.contains("-0.7682"), "{err}");
+}
+
+#[test]
+fn headers_write_very_large_and_small_parameters_in_exponent_form() {
+    // Probe: `roots --kf 1e-300` printed kf as "0.000...0001" (300 digits) and
+    // `--set mass=1e25` as a 26-digit integer.
+    let (code, out, err) = run(&["roots", "--kf", "1e-300", "--count", "1", "--set", "mass=1e25", "--set", "inertia=1e26"]);
+    assert_eq!(code, 0, "{err}");
+    let header: String = out.lines().take(2).collect::<Vec<_>>().join("\n");
+    assert!(header.contains("kf = 1e-300 1/N") && header.contains("mass = 1e25"), "{header}");
+    assert!(header.len() < 300, "{header}");
+    // Ordinary values stay as they were.
+    let (_, out, _) = run(&["roots", "--count", "1"]);
+    assert!(out.starts_with("rightmost characteristic roots at u = 0.1, kp = 50 1/m, kv = 10 s/m, kf = 0 1/N, tau = 0.05 s"), "{out}");
+}

@@ -259,6 +259,83 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
     }
 }
 
+#[test]
+fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavailable() {
+    // Probe: at u = 0 the excitation sits at its floor and the reflexes cannot act, so there
+    // is no fold gain; but the body is an inverted pendulum on passive muscles whose
+    // rightmost root is real and positive, sqrt((m g l - K_muscles) / I) (the CLI prints
+    // 2.5405). The FMU refused lambda_re, lambda_im and K_ankle along with kp_min, and a
+    // simulate_fmu asking for lambda_re failed.
+    let fmu = Fmu::new("saturated");
+    assert_eq!(fmu.set("u", 0.0), fmi2Status::fmi2OK);
+    fmu.initialize();
+    let p = reflex_stance::model::Params { u: 0.0, ..Default::default() };
+    let k_ankle = fmu.get("K_ankle");
+    // Gravity dominates: the muscles at the activation floor add almost nothing.
+    assert!(k_ankle < 0.0 && (k_ankle - p.gravity_stiffness()).abs() < 1.0, "K_ankle = {k_ankle}");
+    let expected = (-k_ankle / p.inertia).sqrt();
+    let lambda_re = fmu.get("lambda_re");
+    assert!((lambda_re - expected).abs() < 1e-3, "lambda_re = {lambda_re}, expected {expected}");
+    assert_eq!(fmu.get("lambda_im"), 0.0);
+    fmu.clear_log();
+    let (status, _) = fmu.try_get("kp_min");
+    assert_eq!(status, fmi2Status::fmi2Error);
+    assert_logged(&fmu, fmi2Status::fmi2Error, "kp_min is unavailable");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "no effect");
+    // Still readable afterwards, and a gain change recomputes.
+    assert_eq!(fmu.get("lambda_re"), lambda_re);
+}
+
+#[test]
+fn a_tolerance_too_loose_for_the_model_is_capped_with_a_warning() {
+    // Probe: fmi2SetupExperiment accepted tolerance = 0.5 (and 1, 10), and 1 s after a
+    // 0.01 rad start theta came out -0.043 rad instead of -0.0019: the step-size control
+    // no longer controls anything. Such a tolerance is now capped, with a warning.
+    let run = |tolerance: f64| {
+        let fmu = Fmu::with_logging("loose", true);
+        assert_eq!(fmu.set("theta_0", 0.01), fmi2Status::fmi2OK);
+        let status = fmu.setup(tolerance, None);
+        assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
+        assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
+        for k in 0..1000 {
+            assert_eq!(fmu.step(k as f64 * 1e-3, 1e-3), fmi2Status::fmi2OK);
+        }
+        (status, fmu.get("theta"), fmu.entries())
+    };
+    let (status, reference, _) = run(1e-9);
+    assert_eq!(status, fmi2Status::fmi2OK);
+    for tolerance in [0.5, 1.0, 10.0] {
+        let (status, theta, entries) = run(tolerance);
+        assert_eq!(status, fmi2Status::fmi2Warning, "tolerance {tolerance}");
+        assert!(
+            entries.iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("fmi2SetupExperiment: tolerance")),
+            "{entries:#?}"
+        );
+        assert!((theta - reference).abs() < 0.1 * reference.abs(), "tolerance {tolerance}: theta = {theta}, reference {reference}");
+    }
+}
+
+#[test]
+fn delays_too_short_for_the_integrator_are_refused_with_a_reason() {
+    // Probe: tau = 1e-8 s took 1 GB of history after 0.05 s (a 5 s run was OOM-killed) and
+    // tau = 1e-10 s ended in "more than 1000000 steps": the integrator's steps are at most
+    // tau long (see the ignored test in tests/simulation.rs). Refused up front instead.
+    let fmu = Fmu::new("short delay");
+    assert_eq!(fmu.setup(1e-6, None), fmi2Status::fmi2OK);
+    assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
+    for tau in [1e-10, 1e-8, 9.9e-6] {
+        fmu.clear_log();
+        assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2Error, "tau = {tau}");
+        assert_logged(&fmu, fmi2Status::fmi2Error, "shorter than");
+        assert_eq!(fmu.get("tau"), 0.05, "the value is unchanged");
+    }
+    for tau in [0.0, 0.2, 1e-5] {
+        assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2OK, "tau = {tau}");
+    }
+    assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
+    assert_eq!(fmu.step(0.0, 1e-2), fmi2Status::fmi2OK);
+}
+
 // ---------------------------------------------------------------------------------------
 // Call sequences and logging
 // ---------------------------------------------------------------------------------------

@@ -209,6 +209,39 @@ pub fn generator_eigenvalues(dde: &LinearDde, options: &RootOptions) -> Result<V
     Ok(values)
 }
 
+/// Below this `tau (|A0| + |A1|)` (Frobenius norms) the delay is short: every root with
+/// `Re lambda >= 0` is an eigenvalue of `A0 + A1 exp(-lambda tau)`, so `|lambda| <= |A0| +
+/// |A1|` and `exp(-lambda tau) = 1 + O(1e-4)` there, and those roots are the continuations of
+/// the eigenvalues of `A0 + A1`; the delay's own roots lie far to the left. The generator,
+/// scaled by `2/tau`, loses accuracy long before (wrong regions from tau (|A0| + |A1|) ~ 2e-7).
+pub const SHORT_DELAY_SCALE: f64 = 1e-4;
+
+/// Whether the delay is short in the sense of [`SHORT_DELAY_SCALE`].
+pub fn delay_is_short(dde: &LinearDde) -> bool {
+    dde.tau * (dde.a0.norm() + dde.a1.norm()) < SHORT_DELAY_SCALE
+}
+
+/// The roots Newton reaches from the eigenvalues of `A0 + A1` (the undelayed system), one
+/// per conjugate pair (`im >= 0`), converged and resolved only (the eigenvalues are starts,
+/// not estimates of the DDE's roots), duplicates merged, in no particular order.
+pub fn roots_from_undelayed(dde: &LinearDde) -> Result<Vec<RefinedRoot>, AnalysisError> {
+    let mut roots: Vec<RefinedRoot> = Vec::new();
+    for start in eigenvalues(&dde.a0 + &dde.a1)?.into_iter().filter(|l| l.im >= 0.0) {
+        let mut root = dde.refine(start);
+        if !root.converged || root.residual > RESOLVED_RESIDUAL || !root.lambda.re.is_finite() || !root.lambda.im.is_finite() {
+            continue;
+        }
+        if root.lambda.im.abs() <= 1e-10 * (1.0 + root.lambda.re.abs()) {
+            root.lambda.im = 0.0;
+        }
+        root.lambda.im = root.lambda.im.abs();
+        if !roots.iter().any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm())) {
+            roots.push(root);
+        }
+    }
+    Ok(roots)
+}
+
 /// Largest history degree tried when the roots at the requested degree do not converge.
 pub const MAX_NODES: usize = 192;
 
@@ -220,8 +253,10 @@ pub const RESOLVED_RESIDUAL: f64 = 1e-9;
 ///
 /// If Newton does not converge from some of the discretised estimates (the roots are too
 /// far out, `|lambda tau| >> N`, e.g. for absurd gains), the degree is doubled up to
-/// [`MAX_NODES`]; if they still do not converge this is an error, never a silently wrong
-/// root.
+/// [`MAX_NODES`]; if the rightmost still does not converge this is an error, never a
+/// silently wrong root. If only roots further left than the resolved ones stay unresolved
+/// (a short delay, whose own roots lie near `Re ~ ln(tau)/tau`), the resolved rightmost
+/// roots are returned: fewer than `count`.
 pub fn rightmost_roots(
     dde: &LinearDde,
     count: usize,
@@ -235,6 +270,13 @@ pub fn rightmost_roots(
             return Ok(roots);
         }
         if nodes >= MAX_NODES {
+            // The rightmost roots resolved, only those further left not (a short delay: the
+            // delay's own roots lie near Re ~ ln(tau)/tau, beyond any degree): the resolved
+            // ones are the rightmost roots, and fewer than asked is the honest answer.
+            let resolved_prefix = roots.iter().take_while(|r| r.residual <= RESOLVED_RESIDUAL).count();
+            if resolved_prefix > 0 {
+                return Ok(roots[..resolved_prefix].to_vec());
+            }
             let worst = roots.iter().map(|r| r.residual).fold(0.0, f64::max);
             return Err(AnalysisError::Numerical(format!(
                 "characteristic roots not resolved with {nodes} history nodes (residual {worst:.1e}): the rightmost roots are too far from the origin for the delay tau = {} s",
@@ -274,6 +316,21 @@ fn rightmost_roots_at(dde: &LinearDde, count: usize, nodes: usize) -> Result<Vec
             .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
         if !duplicate {
             roots.push(root);
+        }
+    }
+    // The undelayed eigenvalues (of A0 + A1) as further Newton starts: for a short delay
+    // they lie next to the rightmost roots, while the generator's eigenvalues, scaled by
+    // 2/tau, can lose them (tau = 3e-10 s, kv = -10: the unstable pair became two real
+    // estimates and Newton went to a stable root). Only there: elsewhere they are no
+    // estimates of the roots, and they cost 40 % of a stability report.
+    if dde.tau > 0.0 && delay_is_short(dde) {
+        for root in roots_from_undelayed(dde)? {
+            let duplicate = roots
+                .iter()
+                .any(|r| (r.lambda - root.lambda).norm() <= 1e-8 * (1.0 + root.lambda.norm()));
+            if !duplicate {
+                roots.push(root);
+            }
         }
     }
     roots.sort_by(|a, b| b.lambda.re.total_cmp(&a.lambda.re));

@@ -11,7 +11,7 @@ use crate::analysis::cycles::{Floquet, PeriodicOrbit};
 use crate::model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
 use super::emit;
-use super::options::{non_default_parameters, parameter_map, parse_number, Options, SET_USAGE};
+use super::options::{non_default_parameters, parameter_map, parse_number, show, Options, SET_USAGE};
 use std::fmt::Write as _;
 
 /// The trivial multiplier must be this close to 1 for the others to be trusted: beyond it
@@ -99,6 +99,20 @@ fn finite_or_error(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() { Ok(v) } else { Err(format!("{name} came out non-finite")) }
 }
 
+/// Why the simulation may have found no cycle: the stability of the upright posture by its
+/// rightmost root, real or complex (the rightmost complex pair alone, which the Hopf
+/// analysis follows, calls a posture below the fold stable while a real root makes it fall).
+fn posture(params: &Params) -> String {
+    match crate::analysis::stability_report(params) {
+        Ok(r) => {
+            let root = if r.lambda_im > 0.0 { format!("{:.4} +- {:.4}j", r.lambda_re, r.lambda_im) } else { format!("{:.4} (real)", r.lambda_re) };
+            let verdict = if r.lambda_re < 0.0 { "stable" } else { "unstable" };
+            format!(" (the upright posture is {verdict}: rightmost root {root})")
+        }
+        Err(_) => String::new(),
+    }
+}
+
 pub fn run_cycle(args: &[String]) -> Result<(), String> {
     let options = Options::parse(
         args,
@@ -119,19 +133,22 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     }
     let root = rightmost_pair(&params).map_err(|e| e.to_string())?;
     let settle_options = SettleOptions { theta_0, duration, ..SettleOptions::default() };
-    let settled = settle(&params, &settle_options, 2000).map_err(|e| {
-        let posture = match root {
-            Some((re, im)) if re < 0.0 => format!(" (the upright posture is stable: rightmost pair {re:.4} +- {im:.4}j)"),
-            Some((re, im)) => format!(" (rightmost pair {re:.4} +- {im:.4}j)"),
-            None => String::new(),
-        };
-        format!("{e}{posture}")
-    })?;
+    let settled = settle(&params, &settle_options, 2000).map_err(|e| format!("{e}{}", posture(&params)))?;
     let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, intervals, degree);
     let passes = options.count("--remesh", 8, 0, 20)?;
     let adaptation = crate::analysis::cycles::MeshAdaptation { passes, ..Default::default() };
     let orbit_options = crate::analysis::cycles::stance::OrbitOptions { intervals, degree, adaptation, ..Default::default() };
-    let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| format!("collocation from the simulated orbit (T = {:.4} s): {e}", settled.period))?;
+    let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| {
+        // A simulation whose amplitude still changes a lot from period to period had not
+        // settled on a cycle (a push that decays slowly above the 1e-9 rad "died out" bound
+        // starts the collocation from no cycle at all): say so, with the posture's verdict.
+        let unsettled = if settled.amplitude_drift > 0.05 {
+            format!("; the simulated oscillation had not settled (its amplitude, {:.2e} deg, still changed by {:.0} % over three periods: it may decay){}", settled.theta_amplitude_deg, 100.0 * settled.amplitude_drift.min(99.99), posture(&params))
+        } else {
+            String::new()
+        };
+        format!("collocation from the simulated orbit (T = {:.4} s): {e}{unsettled}", settled.period)
+    })?;
     let s = &cycle.summary;
     for (name, v) in [("period", s.period), ("amplitude", s.theta_amplitude_deg), ("peak force", s.peak_force_ta.max(s.peak_force_sol))] {
         finite_or_error(name, v)?;
@@ -162,7 +179,7 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
         return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(out, "limit cycle at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s (a_min = {})", params.u, params.kp, params.kv, params.kf, params.tau, params.a_min);
+    let _ = writeln!(out, "limit cycle at u = {}, kp = {} 1/m, kv = {} s/m, kf = {} 1/N, tau = {} s (a_min = {})", show(params.u), show(params.kp), show(params.kv), show(params.kf), show(params.tau), show(params.a_min));
     let others = non_default_parameters(&params, &["u", "kp", "kv", "kf", "tau", "a_min"]);
     if !others.is_empty() {
         let _ = writeln!(out, "  other parameters (SI): {others}");
@@ -413,7 +430,7 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
         return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(out, "limit cycles over region IV (u = {}, kf = {}, tau = {} s, a_min = {}); fold line kp = {:.3}", params.u, params.kf, params.tau, params.a_min, curve.fold_kp);
+    let _ = writeln!(out, "limit cycles over region IV (u = {}, kf = {}, tau = {} s, a_min = {}); fold line kp = {:.3}", show(params.u), show(params.kf), show(params.tau), show(params.a_min), curve.fold_kp);
     let _ = writeln!(out, "{:>9} {:>7} {:>9} {:>8} {:>11} {:>9} {:>9}  stable  start", "kp", "kv", "T [s]", "f [Hz]", "theta [deg]", "|mu|max", "|mu0-1|");
     for (p, r) in points.iter().zip(&rows) {
         match (&p.summary, &p.floquet) {
@@ -429,6 +446,12 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
                 let _ = writeln!(out, "{:>9.2} {:>7.2}  no cycle: {}", p.kp, p.kv, p.failure.as_deref().unwrap_or("?"));
             }
         }
+    }
+    // Rows without a Hopf point (or without region-IV points) have no points: say so rather
+    // than leave the reader to count rows.
+    let empty: Vec<String> = map_options.kv_values.iter().filter(|&&kv| !points.iter().any(|p| p.kv == kv)).map(|kv| format!("{kv}")).collect();
+    if !empty.is_empty() {
+        let _ = writeln!(out, "no points at kv = {} s/m: no Hopf point for kp in ({:.3}, {kp_to}], or no region-IV point on the row", empty.join(", "), curve.fold_kp);
     }
     emit(&out)
 }

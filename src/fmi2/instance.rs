@@ -52,6 +52,16 @@ impl Default for Experiment {
     }
 }
 
+/// Loosest relative tolerance the integrator runs at, [-]: at 1e-2 theta is within 5 % after
+/// a 0.01 rad start, at 0.1 four times too large.
+pub const LOOSEST_TOLERANCE: f64 = 1e-2;
+
+/// Shortest nonzero delay an instance accepts, \[s\]. The integrator's steps are at most
+/// tau long and its history keeps 1 s of them (src/dde): at 1e-5 s that is 1e5 steps and
+/// ~20 MB per simulated second, at 1e-8 s 1e8 steps and 20 GB (the ignored test
+/// `a_short_delay_costs_no_more_steps_than_the_dynamics_need` in tests/simulation.rs).
+pub const SHORTEST_DELAY: f64 = 1e-5;
+
 /// The stability report as cached (a serde mirror of [`StabilityReport`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct ReportValues {
@@ -63,7 +73,9 @@ struct ReportValues {
 
 impl From<StabilityReport> for ReportValues {
     fn from(r: StabilityReport) -> Self {
-        ReportValues { lambda_re: r.lambda_re, lambda_im: r.lambda_im, kp_min: r.kp_min, k_ankle: r.k_ankle }
+        // No fold gain (saturated reflexes) is kept as NaN, so that the state format stays
+        // as it is; fmi2GetReal never hands it back (see `get_real_general`).
+        ReportValues { lambda_re: r.lambda_re, lambda_im: r.lambda_im, kp_min: r.kp_min.unwrap_or(f64::NAN), k_ankle: r.k_ankle }
     }
 }
 
@@ -322,6 +334,20 @@ impl Instance {
                 return Err(FmiError::InvalidExperiment(format!("tolerance = {tol} is not a positive finite number")));
             }
         }
+        // Beyond LOOSEST_TOLERANCE the step-size control controls nothing (tolerance 0.5:
+        // theta 20 times too large 1 s after a 0.01 rad start); the integrator is held there.
+        let mut status = Status::Ok;
+        let tolerance = match tolerance {
+            Some(tol) if tol > LOOSEST_TOLERANCE => {
+                status = Status::Warning;
+                self.logger.log(
+                    Status::Warning,
+                    &format!("fmi2SetupExperiment: tolerance = {tol} is too loose for this model (errors of the size of the sway itself); the integrator uses {LOOSEST_TOLERANCE}"),
+                );
+                Some(LOOSEST_TOLERANCE)
+            }
+            other => other,
+        };
         if let Some(stop) = stop_time {
             if !(stop.is_finite() && stop >= start_time) {
                 return Err(FmiError::InvalidExperiment(format!(
@@ -333,7 +359,7 @@ impl Instance {
         self.data.time = start_time;
         self.data.last_successful_time = start_time;
         self.logger.event(|| format!("fmi2SetupExperiment: {:?}", self.data.experiment));
-        Ok(Status::Ok)
+        Ok(status)
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<Status, FmiError> {
@@ -455,6 +481,14 @@ impl Instance {
                 }
             };
             if !value.is_finite() {
+                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                    // kp_min where the reflexes cannot act: the analysis says why.
+                    let reason = crate::analysis::ReflexLoop::new(self.params())
+                        .and_then(|l| l.fold_kp())
+                        .err()
+                        .map_or_else(String::new, |e| e.to_string());
+                    return Err(FmiError::NoFoldGain { reason });
+                }
                 return Err(FmiError::OutputNotFinite { name: variable.name, value });
             }
             *slot = value;
@@ -532,6 +566,9 @@ impl Instance {
         if let (true, Some(params)) = (params_changed, params) {
             if params.tau > self.data.max_delay {
                 return Err(FmiError::DelayTooLarge { tau: params.tau, max_delay: self.data.max_delay });
+            }
+            if params.tau > 0.0 && params.tau < SHORTEST_DELAY {
+                return Err(FmiError::DelayTooShort { tau: params.tau, shortest: SHORTEST_DELAY });
             }
             match self.data.simulation.as_mut().filter(|_| after_init) {
                 Some(simulation) => simulation.set_params(params).map_err(|e| match e {
@@ -620,6 +657,14 @@ impl Instance {
             }
             let value = field(&derivatives.as_ref().expect("just computed")[order as usize - 1]);
             if !value.is_finite() {
+                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                    // kp_min where the reflexes cannot act: the analysis says why.
+                    let reason = crate::analysis::ReflexLoop::new(self.params())
+                        .and_then(|l| l.fold_kp())
+                        .err()
+                        .map_or_else(String::new, |e| e.to_string());
+                    return Err(FmiError::NoFoldGain { reason });
+                }
                 return Err(FmiError::OutputNotFinite { name: variable.name, value });
             }
             *slot = value;
