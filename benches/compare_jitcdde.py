@@ -186,7 +186,7 @@ def main():
         for tol in OURS_LADDER:
             r, th = ours(torque_file, kp, kv, tol, repeat=3, out=work / "ours.txt")
             ladder_ours[tol] = (error(th, ref)[0], r["median_cpu_s"])
-            print(f"  ours    tol {tol:7.1g}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_cpu_s'] * 1e3:8.1f} ms CPU")
+            print(f"  ours    tol {tol:7.2g}: max err {ladder_ours[tol][0]:.2e} rad, {r['median_cpu_s'] * 1e3:8.1f} ms CPU")
         ladder_jit = {}
         for tol in jit_ladder:
             try:
