@@ -33,6 +33,10 @@ use crate::model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, St
 use crate::variables::Reported;
 use serde::{Deserialize, Serialize};
 
+/// Delays shorter than this \[s\] are integrated with steps longer than the delay
+/// ([`SolverOptions::overlap_below`]).
+pub const OVERLAP_BELOW: f64 = 1e-3;
+
 /// Default relative tolerance when the importer gives none.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
@@ -141,7 +145,18 @@ fn solver_options(rtol: f64) -> SolverOptions {
     // in clonus and falls a muscle switches off and the problem becomes stiff, where the
     // L-stable Rosenbrock-W method takes over (BENCHMARKS.md: 60 s at kp=50 37 -> 13 ms,
     // clonus 104 -> 50 ms in-process, at comparable error).
-    SolverOptions { rtol, atol: rtol * 1e-3, jacobian_max_age: 20, method: Method::Auto, ..SolverOptions::default() }
+    //
+    // Delays below 1 ms (far below the 30-150 ms of the reflex loop) do not cap the step:
+    // with h <= tau a delay of 1e-7 s took 1e7 steps per simulated second; the overlapping
+    // steps of the solver take the ~100-300 the dynamics need (tests/simulation.rs).
+    SolverOptions {
+        rtol,
+        atol: rtol * 1e-3,
+        jacobian_max_age: 20,
+        method: Method::Auto,
+        overlap_below: OVERLAP_BELOW,
+        ..SolverOptions::default()
+    }
 }
 
 impl Simulation {

@@ -189,3 +189,80 @@ fn rollback_inside_a_dopri5_step_keeps_its_dense_output() {
     s.solve_to(&sys, 3.0).unwrap();
     assert!((s.x()[0] - 3f64.sin()).abs() < 1e-5, "{}", s.x()[0] - 3f64.sin());
 }
+
+/// The manufactured problem above with a short delay and a strong delayed coupling
+/// (`k (sin y(t - tau) - sin phi(t - tau))`, exact solution `sin t` for any `tau`; `k < 0`
+/// keeps it stable, `k > 0` would amplify every error by up to `e^(k t)`).
+fn manufactured_short_delay(tau: f64, k: f64) -> impl DdeSystem<1> {
+    let phi = |s: f64| if s > 0.0 { s.sin() } else { 0.0 };
+    Dde {
+        tau,
+        f: move |t: f64, x: &[f64; 1], xd: &[f64; 1]| {
+            let (y, st) = (x[0], t.sin());
+            [t.cos() - 2.0 * (y - st) - (y * y - st * st) + k * (xd[0].sin() - phi(t - tau).sin())]
+        },
+        jac: |_t: f64, x: &[f64; 1], _xd: &[f64; 1]| SMatrix::<f64, 1, 1>::new(-2.0 - 2.0 * x[0]),
+    }
+}
+
+/// Delays far below the step the solution needs: with `overlap_below` above the delay the
+/// steps are not capped at tau, and delayed arguments inside a step come from its own dense
+/// output, iterated. Each method stays accurate against the exact solution, in a few
+/// hundred steps where the method of steps needs 4 / tau.
+#[test]
+fn steps_longer_than_a_short_delay_stay_accurate() {
+    for tau in [1e-7, 1e-5, 3e-4] {
+        for method in [Method::Explicit, Method::Rosenbrock, Method::Auto] {
+            let sys = manufactured_short_delay(tau, -20.0);
+            let options = SolverOptions { overlap_below: 1e-3, ..options(method, 1e-8) };
+            let mut s = Solver::new(0.0, [0.0], 1.0, options);
+            let mut worst: f64 = 0.0;
+            for i in 1..=40 {
+                let t = i as f64 * 0.1;
+                s.solve_to(&sys, t).unwrap();
+                worst = worst.max((s.x()[0] - t.sin()).abs());
+            }
+            let steps = s.stats().steps;
+            eprintln!("tau {tau:e}, {method:?}: error {worst:.2e}, {steps} steps, {} rejected", s.stats().rejected_steps);
+            assert!(worst < 1e-6, "tau {tau:e}, {method:?}: error {worst:e}");
+            assert!(steps < 3_000, "tau {tau:e}, {method:?}: {steps} steps");
+        }
+    }
+}
+
+/// The same problem integrated by the method of steps (h <= tau) and by overlapping steps
+/// agree: two ways to the same solution of y' = -y(t - tau) on [0, 1] with tau = 2e-3
+/// (overlap_below above it), against its exact piecewise-polynomial solution.
+#[test]
+fn overlapping_steps_and_the_method_of_steps_agree_with_the_exact_solution() {
+    let tau = 2e-3;
+    let exact = |t: f64| {
+        // y = sum_k (-1)^k (t - (k - 1) tau)^k / k! over the terms with t > (k - 1) tau.
+        let (mut sum, mut factorial, mut k) = (0.0, 1.0, 0);
+        while t - (k as f64 - 1.0) * tau > 0.0 {
+            if k > 0 {
+                factorial *= k as f64;
+            }
+            sum += (-1f64).powi(k) * (t - (k as f64 - 1.0) * tau).powi(k) / factorial;
+            k += 1;
+        }
+        sum
+    };
+    let sys = Dde {
+        tau,
+        f: |_t: f64, _x: &[f64; 1], xd: &[f64; 1]| [-xd[0]],
+        jac: |_t: f64, _x: &[f64; 1], _xd: &[f64; 1]| SMatrix::<f64, 1, 1>::zeros(),
+    };
+    for overlap_below in [0.0, 1e-2] {
+        let options = SolverOptions { overlap_below, ..options(Method::Auto, 1e-9) };
+        let mut s = Solver::new(0.0, [1.0], 1.0, options);
+        let mut worst: f64 = 0.0;
+        for i in 1..=20 {
+            let t = i as f64 * 0.05;
+            s.solve_to(&sys, t).unwrap();
+            worst = worst.max((s.x()[0] - exact(t)).abs());
+        }
+        eprintln!("overlap_below {overlap_below}: error {worst:.2e}, {} steps", s.stats().steps);
+        assert!(worst < 1e-7, "overlap_below {overlap_below}: error {worst:e}");
+    }
+}

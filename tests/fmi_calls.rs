@@ -316,24 +316,28 @@ fn a_tolerance_too_loose_for_the_model_is_capped_with_a_warning() {
 }
 
 #[test]
-fn delays_too_short_for_the_integrator_are_refused_with_a_reason() {
-    // Probe: tau = 1e-8 s took 1 GB of history after 0.05 s (a 5 s run was OOM-killed) and
-    // tau = 1e-10 s ended in "more than 1000000 steps": the integrator's steps are at most
-    // tau long (see the ignored test in tests/simulation.rs). Refused up front instead.
-    let fmu = Fmu::new("short delay");
-    assert_eq!(fmu.setup(1e-6, None), fmi2Status::fmi2OK);
-    assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
-    for tau in [1e-10, 1e-8, 9.9e-6] {
-        fmu.clear_log();
-        assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2Error, "tau = {tau}");
-        assert_logged(&fmu, fmi2Status::fmi2Error, "shorter than");
-        assert_eq!(fmu.get("tau"), 0.05, "the value is unchanged");
-    }
-    for tau in [0.0, 0.2, 1e-5] {
+fn short_delays_are_integrated_and_approach_the_undelayed_model() {
+    // Probe: with steps capped at tau, tau = 1e-8 s took 1 GB of history after 0.05 s and
+    // tau = 1e-10 s ended in "more than 1000000 steps"; the solver's overlapping steps
+    // (longer than the delay) take what the dynamics need. The motion from a lean tends
+    // to the undelayed model's as tau -> 0, with a difference of the order of tau.
+    let lean_after_half_a_second = |tau: f64| {
+        let fmu = Fmu::new("short delay");
+        assert_eq!(fmu.setup(1e-8, None), fmi2Status::fmi2OK);
+        assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
         assert_eq!(fmu.set("tau", tau), fmi2Status::fmi2OK, "tau = {tau}");
+        assert_eq!(fmu.set("theta_0", 0.01), fmi2Status::fmi2OK);
+        assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
+        for k in 0..500 {
+            assert_eq!(fmu.step(k as f64 * 1e-3, 1e-3), fmi2Status::fmi2OK, "tau = {tau}, step {k}");
+        }
+        fmu.get("theta")
+    };
+    let undelayed = lean_after_half_a_second(0.0);
+    for tau in [1e-10, 1e-8, 1e-6] {
+        let theta = lean_after_half_a_second(tau);
+        assert!((theta - undelayed).abs() <= 1e-9 + 1e-3 * tau / 1e-6 * undelayed.abs(), "tau = {tau}: theta {theta} vs {undelayed} undelayed");
     }
-    assert_eq!(fmu.exit(), fmi2Status::fmi2OK);
-    assert_eq!(fmu.step(0.0, 1e-2), fmi2Status::fmi2OK);
 }
 
 // ---------------------------------------------------------------------------------------

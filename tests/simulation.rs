@@ -273,7 +273,6 @@ fn zero_delay_is_an_ode_and_still_integrates() {
 }
 
 #[test]
-#[ignore = "BUG (src/dde, lead): steps are capped at tau and the history keeps max_delay = 1 s of points, so a short delay costs 1/tau steps and 200 B/tau of memory per simulated second (tau = 1e-8: 1 GB after 0.05 s, OOM in a 5 s run; tau = 1e-10: fmi2Discard 'more than 1000000 steps'). The FMU and `simulate` refuse 0 < tau < 1e-5 s until this is fixed."]
 fn a_short_delay_costs_no_more_steps_than_the_dynamics_need() {
     // The undelayed model needs a handful of steps for 10 ms at rtol 1e-6 (tau = 0 below);
     // a delay of 1e-7 s changes the solution by ~1e-7 relative and should cost about as much.

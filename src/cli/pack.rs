@@ -94,10 +94,11 @@ in each leg, with reflex feedback of muscle length (gain <code>kp</code>, 1/m), 
 Verdaasdonk, Koopman, van Gils, van der Helm, "Bifurcation and stability analysis in
 musculoskeletal systems: a study in human stance", Biological Cybernetics (2004), Appendix A,
 with the tanh smoothing of Appendix B (steepness <code>SC</code>). The model is a delay
-differential equation with six states; the FMU integrates it with an L-stable linearly implicit
-Rosenbrock method with error control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6;
-above 1e-2 it is held at 1e-2, with a warning). <code>tau</code> is 0 (no delay) or between 1e-5 s and
-1 s; <code>theta_fall</code> at most pi/2 rad.</p>
+differential equation with six states; the FMU integrates it with DOPRI5 (explicit, order 5) while
+it is not stiff and the L-stable linearly implicit Rosenbrock method ROS34PW2 while it is, with error
+control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6; above 1e-2 it is held at 1e-2,
+with a warning). <code>tau</code> is 0 (no delay) or up to 1 s; <code>theta_fall</code> at most pi/2
+rad.</p>
 <p>At initialization the muscles start at the upright equilibrium for <code>u</code> and
 <code>kf</code> (the angle at <code>theta_0</code>, the velocity at <code>omega_0</code>); the history
 before the start time is this initial state. Drive the perturbation moment <code>M_p</code> (N.m)

@@ -7,7 +7,7 @@ use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
 use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
-use crate::fmi2::instance::{LOOSEST_TOLERANCE, SHORTEST_DELAY};
+use crate::fmi2::instance::LOOSEST_TOLERANCE;
 use crate::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {
@@ -19,9 +19,6 @@ fn params_of(e: &PulseExperiment) -> Result<Params, String> {
         }
     }
     params.validate().map_err(|e| e.to_string())?;
-    if params.tau > 0.0 && params.tau < SHORTEST_DELAY {
-        return Err(format!("tau = {:e} s is shorter than the {SHORTEST_DELAY:e} s the integrator supports (as in the FMU); tau = 0 is the undelayed model", params.tau));
-    }
     Ok(params)
 }
 

@@ -80,19 +80,33 @@ impl<const N: usize> SegmentPolynomial<N> {
     /// The segment from `left` (its right derivative) to `right` (its left derivative and
     /// quartic correction).
     fn between(left: &HistoryPoint<N>, right: &HistoryPoint<N>) -> Self {
-        let h = right.t - left.t;
-        let (xa, xb, q) = (left.x, right.x, right.quartic);
-        let (slope_a, slope_b) = (left.dx_right * h, right.dx_left * h);
+        Self::hermite(left.t, &left.x, &left.dx_right, right.t, &right.x, &right.dx_left, &right.quartic)
+    }
+
+    /// The cubic Hermite interpolant through `(ta, xa, dxa)` and `(tb, xb, dxb)` plus
+    /// `s^2 (1 - s)^2 q`.
+    pub(crate) fn hermite(
+        ta: f64,
+        xa: &SVector<f64, N>,
+        dxa: &SVector<f64, N>,
+        tb: f64,
+        xb: &SVector<f64, N>,
+        dxb: &SVector<f64, N>,
+        q: &SVector<f64, N>,
+    ) -> Self {
+        let h = tb - ta;
+        let (xa, xb, q) = (*xa, *xb, *q);
+        let (slope_a, slope_b) = (dxa * h, dxb * h);
         let rise = xb - xa;
         // Hermite basis in powers of s: h00 = 1 - 3s^2 + 2s^3, h10 = s - 2s^2 + s^3,
         // h01 = 3s^2 - 2s^3, h11 = s^3 - s^2; s^2 (1 - s)^2 = s^2 - 2s^3 + s^4.
         let c2 = rise * 3.0 - slope_a * 2.0 - slope_b + q;
         let c3 = rise * -2.0 + slope_a + slope_b - q * 2.0;
-        SegmentPolynomial { t_start: left.t, inverse_step: 1.0 / h, coefficients: [xa, slope_a, c2, c3, q] }
+        SegmentPolynomial { t_start: ta, inverse_step: 1.0 / h, coefficients: [xa, slope_a, c2, c3, q] }
     }
 
     #[inline]
-    fn value(&self, t: f64) -> SVector<f64, N> {
+    pub(crate) fn value(&self, t: f64) -> SVector<f64, N> {
         let s = (t - self.t_start) * self.inverse_step;
         let [c0, c1, c2, c3, c4] = &self.coefficients;
         // Estrin's scheme: (c0 + c1 s) + s^2 ((c2 + c3 s) + c4 s^2), four dependent

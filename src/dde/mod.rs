@@ -41,13 +41,18 @@
 //! with each Jacobian). Each switch restarts the PI controller's memory. The default is
 //! [`Method::Rosenbrock`]; [`Method::Explicit`] is DOPRI5 alone.
 //!
-//! # Delays: method of steps
+//! # Delays: method of steps, and overlapping steps for short delays
 //! For `tau > 0` the step is restricted to `h <= tau`, so every delayed argument
 //! `t_n + c_i h - tau <= t_n` lies in the stored, accepted history and each step is an ODE step
 //! (no iteration). The communication step of a caller is independent of this: it may be shorter
 //! or longer than `tau`. The price is at most `1/tau` steps per second (20/s at the stance
-//! model's 50 ms); a tiny positive delay makes the solver slow, not wrong. `tau = 0` is an ODE:
-//! the delayed argument is the current (stage) state.
+//! model's 50 ms), which for a short delay is far more than the solution needs (1e7 steps per
+//! second at 1e-7 s). So delays below [`SolverOptions::overlap_below`] do not cap the step: a
+//! step longer than the delay ("overlapping") reads its delayed arguments after `t_n` from its
+//! own dense output, a fixed-point iteration started from the tangent at `t_n` and repeated
+//! until the step end moves by less than a twentieth of the tolerance (the iteration contracts
+//! like `h` times the delayed coupling; a step whose iteration does not settle in 6 rounds is
+//! halved). `tau = 0` is an ODE: the delayed argument is the current (stage) state.
 //!
 //! # History and breaking points
 //! Accepted steps are kept as `(t, x, x')` in a ring buffer spanning at least `max_delay`
@@ -82,7 +87,7 @@ pub(crate) mod rosenbrock;
 pub mod test_problems;
 
 use breakpoints::Breakpoints;
-use history::{History, HistoryPoint, Lookup};
+use history::{History, HistoryPoint, Lookup, SegmentPolynomial};
 use nalgebra::{SMatrix, SVector};
 use rosenbrock::{AttemptFailure, Factorization};
 use serde::{Deserialize, Serialize};
@@ -122,6 +127,14 @@ pub struct SolverOptions {
     /// Which method takes the steps.
     #[serde(default)]
     pub method: Method,
+    /// Delays shorter than this \[s\] do not cap the step. The method of steps keeps
+    /// `h <= tau`, so that every delayed argument is already in the history; for a short
+    /// delay that costs `1/tau` steps per unit of time whatever the solution does. Below
+    /// this bound a step may be longer than the delay: its delayed arguments that fall
+    /// inside the step are taken from the step's own dense output, iterated to convergence
+    /// ("overlapping" steps). 0 (the default) keeps the method of steps for every delay.
+    #[serde(default)]
+    pub overlap_below: f64,
 }
 
 /// The integration method.
@@ -152,6 +165,7 @@ impl Default for SolverOptions {
             jacobian_max_age: default_jacobian_max_age(),
             fixed_step: None,
             method: Method::Rosenbrock,
+            overlap_below: 0.0,
         }
     }
 }
@@ -247,6 +261,10 @@ pub struct Solver<const N: usize> {
     /// Spectral radius estimate of `W` (set with each Jacobian in auto mode).
     #[serde(default)]
     w_radius: f64,
+    /// During an overlapping attempt (a step longer than the delay): the dense output of
+    /// the previous iterate of the step, where delayed arguments after `t` are read.
+    #[serde(skip)]
+    overlap: Option<SegmentPolynomial<N>>,
 }
 
 /// Controller constants.
@@ -271,6 +289,10 @@ const NONSTIFF_H_RHO: f64 = 0.3 * explicit::STABILITY_BOUNDARY;
 /// A step shorter than this fraction of the proposal (a landing sliver) leaves the
 /// controller as it was.
 const SLIVER_FRACTION: f64 = 0.01;
+/// Overlapping steps: iterations before the step is halved, and the change of the step end
+/// between two iterates (in the error norm) below which the iteration has settled.
+const MAX_OVERLAP_ITERATIONS: usize = 6;
+const OVERLAP_TOLERANCE: f64 = 0.05;
 /// Reuse an LU while the step is within this ratio of the one it was factorised with.
 const LU_REUSE_RATIO: f64 = 1.05;
 /// Consecutive non-finite attempts (each with a step a quarter of the last) before giving up.
@@ -320,6 +342,7 @@ impl<const N: usize> Solver<N> {
             stiff_mode: false,
             switch_votes: 0,
             w_radius: 0.0,
+            overlap: None,
         }
     }
 
@@ -496,6 +519,9 @@ impl<const N: usize> Solver<N> {
                 return bad("fixed_step", h, "a positive finite step");
             }
         }
+        if !(o.overlap_below.is_finite() && o.overlap_below >= 0.0) {
+            return bad("overlap_below", o.overlap_below, "a non-negative finite delay");
+        }
         if !(self.max_delay.is_finite() && self.max_delay >= 0.0) {
             return bad("max_delay", self.max_delay, "a non-negative finite span");
         }
@@ -511,6 +537,11 @@ impl<const N: usize> Solver<N> {
 
     /// `x(s)` from the history, `s` clamped to the current time (rounding of `t + h - tau`).
     fn delayed(&self, s: f64) -> Result<SVector<f64, N>, AttemptFailure> {
+        if s > self.t {
+            if let Some(segment) = &self.overlap {
+                return Ok(segment.value(s));
+            }
+        }
         match self.history.value(s.min(self.t)) {
             Lookup::Value(v) => Ok(v),
             Lookup::TooOld { oldest } => Err(AttemptFailure::OutsideHistory { t: s, oldest, newest: self.t }),
@@ -562,7 +593,54 @@ impl<const N: usize> Solver<N> {
         match f {
             AttemptFailure::NonFinite { time } => SolverError::NonFinite { time },
             AttemptFailure::OutsideHistory { t, oldest, newest } => SolverError::OutsideHistory { t, oldest, newest },
+            // Handled by the step as a rejection; not reachable as an error.
+            AttemptFailure::OverlapDiverged => SolverError::InvalidSetting {
+                name: "overlapping step",
+                value: f64::NAN,
+                expected: "a converged iteration",
+            },
         }
+    }
+
+    /// Runs one attempt of a step of size `h` from the current point: once if its delayed
+    /// arguments all lie in the history (`h <= tau`), else as a fixed-point iteration
+    /// whose delayed values inside the step come from the previous iterate's dense output
+    /// (the first from the tangent at the current point), until the step end moves by less
+    /// than [`OVERLAP_TOLERANCE`] in the error norm. `attempt` returns its result and the
+    /// step end `(x, x', quartic correction)` the dense output is built from.
+    fn overlapping<A>(
+        &mut self,
+        tau: f64,
+        h: f64,
+        f0: &SVector<f64, N>,
+        mut attempt: impl FnMut(&Self) -> Result<(A, (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>)), AttemptFailure>,
+    ) -> Result<A, AttemptFailure> {
+        if !(tau > 0.0 && h > tau) {
+            self.overlap = None;
+            return attempt(self).map(|(a, _)| a);
+        }
+        let (t0, x0, t_end) = (self.t, self.x, self.t + h);
+        let tangent_end = x0 + f0 * h;
+        self.overlap = Some(SegmentPolynomial::hermite(t0, &x0, f0, t_end, &tangent_end, f0, &SVector::zeros()));
+        let mut previous_end: Option<SVector<f64, N>> = None;
+        for _ in 0..MAX_OVERLAP_ITERATIONS {
+            let (a, (x_end, f_end, quartic)) = attempt(self)?;
+            let moved = previous_end.map(|p| self.error_norm(&(x_end - p), &x0, &x_end));
+            self.overlap = Some(SegmentPolynomial::hermite(t0, &x0, f0, t_end, &x_end, &f_end, &quartic));
+            if moved.is_some_and(|m| m <= OVERLAP_TOLERANCE) {
+                return Ok(a);
+            }
+            previous_end = Some(x_end);
+        }
+        Err(AttemptFailure::OverlapDiverged)
+    }
+
+    /// An overlapping attempt whose iteration did not settle: counted, and half the step
+    /// (the iteration contracts like `h` times the delayed coupling).
+    fn reject_overlap(&mut self, h: f64) -> f64 {
+        self.stats.rejected_steps += 1;
+        self.rejected_last = true;
+        0.5 * h
     }
 
     /// Weighted RMS norm of the error estimate.
@@ -637,7 +715,7 @@ impl<const N: usize> Solver<N> {
 
         // Largest step the method of steps, h_max and (in fixed mode) the fixed step allow.
         let mut h_cap = self.options.h_max;
-        if tau > 0.0 {
+        if tau > 0.0 && tau >= self.options.overlap_below {
             h_cap = h_cap.min(tau);
         }
         if let Some(hf) = self.options.fixed_step {
@@ -699,10 +777,11 @@ impl<const N: usize> Solver<N> {
 
             if explicit {
                 let mut count = 0;
-                let attempt = {
-                    let this = &*self;
-                    explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut count))
-                };
+                let attempt = self.overlapping(tau, h, &f0, |this| {
+                    let a = explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut count))?;
+                    let end = (a.x_new, a.f_new, a.quartic);
+                    Ok((a, end))
+                });
                 self.stats.rhs_evaluations += count;
                 match attempt {
                     Ok(a) => {
@@ -725,6 +804,7 @@ impl<const N: usize> Solver<N> {
                         non_finite_at = Some(time);
                         h_proposed = self.reject_non_finite(h, time, &mut non_finite_retries)?;
                     }
+                    Err(AttemptFailure::OverlapDiverged) => h_proposed = self.reject_overlap(h),
                     Err(other) => return Err(Self::failure_to_error(other)),
                 }
                 continue;
@@ -732,24 +812,18 @@ impl<const N: usize> Solver<N> {
 
             let h_w = self.factorization_for(h)?;
             let mut count = 0;
-            let attempt = {
-                let this = &*self;
+            // With the step end's derivative (dense output, next step's first stage).
+            let outcome = self.overlapping(tau, h, &f0, |this| {
                 let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
                 let lu = this.factorization.as_ref().expect("factorised above");
-                rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
+                let a = rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
                     this.eval_rhs(system, tau, ts, xs, &mut count)
-                })
-            };
-            self.stats.rhs_evaluations += count;
-
-            // The step end's derivative (dense output, next step's first stage).
-            let outcome = attempt.and_then(|a| {
-                let mut count = 0;
-                // t_new - tau <= t (h <= tau), up to the rounding `delayed` clamps.
-                let f_new = self.eval_rhs(system, tau, t_new, &a.x_new, &mut count);
-                self.stats.rhs_evaluations += count;
-                f_new.map(|f| (a, f))
+                })?;
+                let f_new = this.eval_rhs(system, tau, t_new, &a.x_new, &mut count)?;
+                let end = (a.x_new, f_new, SVector::zeros());
+                Ok(((a, f_new), end))
             });
+            self.stats.rhs_evaluations += count;
 
             match outcome {
                 Ok((a, f_new)) => {
@@ -779,6 +853,7 @@ impl<const N: usize> Solver<N> {
                         fresh_jacobian_for_this_point = true;
                     }
                 }
+                Err(AttemptFailure::OverlapDiverged) => h_proposed = self.reject_overlap(h),
                 Err(other) => return Err(Self::failure_to_error(other)),
             }
         }
@@ -941,6 +1016,7 @@ impl<const N: usize> Solver<N> {
         err: f64,
     ) {
         self.history.push(HistoryPoint::new(t_new, x_new, f_new, f_new, SVector::zeros()));
+        self.overlap = None;
         self.t = t_new;
         self.x = x_new;
         self.h_last = h;

@@ -74,8 +74,6 @@ pub enum FmiError {
     InvalidParameter(ParamError),
     #[error("tau = {tau} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged")]
     DelayTooLarge { tau: f64, max_delay: f64 },
-    #[error("tau = {tau:e} s is shorter than the {shortest:e} s the integrator supports (its steps are at most tau long, and the history holds 1 s of them); tau = 0 is the undelayed model; the value is unchanged")]
-    DelayTooShort { tau: f64, shortest: f64 },
     #[error("{0}")]
     InvalidExperiment(String),
     #[error("initialization failed: {0}")]

@@ -56,11 +56,6 @@ impl Default for Experiment {
 /// a 0.01 rad start, at 0.1 four times too large.
 pub const LOOSEST_TOLERANCE: f64 = 1e-2;
 
-/// Shortest nonzero delay an instance accepts, \[s\]. The integrator's steps are at most
-/// tau long and its history keeps 1 s of them (src/dde): at 1e-5 s that is 1e5 steps and
-/// ~20 MB per simulated second, at 1e-8 s 1e8 steps and 20 GB (the ignored test
-/// `a_short_delay_costs_no_more_steps_than_the_dynamics_need` in tests/simulation.rs).
-pub const SHORTEST_DELAY: f64 = 1e-5;
 
 /// The stability report as cached (a serde mirror of [`StabilityReport`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -566,9 +561,6 @@ impl Instance {
         if let (true, Some(params)) = (params_changed, params) {
             if params.tau > self.data.max_delay {
                 return Err(FmiError::DelayTooLarge { tau: params.tau, max_delay: self.data.max_delay });
-            }
-            if params.tau > 0.0 && params.tau < SHORTEST_DELAY {
-                return Err(FmiError::DelayTooShort { tau: params.tau, shortest: SHORTEST_DELAY });
             }
             match self.data.simulation.as_mut().filter(|_| after_init) {
                 Some(simulation) => simulation.set_params(params).map_err(|e| match e {

@@ -103,11 +103,14 @@ def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave
     assert any("no fold gain" in m for _, _, m in slave.messages[n:]), slave.messages[n:]
 
 
-def test_delays_the_integrator_cannot_take_are_refused_before_they_exhaust_memory(slave_factory):
-    """Probe: tau = 1e-8 s took 1 GB after 0.05 s of simulated time (steps are at most tau
-    long, the history holds 1 s of them); now refused when set, with the reason."""
-    slave = slave_factory("short delay")
-    n = len(slave.messages)
-    with pytest.raises(Exception):
-        slave.set(tau=1e-8)
-    assert any("shorter than" in m for _, _, m in slave.messages[n:]), slave.messages[n:]
+def test_short_delays_run_through_fmpy_and_approach_the_undelayed_model(fmu_path):
+    """Probe: tau = 1e-8 s once took 1 GB after 0.05 s of simulated time (steps were at most
+    tau long); the integrator now takes steps longer than such a delay. A 2 s run from a lean
+    at tau = 1e-8 s ends within 1e-7 rad of the undelayed model's."""
+    runs = {}
+    for tau in (0.0, 1e-8):
+        result = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=2.0, output_interval=1e-3,
+                                   start_values={"tau": tau, "theta_0": 0.01}, output=["theta"])
+        runs[tau] = result["theta"]
+    assert len(runs[1e-8]) == len(runs[0.0])
+    assert np.max(np.abs(runs[1e-8] - runs[0.0])) < 1e-7
