@@ -82,16 +82,20 @@ def test_push_matches_the_independent_simulation(fmu_path, params):
 
 def test_push_at_a_sub_millisecond_delay_matches_the_independent_simulation(fmu_path):
     """Delays below 1 ms do not cap the FMU's steps (a step longer than the delay iterates
-    on its own dense output): the same push as above at tau = 0.8 ms against jitcdde."""
-    params = dict(tau=8e-4)
+    on its own dense output): the same push as above at tau = 0.2 ms against jitcdde with
+    its steps held below the delay (max_step 0.1 ms: with longer steps jitcdde extrapolates
+    the past, and was 9e-4 of the motion off here, while with short ones it agrees with
+    the FMU to 1e-10 of it)."""
+    params = dict(tau=2e-4)
     p = independent.params(**params)
-    amplitude, t_on, t_off, dt, t_end = 5.0, 0.2, 0.3, 1e-3, 3.0
-    times, states = independent.simulate(p, independent.Pulse(amplitude, t_on, t_off), t_end, dt)
-    res = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=t_end, output_interval=dt,
+    amplitude, t_on, t_off, t_end = 5.0, 0.2, 0.3, 3.0
+    times, states = independent.simulate(p, independent.Pulse(amplitude, t_on, t_off), t_end, 1e-4)
+    res = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=t_end, output_interval=1e-3,
                        start_values=params, relative_tolerance=1e-9,
                        input=pulse_signal(amplitude, t_on, t_off, t_end), output=["theta", "omega"])
-    idx = np.searchsorted(res["time"], times - 1e-9)
+    idx = np.searchsorted(times, res["time"] - 1e-9)
+    assert np.allclose(times[idx], res["time"], atol=1e-9)
     for col, k in (("theta", 4), ("omega", 5)):
         motion = np.max(np.abs(states[:, k]))
-        err = np.max(np.abs(res[col][idx] - states[:, k]))
+        err = np.max(np.abs(res[col] - states[idx, k]))
         assert err < 1e-6 * motion, f"{col}: error {err:.3e} vs motion {motion:.3e}"
