@@ -255,3 +255,31 @@ fn headers_write_very_large_and_small_parameters_in_exponent_form() {
     let (_, out, _) = run(&["roots", "--count", "1"]);
     assert!(out.starts_with("rightmost characteristic roots at u = 0.1, kp = 50 1/m, kv = 10 s/m, kf = 0 1/N, tau = 0.05 s"), "{out}");
 }
+
+#[test]
+fn a_chart_with_a_saturated_combination_draws_the_others_and_says_why() {
+    // Probe: `chart --u 0,0.1` failed as a whole because at u = 0 the excitation is clipped
+    // and the reflexes cannot act (no fold or Hopf curve exists there).
+    let (code, stdout, stderr) = run(&["chart", "--u", "0,0.1", "--json", "--no-regions"]);
+    assert_eq!(code, 0, "{stderr}");
+    let both: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let (code, stdout, stderr) = run(&["chart", "--u", "0.1", "--json", "--no-regions"]);
+    assert_eq!(code, 0, "{stderr}");
+    let alone: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(both["branches"].as_array().unwrap().len(), 1);
+    assert_eq!(both["branches"][0], alone["branches"][0], "the u = 0.1 curve is the one charted alone");
+    let skipped = both["without_curves"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1);
+    assert_eq!(skipped[0]["u"], 0.0);
+    assert!(skipped[0]["reason"].as_str().unwrap().contains("no effect"), "{}", skipped[0]);
+    // Its root is the one `roots --u 0` reports: unstable whatever the gains.
+    let (code, stdout, _) = run(&["roots", "--u", "0", "--json"]);
+    assert_eq!(code, 0);
+    let roots: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let re = skipped[0]["lambda_re"].as_f64().unwrap();
+    assert!(re > 0.0 && (re - roots["roots"][0]["re"].as_f64().unwrap()).abs() < 1e-9, "{re}");
+    // Alone, a saturated combination is still an error with the reason.
+    let (code, _, stderr) = run(&["chart", "--u", "0"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("no effect"), "{stderr}");
+}

@@ -55,8 +55,23 @@ pub struct GainChart {
     pub branches: Vec<HopfBranch>,
     /// Region labels of the first branch's chart.
     pub regions: Vec<RegionLabel>,
+    /// Combinations with no curves to draw: the reflexes cannot act at their equilibrium
+    /// (e.g. u = 0), so no gain changes the posture's stability.
+    pub without_curves: Vec<CombinationWithoutCurves>,
     #[serde(skip)]
     pub spec: ChartSpec,
+}
+
+/// A parameter combination of a chart whose reflexes are saturated at the equilibrium.
+#[derive(Clone, Debug, Serialize)]
+pub struct CombinationWithoutCurves {
+    pub tau: f64,
+    pub u: f64,
+    pub kf: f64,
+    pub reason: String,
+    /// The rightmost characteristic root there, the same for every gain, [1/s] and [rad/s].
+    pub lambda_re: Option<f64>,
+    pub lambda_im: Option<f64>,
 }
 
 fn combinations(request: &GainChartRequest) -> Vec<Params> {
@@ -123,14 +138,45 @@ pub fn gain_chart_of(
     }
     let mut loops = Vec::new();
     let mut branches = Vec::new();
+    let mut drawn = Vec::new();
+    let mut without_curves = Vec::new();
     for c in curves {
-        let reflex_loop = ReflexLoop::new(&c.params)?;
-        branches.push(hopf_branch_of(&reflex_loop, &SweepOptions::default())?);
+        let curve = ReflexLoop::new(&c.params)
+            .and_then(|reflex_loop| Ok((hopf_branch_of(&reflex_loop, &SweepOptions::default())?, reflex_loop)));
+        let (branch, reflex_loop) = match curve {
+            Ok(curve) => curve,
+            // One saturated combination among others: chart the others and say why this
+            // one has no curves (alone, it is the error).
+            Err(error @ AnalysisError::ReflexSaturated { .. }) if curves.len() > 1 => {
+                let report = super::stability_report(&c.params).ok();
+                without_curves.push(CombinationWithoutCurves {
+                    tau: c.params.tau,
+                    u: c.params.u,
+                    kf: c.params.kf,
+                    reason: error.to_string(),
+                    lambda_re: report.map(|r| r.lambda_re),
+                    lambda_im: report.map(|r| r.lambda_im),
+                });
+                continue;
+            }
+            Err(error) => return Err(error),
+        };
+        branches.push(branch);
         loops.push(reflex_loop);
+        drawn.push(c.clone());
     }
+    if branches.is_empty() {
+        let reasons: Vec<String> = without_curves.iter().map(|w| w.reason.clone()).collect();
+        return Err(AnalysisError::Chart(format!("no combination has curves to draw: {}", reasons.join("; "))));
+    }
+    let curves = &drawn[..];
     let ((x0, x1), (y0, y1)) = window.unwrap_or_else(|| auto_window(&branches));
+    let mut title = title.to_string();
+    for w in &without_curves {
+        title.push_str(&format!(" [no curves at u = {}, kf = {:e} 1/N: reflexes saturated]", fmt_num(w.u), w.kf));
+    }
     let mut spec = ChartSpec {
-        title: title.to_string(),
+        title,
         x_label: "kp, length feedback gain [1/m]".into(),
         y_label: "kv, velocity feedback gain [s/m]".into(),
         x_range: (x0, x1),
@@ -188,7 +234,7 @@ pub fn gain_chart_of(
             });
         }
     }
-    Ok(GainChart { fold_kp: branches[0].fold_kp, branches, regions, spec })
+    Ok(GainChart { fold_kp: branches[0].fold_kp, branches, regions, without_curves, spec })
 }
 
 fn fmt1(v: f64) -> String {

@@ -215,7 +215,8 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         return emit(&(serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
-    let _ = writeln!(out, "fold line kp_min = {:.4} 1/m (u = {}, kf = {})", chart.fold_kp, request.us[0], request.kfs[0]);
+    let first = &chart.branches[0];
+    let _ = writeln!(out, "fold line kp_min = {:.4} 1/m (u = {}, kf = {})", chart.fold_kp, first.u, first.kf);
     let _ = writeln!(out, 
         "{:>7} {:>6} {:>9} | {:>9} {:>8} | {:>9} {:>8} {:>8} | {:>8} {:>8} {:>6}",
         "tau[s]", "u", "kf[1/N]", "BT kp", "BT kv", "turn kp", "turn kv", "turn w", "FH kv", "FH w", "FH Hz"
@@ -229,6 +230,18 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
             b.tau, b.u, b.kf, b.bogdanov_takens.kp, b.bogdanov_takens.kv, b.turning_point.kp, b.turning_point.kv,
             b.turning_point.omega, fh_kv, fh_w, fh_hz
         );
+    }
+    for w in &chart.without_curves {
+        let verdict = match (w.lambda_re, w.lambda_im) {
+            (Some(re), Some(im)) => format!(
+                "; its rightmost root {re:.4} {} {:.4}j 1/s does not depend on the gains: {} for every kp, kv (linearised: a lean that lifts the excitation off its clip engages the reflexes, docs/analysis.md)",
+                if im < 0.0 { "-" } else { "+" },
+                im.abs(),
+                if re < 0.0 { "stable" } else { "unstable" }
+            ),
+            _ => String::new(),
+        };
+        let _ = writeln!(out, "tau = {} s, u = {}, kf = {:e} 1/N: no fold or Hopf curve: {}{verdict}", w.tau, w.u, w.kf, w.reason);
     }
     if let Some(path) = options.values.get("-o") {
         let _ = writeln!(out, "wrote {path}");
