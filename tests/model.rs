@@ -198,12 +198,15 @@ fn gravity_and_perturbation_enter_the_pendulum() {
 
 #[test]
 fn bad_parameters_are_refused_with_the_name() {
-    let cases: [(fn(&mut Params), &str); 5] = [
+    let cases: [(fn(&mut Params), &str); 6] = [
         (|p| p.u = 1.5, "u"),
         (|p| p.tau = -0.01, "tau"),
         (|p| p.kp = f64::NAN, "kp"),
         (|p| p.mass = f64::INFINITY, "mass"),
         (|p| p.l_t = 0.4, "l_t"),
+        // Probe: e^800 overflows, every spring force became 0 * inf, and the message blamed
+        // the equilibrium.
+        (|p| p.se_sh = 800.0, "se_sh"),
     ];
     for (edit, name) in cases {
         let mut p = Params::default();

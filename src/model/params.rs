@@ -185,6 +185,9 @@ impl Params {
         check("l_t", self.l_t, self.l_t < self.l_m0, "l_t < l_m0 (the CE needs room)")?;
         check("mv_er", self.mv_er, (0.0..1.0).contains(&self.mv_er), "0 <= mv_er < 1")?;
         check("mv_ml", self.mv_ml, self.mv_ml > 1.0, "mv_ml > 1")?;
+        // The SE spring is F_max (e^(se_sh x / se_xm) - 1) / (e^se_sh - 1): beyond ~709 the
+        // normalising e^se_sh overflows and every spring force is 0 * inf.
+        check("se_sh", self.se_sh, self.se_sh <= 700.0, "se_sh <= 700 (e^se_sh must be a finite number)")?;
         Ok(())
     }
 
