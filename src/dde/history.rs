@@ -340,7 +340,10 @@ impl<const N: usize> History<N> {
         if t >= newest.t {
             return if t == newest.t { Lookup::Value(newest.dx_left) } else { Lookup::TooNew { newest: newest.t } };
         }
-        let upper = self.points.partition_point(|p| p.t < t);
+        // The segment ending at `t` if `t` is a stored point (its left derivative), else the
+        // one containing it: the same search as `value`, one segment back on a stored point.
+        let after = self.segment_after(t);
+        let upper = if after >= 1 && self.points[after - 1].t == t { after - 1 } else { after };
         if upper == 0 {
             let oldest = &self.points[0];
             return if oldest.t == t { Lookup::Value(oldest.dx_left) } else { Lookup::TooOld { oldest: oldest.t } };
@@ -515,5 +518,29 @@ mod tests {
             let t = 0.01 * i as f64;
             assert_eq!(value(&loaded, t), value(&h, t), "t = {t}");
         }
+    }
+
+    #[test]
+    fn the_derivative_at_a_stored_point_is_its_left_one() {
+        // x' jumps at t = 1 (an input change): 1 before, -2 after, x continuous.
+        let v = |a: f64| SVector::<f64, 1>::new(a);
+        let mut h = History::new(0.0, v(0.0), 10.0);
+        h.set_newest_right_derivative(v(1.0));
+        h.push(HistoryPoint::new(0.5, v(0.5), v(1.0), v(1.0), v(0.0)));
+        h.push(HistoryPoint::new(1.0, v(1.0), v(1.0), v(-2.0), v(0.0)));
+        h.push(HistoryPoint::new(1.5, v(0.0), v(-2.0), v(-2.0), v(0.0)));
+        let slope = |t: f64| match h.derivative(t) {
+            Lookup::Value(d) => d[0],
+            other => panic!("no derivative at {t}: {other:?}"),
+        };
+        for _ in 0..2 {
+            // Twice: the second time the search starts from the hint the first one left.
+            assert!((slope(1.0) - 1.0).abs() < 1e-12, "left derivative at the jump");
+            assert!((slope(1.0 + 1e-9) + 2.0).abs() < 1e-6, "right after the jump");
+            assert!((slope(0.75) - 1.0).abs() < 1e-12);
+            assert!((slope(0.5) - 1.0).abs() < 1e-12);
+            assert_eq!(slope(0.0), 0.0, "the constant initial function's");
+        }
+        assert_eq!(h.derivative(2.0), Lookup::TooNew { newest: 1.5 });
     }
 }
