@@ -445,6 +445,19 @@ impl Instance {
         self.get_real_general(vrs, values)
     }
 
+    /// The error for a value that is not a finite number: for kp_min where the reflexes
+    /// cannot act (NaN) the analysis's reason, else the output's name and value.
+    fn not_finite(&self, variable: &Variable, value: f64) -> FmiError {
+        if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+            let reason = crate::analysis::ReflexLoop::new(self.params())
+                .and_then(|l| l.fold_kp())
+                .err()
+                .map_or_else(String::new, |e| e.to_string());
+            return FmiError::NoFoldGain { reason };
+        }
+        FmiError::OutputNotFinite { name: variable.name, value }
+    }
+
     fn get_real_general(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // Copied on first use: a master reading outputs every step needs no parameters.
         let mut params: Option<Params> = None;
@@ -476,15 +489,7 @@ impl Instance {
                 }
             };
             if !value.is_finite() {
-                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
-                    // kp_min where the reflexes cannot act: the analysis says why.
-                    let reason = crate::analysis::ReflexLoop::new(self.params())
-                        .and_then(|l| l.fold_kp())
-                        .err()
-                        .map_or_else(String::new, |e| e.to_string());
-                    return Err(FmiError::NoFoldGain { reason });
-                }
-                return Err(FmiError::OutputNotFinite { name: variable.name, value });
+                return Err(self.not_finite(variable, value));
             }
             *slot = value;
         }
@@ -649,15 +654,7 @@ impl Instance {
             }
             let value = field(&derivatives.as_ref().expect("just computed")[order as usize - 1]);
             if !value.is_finite() {
-                if variable.causality == Causality::CalculatedParameter && value.is_nan() {
-                    // kp_min where the reflexes cannot act: the analysis says why.
-                    let reason = crate::analysis::ReflexLoop::new(self.params())
-                        .and_then(|l| l.fold_kp())
-                        .err()
-                        .map_or_else(String::new, |e| e.to_string());
-                    return Err(FmiError::NoFoldGain { reason });
-                }
-                return Err(FmiError::OutputNotFinite { name: variable.name, value });
+                return Err(self.not_finite(variable, value));
             }
             *slot = value;
         }
