@@ -37,6 +37,10 @@ use serde::{Deserialize, Serialize};
 /// ([`SolverOptions::overlap_below`]).
 pub const OVERLAP_BELOW: f64 = 1e-3;
 
+/// Loosest relative tolerance the integrator runs at, [-]: at 1e-2 theta is within 5 % after
+/// a 0.01 rad start, at 0.1 four times too large.
+pub const LOOSEST_TOLERANCE: f64 = 1e-2;
+
 /// Default relative tolerance when the importer gives none.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 

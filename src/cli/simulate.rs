@@ -7,7 +7,7 @@ use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
 use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
-use crate::fmi2::instance::LOOSEST_TOLERANCE;
+use crate::simulation::LOOSEST_TOLERANCE;
 use crate::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {

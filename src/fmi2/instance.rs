@@ -28,7 +28,7 @@ use super::state::FmuState;
 use super::table::{Function, State};
 use crate::analysis::StabilityReport;
 use crate::model::{InputSignal, Inputs, ParamError, Params};
-use crate::simulation::{
+use crate::simulation::{LOOSEST_TOLERANCE, 
     initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL,
 };
 use crate::variables::{by_value_reference, Binding, Causality, Reported, Variable};
@@ -52,9 +52,6 @@ impl Default for Experiment {
     }
 }
 
-/// Loosest relative tolerance the integrator runs at, [-]: at 1e-2 theta is within 5 % after
-/// a 0.01 rad start, at 0.1 four times too large.
-pub const LOOSEST_TOLERANCE: f64 = 1e-2;
 
 
 /// The stability report as cached (a serde mirror of [`StabilityReport`]).
