@@ -305,6 +305,7 @@ impl<const N: usize> History<N> {
 
     /// The index of the first point strictly after `t` (`t` below the newest point's time):
     /// the hinted segment or the one after it, else a binary search.
+    #[inline(always)]
     fn segment_after(&self, t: f64) -> usize {
         let n = self.points.len();
         // The newest segment: dense output at a communication point just passed.

@@ -606,25 +606,28 @@ impl<const N: usize> Solver<N> {
     /// arguments all lie in the history (`h <= tau`), else as a fixed-point iteration
     /// whose delayed values inside the step come from the previous iterate's dense output
     /// (the first from the tangent at the current point), until the step end moves by less
-    /// than [`OVERLAP_TOLERANCE`] in the error norm. `attempt` returns its result and the
-    /// step end `(x, x', quartic correction)` the dense output is built from.
+    /// than [`OVERLAP_TOLERANCE`] in the error norm. `end` gives the step end `(x, x',
+    /// quartic correction)` of an attempt's result, which its dense output is built from.
+    #[inline(always)]
     fn overlapping<A>(
         &mut self,
         tau: f64,
         h: f64,
         f0: &SVector<f64, N>,
-        mut attempt: impl FnMut(&Self) -> Result<(A, (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>)), AttemptFailure>,
+        mut attempt: impl FnMut(&Self) -> Result<A, AttemptFailure>,
+        end: impl Fn(&A) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>),
     ) -> Result<A, AttemptFailure> {
         if !(tau > 0.0 && h > tau) {
             self.overlap = None;
-            return attempt(self).map(|(a, _)| a);
+            return attempt(self);
         }
         let (t0, x0, t_end) = (self.t, self.x, self.t + h);
         let tangent_end = x0 + f0 * h;
         self.overlap = Some(SegmentPolynomial::hermite(t0, &x0, f0, t_end, &tangent_end, f0, &SVector::zeros()));
         let mut previous_end: Option<SVector<f64, N>> = None;
         for _ in 0..MAX_OVERLAP_ITERATIONS {
-            let (a, (x_end, f_end, quartic)) = attempt(self)?;
+            let a = attempt(self)?;
+            let (x_end, f_end, quartic) = end(&a);
             let moved = previous_end.map(|p| self.error_norm(&(x_end - p), &x0, &x_end));
             self.overlap = Some(SegmentPolynomial::hermite(t0, &x0, f0, t_end, &x_end, &f_end, &quartic));
             if moved.is_some_and(|m| m <= OVERLAP_TOLERANCE) {
@@ -777,11 +780,13 @@ impl<const N: usize> Solver<N> {
 
             if explicit {
                 let mut count = 0;
-                let attempt = self.overlapping(tau, h, &f0, |this| {
-                    let a = explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut count))?;
-                    let end = (a.x_new, a.f_new, a.quartic);
-                    Ok((a, end))
-                });
+                let attempt = self.overlapping(
+                    tau,
+                    h,
+                    &f0,
+                    |this| explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut count)),
+                    |a| (a.x_new, a.f_new, a.quartic),
+                );
                 self.stats.rhs_evaluations += count;
                 match attempt {
                     Ok(a) => {
@@ -813,16 +818,21 @@ impl<const N: usize> Solver<N> {
             let h_w = self.factorization_for(h)?;
             let mut count = 0;
             // With the step end's derivative (dense output, next step's first stage).
-            let outcome = self.overlapping(tau, h, &f0, |this| {
-                let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
-                let lu = this.factorization.as_ref().expect("factorised above");
-                let a = rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
-                    this.eval_rhs(system, tau, ts, xs, &mut count)
-                })?;
-                let f_new = this.eval_rhs(system, tau, t_new, &a.x_new, &mut count)?;
-                let end = (a.x_new, f_new, SVector::zeros());
-                Ok(((a, f_new), end))
-            });
+            let outcome = self.overlapping(
+                tau,
+                h,
+                &f0,
+                |this| {
+                    let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
+                    let lu = this.factorization.as_ref().expect("factorised above");
+                    let a = rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
+                        this.eval_rhs(system, tau, ts, xs, &mut count)
+                    })?;
+                    let f_new = this.eval_rhs(system, tau, t_new, &a.x_new, &mut count)?;
+                    Ok((a, f_new))
+                },
+                |(a, f_new)| (a.x_new, *f_new, SVector::zeros()),
+            );
             self.stats.rhs_evaluations += count;
 
             match outcome {
