@@ -78,7 +78,7 @@ pub struct StanceSystem<'a> {
 
 impl<'a> StanceSystem<'a> {
     pub fn new(model: &'a StanceModel, inputs: &'a InputSignal) -> Self {
-        StanceSystem { model, inputs, held: inputs.is_held().then(|| inputs.at(f64::NAN)) }
+        StanceSystem { model, inputs, held: inputs.held_value() }
     }
 
     fn inputs_at(&self, t: f64) -> Inputs {
@@ -214,7 +214,7 @@ impl Simulation {
 
     /// The inputs if they are held constant (no input derivatives in force).
     pub fn held_inputs(&self) -> Option<Inputs> {
-        self.inputs.is_held().then(|| self.inputs.at(self.time))
+        self.inputs.held_value()
     }
 
     /// The inputs as functions of time.

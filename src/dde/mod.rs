@@ -121,7 +121,8 @@ pub struct SolverOptions {
     #[serde(default = "default_jacobian_max_age")]
     pub jacobian_max_age: u32,
     /// Fixed step size \[s\] without error control (convergence tests). Steps are still
-    /// shortened to land on breaking points and the stop time, and limited to `tau`.
+    /// shortened to land on breaking points and the stop time, and limited to `tau` (unless
+    /// the delay is below [`Self::overlap_below`]).
     #[serde(default)]
     pub fixed_step: Option<f64>,
     /// Which method takes the steps.

@@ -106,8 +106,8 @@ impl InputSignal {
 
     /// The inputs at `t`.
     pub fn at(&self, t: f64) -> Inputs {
-        if self.is_held() {
-            return self.value;
+        if let Some(value) = self.held_value() {
+            return value;
         }
         self.derivative_at(0, t)
     }
@@ -115,6 +115,11 @@ impl InputSignal {
     /// Whether every derivative is zero (the inputs are constant).
     pub fn is_held(&self) -> bool {
         self.derivatives.iter().all(|d| *d == Inputs::default())
+    }
+
+    /// The constant value if the inputs are held (every derivative zero).
+    pub fn held_value(&self) -> Option<Inputs> {
+        self.is_held().then_some(self.value)
     }
 
     /// The same polynomials expanded about `t` (exact for polynomials, up to rounding).
