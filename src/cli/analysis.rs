@@ -233,12 +233,10 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
     }
     for w in &chart.without_curves {
         let verdict = match (w.lambda_re, w.lambda_im) {
-            (Some(re), Some(im)) => format!(
-                "; its rightmost root {re:.4} {} {:.4}j 1/s does not depend on the gains: {} for every kp, kv (linearised: a lean that lifts the excitation off its clip engages the reflexes, docs/analysis.md)",
-                if im < 0.0 { "-" } else { "+" },
-                im.abs(),
-                if re < 0.0 { "stable" } else { "unstable" }
-            ),
+            (Some(re), Some(im)) => {
+                let (root, verdict) = super::rightmost_root_and_verdict(re, im);
+                format!("; its rightmost root {root} 1/s does not depend on the gains: {verdict} for every kp, kv (linearised: a lean that lifts the excitation off its clip engages the reflexes, docs/analysis.md)")
+            }
             _ => String::new(),
         };
         let _ = writeln!(out, "tau = {} s, u = {}, kf = {:e} 1/N: no fold or Hopf curve: {}{verdict}", w.tau, w.u, w.kf, w.reason);

@@ -105,8 +105,7 @@ fn finite_or_error(name: &str, v: f64) -> Result<f64, String> {
 fn posture(params: &Params) -> String {
     match crate::analysis::stability_report(params) {
         Ok(r) => {
-            let root = if r.lambda_im > 0.0 { format!("{:.4} +- {:.4}j", r.lambda_re, r.lambda_im) } else { format!("{:.4} (real)", r.lambda_re) };
-            let verdict = if r.lambda_re < 0.0 { "stable" } else { "unstable" };
+            let (root, verdict) = super::rightmost_root_and_verdict(r.lambda_re, r.lambda_im);
             format!(" (the upright posture is {verdict}: rightmost root {root})")
         }
         Err(_) => String::new(),

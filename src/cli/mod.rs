@@ -80,3 +80,10 @@ pub(crate) fn emit(text: &str) -> Result<(), String> {
         Err(e) => Err(format!("cannot write to stdout: {e}")),
     }
 }
+
+/// A rightmost characteristic root as the commands print it ("a +- bj" or "a (real)", in
+/// 1/s and rad/s) and the posture's verdict from its real part.
+pub(crate) fn rightmost_root_and_verdict(re: f64, im: f64) -> (String, &'static str) {
+    let root = if im.abs() > 0.0 { format!("{re:.4} +- {:.4}j", im.abs()) } else { format!("{re:.4} (real)") };
+    (root, if re < 0.0 { "stable" } else { "unstable" })
+}
