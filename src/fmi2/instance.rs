@@ -28,8 +28,8 @@ use super::state::FmuState;
 use super::table::{Function, State};
 use crate::analysis::StabilityReport;
 use crate::model::{InputSignal, Inputs, ParamError, Params};
-use crate::simulation::{LOOSEST_TOLERANCE, 
-    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL,
+use crate::simulation::{
+    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE,
 };
 use crate::variables::{by_value_reference, Binding, Causality, Reported, Variable};
 use serde::{Deserialize, Serialize};
