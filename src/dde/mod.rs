@@ -537,6 +537,7 @@ impl<const N: usize> Solver<N> {
     }
 
     /// `x(s)` from the history, `s` clamped to the current time (rounding of `t + h - tau`).
+    #[inline]
     fn delayed(&self, s: f64) -> Result<SVector<f64, N>, AttemptFailure> {
         if s > self.t {
             if let Some(segment) = &self.overlap {
@@ -594,12 +595,6 @@ impl<const N: usize> Solver<N> {
         match f {
             AttemptFailure::NonFinite { time } => SolverError::NonFinite { time },
             AttemptFailure::OutsideHistory { t, oldest, newest } => SolverError::OutsideHistory { t, oldest, newest },
-            // Handled by the step as a rejection; not reachable as an error.
-            AttemptFailure::OverlapDiverged => SolverError::InvalidSetting {
-                name: "overlapping step",
-                value: f64::NAN,
-                expected: "a converged iteration",
-            },
         }
     }
 
@@ -607,8 +602,9 @@ impl<const N: usize> Solver<N> {
     /// arguments all lie in the history (`h <= tau`), else as a fixed-point iteration
     /// whose delayed values inside the step come from the previous iterate's dense output
     /// (the first from the tangent at the current point), until the step end moves by less
-    /// than [`OVERLAP_TOLERANCE`] in the error norm. `end` gives the step end `(x, x',
-    /// quartic correction)` of an attempt's result, which its dense output is built from.
+    /// than [`OVERLAP_TOLERANCE`] in the error norm; `None` if it does not settle in
+    /// [`MAX_OVERLAP_ITERATIONS`]. `end` gives the step end `(x, x', quartic correction)` of
+    /// an attempt's result, which its dense output is built from.
     #[inline(always)]
     fn overlapping<A>(
         &mut self,
@@ -617,10 +613,10 @@ impl<const N: usize> Solver<N> {
         f0: &SVector<f64, N>,
         mut attempt: impl FnMut(&Self) -> Result<A, AttemptFailure>,
         end: impl Fn(&A) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>),
-    ) -> Result<A, AttemptFailure> {
+    ) -> Result<Option<A>, AttemptFailure> {
         if !(tau > 0.0 && h > tau) {
             self.overlap = None;
-            return attempt(self);
+            return attempt(self).map(Some);
         }
         let (t0, x0, t_end) = (self.t, self.x, self.t + h);
         let tangent_end = x0 + f0 * h;
@@ -632,11 +628,11 @@ impl<const N: usize> Solver<N> {
             let moved = previous_end.map(|p| self.error_norm(&(x_end - p), &x0, &x_end));
             self.overlap = Some(SegmentPolynomial::hermite(t0, &x0, f0, t_end, &x_end, &f_end, &quartic));
             if moved.is_some_and(|m| m <= OVERLAP_TOLERANCE) {
-                return Ok(a);
+                return Ok(Some(a));
             }
             previous_end = Some(x_end);
         }
-        Err(AttemptFailure::OverlapDiverged)
+        Ok(None)
     }
 
     /// An overlapping attempt whose iteration did not settle: counted, and half the step
@@ -790,7 +786,8 @@ impl<const N: usize> Solver<N> {
                 );
                 self.stats.rhs_evaluations += count;
                 match attempt {
-                    Ok(a) => {
+                    Ok(None) => h_proposed = self.reject_overlap(h),
+                    Ok(Some(a)) => {
                         let err = if self.options.fixed_step.is_some() { 0.0 } else { self.error_norm(&a.error, &self.x, &a.x_new) };
                         let h_rho = if a.stiffness_den > 0.0 { h * a.stiffness_num / a.stiffness_den } else { 0.0 };
                         if err <= 1.0 {
@@ -810,7 +807,6 @@ impl<const N: usize> Solver<N> {
                         non_finite_at = Some(time);
                         h_proposed = self.reject_non_finite(h, time, &mut non_finite_retries)?;
                     }
-                    Err(AttemptFailure::OverlapDiverged) => h_proposed = self.reject_overlap(h),
                     Err(other) => return Err(Self::failure_to_error(other)),
                 }
                 continue;
@@ -837,7 +833,8 @@ impl<const N: usize> Solver<N> {
             self.stats.rhs_evaluations += count;
 
             match outcome {
-                Ok((a, f_new)) => {
+                Ok(None) => h_proposed = self.reject_overlap(h),
+                Ok(Some((a, f_new))) => {
                     let err = if self.options.fixed_step.is_some() {
                         0.0
                     } else {
@@ -864,7 +861,6 @@ impl<const N: usize> Solver<N> {
                         fresh_jacobian_for_this_point = true;
                     }
                 }
-                Err(AttemptFailure::OverlapDiverged) => h_proposed = self.reject_overlap(h),
                 Err(other) => return Err(Self::failure_to_error(other)),
             }
         }

@@ -144,8 +144,6 @@ pub(crate) enum AttemptFailure {
     NonFinite { time: f64 },
     /// The delayed argument was outside the stored history.
     OutsideHistory { t: f64, oldest: f64, newest: f64 },
-    /// A step longer than the delay: the iteration on its own dense output did not settle.
-    OverlapDiverged,
 }
 
 /// Result of one step attempt.
