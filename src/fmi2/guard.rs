@@ -35,6 +35,9 @@ fn panic_message(payload: &(dyn Any + Send)) -> String {
 ///
 /// # Safety
 /// `c` is NULL or a component returned by fmi2Instantiate and not yet freed.
+// Inlined into each exported function (whose body is this call): left to the heuristics,
+// the choice changed from build to build and with it ~1.3M instructions of the benchmark.
+#[inline(always)]
 pub unsafe fn guard(
     c: fmi2Component,
     function: Function,
