@@ -33,8 +33,20 @@ use num_dual::DualNum;
 
 /// The number types the equations are written for: `f64`, and dual numbers for exact
 /// Jacobians (num-dual).
-pub trait Scalar: DualNum<Primitive = f64> + Copy {}
-impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
+impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
+
+/// `e^x`: for `f64` the inlined [`super::exp::exp`] (within 1 ulp of libm; the right-hand
+/// side's eight exponentials through libm were a sixth of a simulation's instructions),
+/// for dual numbers their own `exp`. The type test is resolved at compile time.
+#[inline(always)]
+fn exp<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::exp::exp(x.re()))
+    } else {
+        x.exp()
+    }
+}
 
 pub const N_STATES: usize = 6;
 pub const A_TA: usize = 0;
@@ -114,7 +126,7 @@ fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
     if z.re() <= -SMOOTH_STEP_SATURATION {
         return T::from(SMOOTH_STEP_LOW);
     }
-    ((z * -2.0).exp() + 1.0).recip()
+    (exp(z * -2.0) + 1.0).recip()
 }
 
 /// `1 / (1 + exp(-80))` and `1 / (1 + exp(80))`.
@@ -127,7 +139,7 @@ mod tests {
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
-        let logistic = |z: f64| 1.0 / ((-2.0 * z).exp() + 1.0);
+        let logistic = |z: f64| 1.0 / (crate::model::exp::exp(-2.0 * z) + 1.0);
         assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
         assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
         // And the logistic is (1 + tanh)/2, the paper's form.
@@ -156,7 +168,7 @@ impl StanceModel {
     /// CE force-length value `Fl` for the normalised CE length `l`, [-].
     pub fn force_length<T: Scalar>(&self, l: T) -> T {
         let z = l * self.c.c2 - self.c.c3;
-        (-(z * z)).exp()
+        exp(-(z * z))
     }
 
     /// `a Fl`, floored so that a switched-off muscle keeps a finite CE equation.
@@ -170,7 +182,7 @@ impl StanceModel {
     pub fn se_spring<T: Scalar>(&self, muscle: Muscle, l: T, theta: T) -> T {
         let c = &self.c;
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
-        (stretch.exp() - 1.0) * c.c7
+        (exp(stretch) - 1.0) * c.c7
     }
 
     /// Series-elastic (= muscle) force of one muscle of one leg, \[N\].
