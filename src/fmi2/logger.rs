@@ -118,6 +118,7 @@ impl Logger {
         self.enabled = if on { ALL_CATEGORIES.iter().fold(0, |bits, c| bits | c.bit()) } else { 0 };
     }
 
+    #[inline]
     pub fn is_enabled(&self, category: Category) -> bool {
         self.enabled & category.bit() != 0
     }
@@ -157,12 +158,16 @@ impl Logger {
 
     /// Logs an event (category logEvents) if debug logging asked for it. The message is
     /// only formatted when it will be sent.
+    // Inlined: the check is the whole call on the hot path (fmi2SetReal every step).
+    #[inline]
     pub fn event(&self, message: impl FnOnce() -> String) {
         if self.is_enabled(Category::Events) {
             self.send(Status::Ok, Category::Events, &message());
         }
     }
 
+    #[cold]
+    #[inline(never)]
     fn send(&self, status: Status, category: Category, message: &str) {
         let Some(callback) = self.callback else { return };
         let text = escape_for_printf(message);
