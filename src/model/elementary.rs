@@ -1,5 +1,8 @@
-//! `exp` for the right-hand side: the table-driven algorithm of Arm's optimized-routines
-//! (Szabolcs Nagy, `math/exp.c`, MIT / Apache-2.0), written to be inlined.
+//! `exp` and `sin` for the right-hand side, written to be inlined.
+//!
+//! # exp
+//! The table-driven algorithm of Arm's optimized-routines (Szabolcs Nagy, `math/exp.c`,
+//! MIT / Apache-2.0).
 //!
 //! The model evaluates eight exponentials per right-hand side (force-length, SE springs,
 //! the four smoothed switches); through libm's `exp` (a call, its errno wrapper and the
@@ -24,6 +27,11 @@
 //! The table was generated with Python's `decimal` at 60 digits:
 //! `v = exp(j/128 ln 2); d = float(v); tail = float((v - d)/d);
 //! bits(d) - (j << 45)`.
+
+//! # sin
+//! The model's one `sin` is of the ankle angle, a few hundredths of a radian while the body
+//! stands: for `|x| <= 0.5` the Taylor polynomial to `x^15` (truncation below `x^17/17!`,
+//! 2e-20 relative at 0.5, far under an ulp), in `x^2` by Estrin's scheme; libm elsewhere.
 
 const TABLE_BITS: u32 = 7;
 const N: usize = 1 << TABLE_BITS;
@@ -192,6 +200,41 @@ fn exp_outside(x: f64) -> f64 {
     x.exp()
 }
 
+/// Where the polynomial `sin` is used, `|x| <=` this \[rad\].
+const SIN_POLYNOMIAL_RANGE: f64 = 0.5;
+
+/// `sin x`, within 1 ulp; libm's outside `|x| <= 0.5` (and for NaN and infinities).
+#[inline(always)]
+pub fn sin(x: f64) -> f64 {
+    if !(x.abs() <= SIN_POLYNOMIAL_RANGE) {
+        return sin_outside(x);
+    }
+    // sin x = x + x^3 p(x^2), p(y) = -1/3! + y/5! - y^2/7! + ... - y^6/15!.
+    const C: [f64; 7] = [
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362_880.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 1_307_674_368_000.0,
+    ];
+    if x == 0.0 {
+        return x; // keeps the sign of zero
+    }
+    let y = x * x;
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let p = (C[0] + C[1] * y) + y2 * (C[2] + C[3] * y) + y4 * ((C[4] + C[5] * y) + y2 * C[6]);
+    x + (x * y) * p
+}
+
+#[cold]
+#[inline(never)]
+fn sin_outside(x: f64) -> f64 {
+    x.sin()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,6 +262,34 @@ mod tests {
             }
         }
         assert!(worst.0 <= 1.5, "{} ulp at x = {:e}", worst.0, worst.1);
+    }
+
+    #[test]
+    fn sin_within_one_ulp_of_libm() {
+        let mut worst: (f64, f64) = (0.0, 0.0);
+        let mut state = 0x9e3779b97f4a7c15_u64;
+        for i in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            // Over the polynomial's range, across its edge, and tiny angles.
+            let x = match i % 3 {
+                0 => -0.5 + u,
+                1 => -2.0 + 4.0 * u,
+                _ => (u - 0.5) * 1e-6,
+            };
+            let (a, b) = (sin(x), x.sin());
+            let e = if b == 0.0 { (a - b).abs() } else { ulps(a, b) };
+            if e > worst.0 {
+                worst = (e, x);
+            }
+        }
+        assert!(worst.0 <= 1.0, "{} ulp at x = {:e}", worst.0, worst.1);
+        assert_eq!(sin(0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(sin(-0.0).to_bits(), (-0.0f64).to_bits());
+        assert!(sin(f64::NAN).is_nan() && sin(f64::INFINITY).is_nan());
+        assert_eq!(sin(1e-300), 1e-300);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! (Verdaasdonk et al., Appendix A). Pure equations: no FMI, no integrator.
 
 pub mod equilibrium;
-pub mod exp;
+pub mod elementary;
 pub mod input_signal;
 pub mod linearization;
 pub mod params;

@@ -36,15 +36,25 @@ use num_dual::DualNum;
 pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
 impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
-/// `e^x`: for `f64` the inlined [`super::exp::exp`] (within 1 ulp of libm; the right-hand
+/// `e^x`: for `f64` the inlined [`super::elementary::exp`] (within 1 ulp of libm; the right-hand
 /// side's eight exponentials through libm were a sixth of a simulation's instructions),
 /// for dual numbers their own `exp`. The type test is resolved at compile time.
 #[inline(always)]
 fn exp<T: Scalar>(x: T) -> T {
     if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
-        T::from(super::exp::exp(x.re()))
+        T::from(super::elementary::exp(x.re()))
     } else {
         x.exp()
+    }
+}
+
+/// `sin x`, like [`exp`]: the inlined [`super::elementary::sin`] for `f64`.
+#[inline(always)]
+fn sin<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::elementary::sin(x.re()))
+    } else {
+        x.sin()
     }
 }
 
@@ -139,7 +149,7 @@ mod tests {
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
-        let logistic = |z: f64| 1.0 / (crate::model::exp::exp(-2.0 * z) + 1.0);
+        let logistic = |z: f64| 1.0 / (crate::model::elementary::exp(-2.0 * z) + 1.0);
         assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
         assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
         // And the logistic is (1 + tanh)/2, the paper's form.
@@ -279,7 +289,7 @@ impl StanceModel {
         dx[L_SOL] = self.ce_velocity(x[L_SOL], afl_sol, f_sol);
         dx[THETA] = x[OMEGA];
         dx[OMEGA] = (f_ta - f_sol) * (self.params.n_legs * c.c12)
-            + x[THETA].sin() * c.c13
+            + sin(x[THETA]) * c.c13
             + (m_p + m_ext) * c.c11;
         dx
     }
