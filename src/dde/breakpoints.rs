@@ -27,10 +27,30 @@ pub(crate) const ORDERS_TRACKED: u32 = super::explicit::ORDER - 1;
 /// bounded if a caller marks a discontinuity at every communication point).
 const MAX_SOURCES: usize = 256;
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct Breakpoints {
     /// Times of derivative jumps, ascending.
     sources: VecDeque<f64>,
+    /// The last answer of [`Self::next_after`]: valid for later times before it, the same
+    /// delay and the same sources (every step asks; the search is over every source and
+    /// multiple of the delay, ~300 instructions, a few percent of a step).
+    #[serde(skip)]
+    last_answer: Option<CachedNext>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct CachedNext {
+    /// `t + tol` of the question.
+    after: f64,
+    tau: f64,
+    next: Option<Next>,
+}
+
+/// Equal sources make equal breaking points (the cache is not part of the value).
+impl PartialEq for Breakpoints {
+    fn eq(&self, other: &Self) -> bool {
+        self.sources == other.sources
+    }
 }
 
 /// The next breaking point ahead and whether it is a source itself (`k = 0`), where the
@@ -51,10 +71,25 @@ impl Breakpoints {
         if self.sources.len() > MAX_SOURCES {
             self.sources.pop_front();
         }
+        self.last_answer = None;
     }
 
     /// The first breaking point `s + k tau` strictly after `t + tol`.
-    pub fn next_after(&self, t: f64, tau: f64, tol: f64) -> Option<Next> {
+    pub fn next_after(&mut self, t: f64, tau: f64, tol: f64) -> Option<Next> {
+        // No breaking point lies in (c.after, next): asked again from any point in
+        // [c.after, next) the answer is the same.
+        let after = t + tol;
+        if let Some(c) = self.last_answer {
+            if c.tau == tau && after >= c.after && c.next.map_or(true, |n| n.time > after) {
+                return c.next;
+            }
+        }
+        let next = self.search_after(t, tau, tol);
+        self.last_answer = Some(CachedNext { after, tau, next });
+        next
+    }
+
+    fn search_after(&self, t: f64, tau: f64, tol: f64) -> Option<Next> {
         let k_max = if tau > 0.0 { ORDERS_TRACKED } else { 0 };
         let mut best: Option<Next> = None;
         for &s in &self.sources {
@@ -110,8 +145,19 @@ mod tests {
         for (s, e) in seen.iter().zip(expected) {
             assert!((s - e).abs() < 1e-15, "{seen:?}");
         }
+        // The cached answers are those of a fresh search, also after going back in time and
+        // after a new source.
+        let mut fresh = b.clone();
+        for (t, add) in [(0.05, None), (0.11, None), (0.12, None), (0.02, None), (0.125, Some(0.15)), (0.14, None), (0.16, None)] {
+            if let Some(s) = add {
+                b.add(s);
+                fresh.add(s);
+            }
+            fresh.last_answer = None;
+            assert_eq!(b.next_after(t, tau, 1e-15), fresh.next_after(t, tau, 1e-15), "t = {t}");
+        }
         b.prune(0.45, tau);
-        assert_eq!(b.len(), 1);
+        assert_eq!(b.len(), 2);
         b.prune(0.6, tau);
         assert_eq!(b.len(), 0);
     }
