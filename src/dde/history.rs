@@ -250,10 +250,15 @@ impl<const N: usize> History<N> {
 
     /// The solution at `t`: the initial function before `t0`, the Hermite interpolant inside.
     pub fn value(&self, t: f64) -> Lookup<N> {
+        let newest = self.newest();
+        // Inside the newest segment (a communication point the last step passed): no search.
+        // Its polynomial starts at the point before the newest, which exists when len >= 2.
+        if t < newest.t && t >= newest.segment.t_start && self.points.len() >= 2 {
+            return Lookup::Value(newest.segment.value(t));
+        }
         if t <= self.t0 {
             return Lookup::Value(self.x0);
         }
-        let newest = self.newest();
         if t >= newest.t {
             return if t == newest.t { Lookup::Value(newest.x) } else { Lookup::TooNew { newest: newest.t } };
         }
