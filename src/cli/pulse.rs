@@ -43,6 +43,9 @@ const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [-
                            [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
 defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
 
+/// Most communication points a run stores.
+const MAX_COMMUNICATION_POINTS: f64 = 1e7;
+
 pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     let mut e = PulseExperiment::default();
     let mut it = args.iter();
@@ -80,6 +83,17 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     }
     if !(e.step.is_finite() && e.step > 0.0 && e.stop_time.is_finite() && e.stop_time > e.step) {
         return Err(format!("need 0 < step < stop-time, got step = {} s, stop-time = {} s", e.step, e.stop_time));
+    }
+    // Every communication point is stored (8 bytes in `simulate`, a CSV row of ~150 bytes
+    // in `pulse`): 1e7 of them is 10,000 s at the default 1 ms step and a 1.5 GB CSV;
+    // beyond, the allocation failed and the process aborted.
+    let points = e.stop_time / e.step;
+    if points > MAX_COMMUNICATION_POINTS {
+        return Err(format!(
+            "--stop-time {} s / --step {} s is {points:.3e} communication points; at most {MAX_COMMUNICATION_POINTS:e} (a longer --step or a shorter --stop-time)",
+            super::options::show(e.stop_time),
+            super::options::show(e.step)
+        ));
     }
     if e.duration == 0.0 {
         return Err("--duration = 0 s: a push of no length is no push".into());

@@ -1,0 +1,33 @@
+//! The command line on arguments beyond the paper's experiments (second beyond-paper probe):
+//! every odd argument gives `error: ...` on stderr and a non-zero exit, never an abort, a
+//! panic or a run that does not end; numbers reported are checked against what they must be.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_reflex-stance")).args(args).output().expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn refused(args: &[&str], needle: &str) -> String {
+    let (code, stdout, stderr) = run(args);
+    assert_eq!(code, 1, "{args:?} should exit 1; stdout {stdout} stderr {stderr}");
+    assert!(stderr.starts_with("error: "), "{args:?}: stderr `{stderr}`");
+    assert!(stderr.contains(needle), "{args:?}: stderr `{stderr}` lacks `{needle}`");
+    assert!(!stderr.contains("panicked") && !stderr.contains("backtrace"), "{args:?}: {stderr}");
+    stderr
+}
+
+#[test]
+fn a_run_with_more_communication_points_than_memory_holds_is_refused() {
+    // Probe: `simulate --stop-time 1e7` (1e10 points of 1 ms) aborted with "memory allocation
+    // of 80000000008 bytes failed" and a backtrace; `--step 1e-300` asked for 2^64 points.
+    for command in ["simulate", "pulse"] {
+        refused(&[command, "--stop-time", "1e7"], "communication points");
+        refused(&[command, "--step", "1e-300", "--stop-time", "2"], "communication points");
+    }
+}
