@@ -41,6 +41,12 @@ pub const OVERLAP_BELOW: f64 = 1e-3;
 /// a 0.01 rad start, at 0.1 four times too large.
 pub const LOOSEST_TOLERANCE: f64 = 1e-2;
 
+/// Tightest relative tolerance the integrator runs at, [-] (absolute: 1e-3 of it): 50
+/// rounding units. Below it the error estimate is rounding noise the step size cannot
+/// reduce (rtol 1e-20: 6.5e6 steps per simulated second; 1e-300 ends in a step-size
+/// failure), while 1e-14 still takes 900.
+pub const TIGHTEST_TOLERANCE: f64 = 1e-14;
+
 /// Default relative tolerance when the importer gives none.
 pub const DEFAULT_RTOL: f64 = 1e-6;
 

@@ -31,3 +31,13 @@ fn a_run_with_more_communication_points_than_memory_holds_is_refused() {
         refused(&[command, "--step", "1e-300", "--stop-time", "2"], "communication points");
     }
 }
+
+#[test]
+fn simulate_refuses_a_tolerance_below_double_precision() {
+    // Probe: `simulate --rtol 1e-20` ran 109 s (6.5e6 steps per simulated second): the error
+    // estimate is rounding noise no step size reduces. The FMU raises such a tolerance.
+    refused(&["simulate", "--rtol", "1e-20"], "--rtol = 1e-20");
+    let (code, out, err) = run(&["simulate", "--rtol", "1e-14", "--stop-time", "2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("rtol 1e-14"), "{out}");
+}

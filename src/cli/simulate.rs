@@ -7,7 +7,7 @@ use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
 use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
-use crate::simulation::LOOSEST_TOLERANCE;
+use crate::simulation::{LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
 use crate::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {
@@ -27,7 +27,7 @@ const SIMULATE_USAGE: &str = "reflex-stance simulate [--rtol X] [pulse options]
 The pulse experiment on the native simulation (no FMU), with the integrator's work: internal
 steps per simulated second, rejections, Jacobians, wall time.
 
-  --rtol X    relative tolerance of the integrator, 0 < X <= 1e-2 (default 1e-6)
+  --rtol X    relative tolerance of the integrator, 1e-14 <= X <= 1e-2 (default 1e-6)
   pulse options: [--amplitude N.m] [--onset s] [--duration s] [--stop-time s] [--step s]
                  [--set NAME=VALUE]... [--kp X] [--kv X] (any parameter as --NAME X)";
 
@@ -44,6 +44,9 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
             rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
             if rtol > LOOSEST_TOLERANCE {
                 return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
+            }
+            if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
+                return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
             }
         } else {
             rest.push(a.clone());

@@ -29,7 +29,7 @@ use super::table::{Function, State};
 use crate::analysis::StabilityReport;
 use crate::model::{InputSignal, Inputs, ParamError, Params};
 use crate::simulation::{
-    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE,
+    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE,
 };
 use crate::variables::{by_value_reference, Binding, Causality, Reported, Variable};
 use serde::{Deserialize, Serialize};
@@ -337,6 +337,14 @@ impl Instance {
                     &format!("fmi2SetupExperiment: tolerance = {tol} is too loose for this model (errors of the size of the sway itself); the integrator uses {LOOSEST_TOLERANCE}"),
                 );
                 Some(LOOSEST_TOLERANCE)
+            }
+            Some(tol) if tol < TIGHTEST_TOLERANCE => {
+                status = Status::Warning;
+                self.logger.log(
+                    Status::Warning,
+                    &format!("fmi2SetupExperiment: tolerance = {tol:e} is below what double precision resolves (the error estimate is rounding noise); the integrator uses {TIGHTEST_TOLERANCE:e}"),
+                );
+                Some(TIGHTEST_TOLERANCE)
             }
             other => other,
         };
