@@ -35,3 +35,33 @@ fn a_tolerance_below_what_doubles_resolve_is_raised_with_a_warning() {
         assert_eq!(theta.to_bits(), reference.to_bits(), "tolerance {tolerance:e}: run at 1e-14");
     }
 }
+
+#[test]
+fn a_step_below_the_resolution_of_the_time_says_so_and_changes_nothing() {
+    // Probe: at startTime = 1e15 s a 1 ms step was refused as "communication step size
+    // 0.001 s is not a positive finite number" (it is both): 1e15 + 1e-3 rounds to 1e15.
+    let fmu = Fmu::with_logging("resolution", true);
+    fmu.initialize();
+    assert_eq!(fmu.step(0.0, 1.0), fmi2Status::fmi2OK);
+    let before = fmu.snapshot_bytes();
+    assert_eq!(fmu.step(1.0, 1e-20), fmi2Status::fmi2Error);
+    let message = fmu.last_message();
+    assert!(message.contains("below the resolution of the time 1e0 s") && message.contains("1e-20"), "{message}");
+    assert!(!message.contains("not a positive finite number"), "{message}");
+    assert_eq!(fmu.snapshot_bytes(), before, "the refused step changed the state");
+    assert_eq!(fmu.step(1.0, 1e-3), fmi2Status::fmi2OK, "{}", fmu.last_message());
+}
+
+#[test]
+fn the_saturated_kp_min_message_says_no_fold_gain_once() {
+    // Probe: "kp_min is unavailable: there is no fold gain: the reflexes have no effect at
+    // the equilibrium (...); there is no fold gain (lambda_re, ...)".
+    let fmu = Fmu::with_logging("saturated", true);
+    assert_eq!(fmu.set("kf", 2e-4), fmi2Status::fmi2OK);
+    fmu.initialize();
+    let (status, _) = fmu.try_get("kp_min");
+    assert_eq!(status, fmi2Status::fmi2Error);
+    let message = fmu.last_message();
+    assert_eq!(message.matches("no fold gain").count(), 1, "{message}");
+    assert!(message.contains("kp_min") && message.contains("the excitation is clipped"), "{message}");
+}

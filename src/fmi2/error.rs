@@ -80,6 +80,8 @@ pub enum FmiError {
     Initialization(SimulationError),
     #[error("communication step size {step} s is not a positive finite number")]
     InvalidStepSize { step: f64 },
+    #[error("communication step size {step:e} s is below the resolution of the time {time:e} s (t + h rounds to t); the FMU stays at t")]
+    StepBelowTimeResolution { step: f64, time: f64 },
     #[error("currentCommunicationPoint = {given:?} s does not match the time of the FMU, {expected:?} s")]
     CommunicationPointMismatch { given: f64, expected: f64 },
     #[error("the step to t = {target:?} s ends past the stop time {stop:?} s given to fmi2SetupExperiment")]
@@ -96,7 +98,7 @@ pub enum FmiError {
     StatusNotAvailable(String),
     #[error("{name} is unavailable: the stability analysis failed: {reason}")]
     Analysis { name: &'static str, reason: String },
-    #[error("kp_min is unavailable: there is no fold gain: {reason} (lambda_re, lambda_im and K_ankle are available)")]
+    #[error("kp_min (the fold gain) is unavailable: {reason} (lambda_re, lambda_im and K_ankle are available)")]
     NoFoldGain { reason: String },
     #[error("{name} could not be computed: {reason}")]
     OutputUnavailable { name: &'static str, reason: String },

@@ -686,7 +686,7 @@ impl Instance {
         // between the master's communication points and ours.
         let target = communication_point + step;
         if target <= expected {
-            return Err(FmiError::InvalidStepSize { step });
+            return Err(FmiError::StepBelowTimeResolution { step, time: expected });
         }
         if let Some(stop) = self.data.experiment.stop_time {
             if target > stop && !same_time(target, stop) {
