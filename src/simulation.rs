@@ -60,7 +60,7 @@ pub enum SimulationError {
     Params(#[from] ParamError),
     #[error(transparent)]
     Equilibrium(#[from] EquilibriumError),
-    #[error("tau = {tau} s exceeds the history this instance allocated ({max_delay} s)")]
+    #[error("tau = {} s exceeds the history this instance allocated ({max_delay} s)", crate::model::show_number(*.tau))]
     DelayTooLarge { tau: f64, max_delay: f64 },
     #[error("input {name} = {value} is not a finite number")]
     InputNotFinite { name: &'static str, value: f64 },

@@ -65,3 +65,21 @@ fn the_saturated_kp_min_message_says_no_fold_gain_once() {
     assert_eq!(message.matches("no fold gain").count(), 1, "{message}");
     assert!(message.contains("kp_min") && message.contains("the excitation is clipped"), "{message}");
 }
+
+#[test]
+fn huge_values_are_written_in_exponent_form_in_the_messages() {
+    // Probe: fmi2SetReal(u = 1e308) was refused with "parameter u = 1000...000 (309
+    // digits) is out of range", and kp_min at kf = 1e308 named kf the same way.
+    let fmu = Fmu::with_logging("huge", true);
+    assert_eq!(fmu.set("u", 1e308), fmi2Status::fmi2Error);
+    let message = fmu.last_message();
+    assert!(message.contains("u = 1e308 is out of range") && message.len() < 200, "{message}");
+    assert_eq!(fmu.set("tau", 1e300), fmi2Status::fmi2Error);
+    let message = fmu.last_message();
+    assert!(message.contains("tau = 1e300 s") && message.len() < 200, "{message}");
+    assert_eq!(fmu.set("kf", 1e308), fmi2Status::fmi2OK);
+    fmu.initialize();
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Error);
+    let message = fmu.last_message();
+    assert!(message.contains("kf = 1e308 1/N") && message.len() < 300, "{message}");
+}

@@ -29,7 +29,7 @@ pub use linear_dde::{LinearDde, C64};
 pub use roots::{rightmost_roots, CharacteristicRoot, RootOptions};
 pub use stance::ReflexLoop;
 
-use crate::model::Params;
+use crate::model::{show_number, Params};
 
 /// What the FMU reports about the stability of its upright equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,7 +53,7 @@ pub enum AnalysisError {
     Params(#[from] crate::model::ParamError),
     #[error(transparent)]
     Equilibrium(#[from] crate::model::EquilibriumError),
-    #[error("the reflexes have no effect at the equilibrium (u = {u}, kf = {kf} 1/N: the excitation is clipped, activation {activation}); there is no fold gain")]
+    #[error("the reflexes have no effect at the equilibrium (u = {}, kf = {} 1/N: the excitation is clipped, activation {}); there is no fold gain", show_number(*.u), show_number(*.kf), show_number(*.activation))]
     ReflexSaturated { u: f64, kf: f64, activation: f64 },
     #[error("invalid input: {0}")]
     InvalidInput(String),

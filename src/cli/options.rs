@@ -168,7 +168,7 @@ pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_js
 /// A parameter value for text: as written when ordinary, in exponent form when very large
 /// or small (`{}` writes 1e-300 with 300 digits).
 pub(crate) fn show(value: f64) -> String {
-    if value == 0.0 || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
+    crate::model::show_number(value)
 }
 
 /// The parameters that differ from the defaults, as `name = value` (for text headers).

@@ -72,7 +72,7 @@ pub enum FmiError {
     NotSettable { name: &'static str, what: &'static str },
     #[error("{0}; the value is unchanged")]
     InvalidParameter(ParamError),
-    #[error("tau = {tau} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged")]
+    #[error("tau = {} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged", crate::model::show_number(*.tau))]
     DelayTooLarge { tau: f64, max_delay: f64 },
     #[error("{0}")]
     InvalidExperiment(String),
@@ -98,7 +98,7 @@ pub enum FmiError {
     StatusNotAvailable(String),
     #[error("{name} is unavailable: the stability analysis failed: {reason}")]
     Analysis { name: &'static str, reason: String },
-    #[error("kp_min (the fold gain) is unavailable: {reason} (lambda_re, lambda_im and K_ankle are available)")]
+    #[error("kp_min is unavailable: {reason} (lambda_re, lambda_im and K_ankle are available)")]
     NoFoldGain { reason: String },
     #[error("{name} could not be computed: {reason}")]
     OutputUnavailable { name: &'static str, reason: String },

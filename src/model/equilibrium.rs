@@ -22,7 +22,7 @@ use num_dual::Dual64;
 /// Why no upright equilibrium was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EquilibriumError {
-    #[error("no upright equilibrium: the CE length equation has no root in (0, {l_slack:.6}) l_m0 for u = {u}, kf = {kf} 1/N")]
+    #[error("no upright equilibrium: the CE length equation has no root in (0, {l_slack:.6}) l_m0 for u = {}, kf = {} 1/N", super::show_number(*.u), super::show_number(*.kf))]
     NoRoot { u: f64, kf: f64, l_slack: f64 },
     #[error("no upright equilibrium: the tendon slack length l_t >= l_m0 leaves no room for the CE")]
     NoRoom,

@@ -12,5 +12,5 @@ pub mod time_derivatives;
 pub use equilibrium::{Equilibrium, EquilibriumError};
 pub use input_signal::{InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
 pub use linearization::Linearization;
-pub use params::{Constants, ParamError, Params};
+pub use params::{show_number, Constants, ParamError, Params};
 pub use rhs::{Inputs, Muscle, Scalar, StanceModel, N_STATES};

@@ -122,12 +122,18 @@ impl Default for Params {
     }
 }
 
+/// A number for messages and headers: as `{}` writes it when ordinary, in exponent form
+/// when very large or small (`{}` writes 1e308 with 309 digits and 1e-300 with 300).
+pub fn show_number(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
+}
+
 /// Why a parameter set cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     #[error("parameter {name} = {value} is not a finite number")]
     NotFinite { name: &'static str, value: f64 },
-    #[error("parameter {name} = {value} is out of range: {expected}")]
+    #[error("parameter {name} = {} is out of range: {expected}", show_number(*.value))]
     OutOfRange { name: &'static str, value: f64, expected: &'static str },
 }
 
