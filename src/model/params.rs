@@ -241,7 +241,7 @@ impl Params {
             c4: self.mv_sh,
             c5: self.f_max,
             c6: self.mv_sh * self.mv_shl,
-            c7: self.f_max / (self.se_sh.exp() - 1.0),
+            c7: self.f_max / self.se_sh.exp_m1(),
             c8: self.se_sh / self.se_xm,
             c9: self.r * self.se_sh / (self.l_m0 * self.se_xm),
             c10: self.f_max * self.mv_ml,

@@ -170,7 +170,12 @@ impl StanceModel {
     pub fn se_spring<T: Scalar>(&self, muscle: Muscle, l: T, theta: T) -> T {
         let c = &self.c;
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
-        (stretch.exp() - 1.0) * c.c7
+        // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
+        // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
+        // and at se_sh = 1e-9 the equilibrium was not found. exp_m1 there only: it costs
+        // 5 % of a simulation where the paper's tendon (x ~ 2) does not need it.
+        let expm1 = if stretch.re().abs() < 0.5 { stretch.exp_m1() } else { stretch.exp() - 1.0 };
+        expm1 * c.c7
     }
 
     /// Series-elastic (= muscle) force of one muscle of one leg, \[N\].

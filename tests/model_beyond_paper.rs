@@ -1,0 +1,41 @@
+//! The model and its analysis on parameters beyond the paper's (second beyond-paper probe),
+//! each against an independent computation.
+
+use reflex_stance::analysis::stability_report;
+use reflex_stance::model::{Params, StanceModel};
+
+/// The CE length at which the linear tendon of the limit se_sh -> 0 (force
+/// F_max (1 - c1 - l) / se_xm, the limit of c7 (exp(c8 x) - 1) with c7 c8 = F_max / se_xm)
+/// carries the isometric force u F_max Fl(l): bisection from the slack end.
+fn linear_tendon_equilibrium(p: &Params) -> (f64, f64) {
+    let l_slack = 1.0 - p.l_t / p.l_m0;
+    let spring = |l: f64| p.f_max * (l_slack - l) / p.se_xm;
+    let force_length = |l: f64| (-((l - p.l_ce0) / p.l_cesh).powi(2)).exp();
+    let g = |l: f64| spring(l) - p.u * p.f_max * force_length(l);
+    let (mut lo, mut hi) = (0.0, l_slack); // g(0) > 0 > g(l_slack)
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 { lo = mid } else { hi = mid }
+    }
+    (0.5 * (lo + hi), spring(0.5 * (lo + hi)))
+}
+
+#[test]
+fn a_nearly_linear_tendon_has_the_linear_tendons_equilibrium_and_roots() {
+    // Probe: `roots --set se_sh=1e-9` said "no upright equilibrium" and se_sh = 1e-8 gave a
+    // root 2e-5 off its limit: the spring c7 (exp(x) - 1) cancelled, c7 ~ F_max / se_sh.
+    let (l_linear, force_linear) = linear_tendon_equilibrium(&Params::default());
+    let mut previous: Option<(f64, f64)> = None;
+    for se_sh in [1e-6, 1e-9, 1e-12, 1e-200] {
+        let p = Params { se_sh, ..Params::default() };
+        let eq = StanceModel::new(p.clone()).equilibrium().unwrap_or_else(|e| panic!("se_sh = {se_sh:e}: {e}"));
+        // The exponential's curvature moves the equilibrium by ~se_sh relative.
+        assert!((eq.l_ce_normalised - l_linear).abs() < 1e-9 * l_linear + 2.0 * se_sh, "se_sh = {se_sh:e}: {eq:?} vs {l_linear}");
+        assert!((eq.force - force_linear).abs() < 1e-8 * force_linear + 1e4 * se_sh, "se_sh = {se_sh:e}: {eq:?} vs {force_linear}");
+        let report = stability_report(&p).unwrap_or_else(|e| panic!("se_sh = {se_sh:e}: {e}"));
+        if let Some((re, im)) = previous {
+            assert!((report.lambda_re - re).abs() < 1e-6 && (report.lambda_im - im).abs() < 1e-6, "se_sh = {se_sh:e}: {report:?} vs {re} {im}");
+        }
+        previous = Some((report.lambda_re, report.lambda_im));
+    }
+}
