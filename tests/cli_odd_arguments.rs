@@ -41,3 +41,21 @@ fn simulate_refuses_a_tolerance_below_double_precision() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("rtol 1e-14"), "{out}");
 }
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    // Probe: `reflex-stance simulate | head -1` (and any command piped into a reader that
+    // stops early) panicked with "failed printing to stdout: Broken pipe" and a backtrace.
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_reflex-stance"))
+        .args(["simulate", "--stop-time", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    drop(child.stdout.take()); // the reader is gone before the summary is printed
+    let out = child.wait_with_output().expect("binary ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked") && !stderr.contains("backtrace"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "exit code of a panic; stderr {stderr}");
+}
