@@ -59,3 +59,22 @@ fn output_into_a_closed_pipe_ends_quietly() {
     assert!(!stderr.contains("panicked") && !stderr.contains("backtrace"), "{stderr}");
     assert_ne!(out.status.code(), Some(101), "exit code of a panic; stderr {stderr}");
 }
+
+#[test]
+fn simulate_reports_the_fall_in_the_peak_sway() {
+    // Probe: the peak sway was read at the communication points before the fall only:
+    // `simulate --amplitude 1e4` said 28.6123 deg for a fall at theta_fall = 0.5 rad =
+    // 28.6479 deg, `--amplitude 1e308` (falling within the first step) 0.0000 deg.
+    for (amplitude, theta_fall) in [("1e4", 0.5_f64), ("3000", 0.2)] {
+        let (code, out, err) = run(&["simulate", "--amplitude", amplitude, "--set", &format!("theta_fall={theta_fall}")]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("the body fell"), "{out}");
+        let expected = format!("peak sway {:.4} deg", theta_fall.to_degrees());
+        assert!(out.contains(&expected), "amplitude {amplitude}: {out} lacks {expected}");
+    }
+    let (code, out, err) = run(&["simulate", "--amplitude", "1e308"]);
+    assert_eq!(code, 0, "{err}");
+    let line = out.lines().find(|l| l.starts_with("peak sway")).unwrap();
+    let peak: f64 = line.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!(peak >= 0.5_f64.to_degrees() && line.len() < 40, "{line}");
+}

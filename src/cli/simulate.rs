@@ -65,6 +65,9 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         match sim.advance(pair[1]) {
             Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
             Err(SimulationError::Fell { time, .. }) => {
+                // The state is the one at the fall (|theta| = theta_fall), past every
+                // communication point read before.
+                peak = peak.max(sim.state()[THETA].abs());
                 fell = Some(time);
                 break;
             }
@@ -84,7 +87,10 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         stats.jacobian_evaluations,
         stats.lu_decompositions
     );
-    println!("peak sway {:.4} deg", peak.to_degrees());
+    let peak_deg = peak.to_degrees();
+    // A push of 1e308 N.m passes theta_fall within one ulp of the time: the state at the
+    // fall is then astronomically large, and {:.4} wrote 280 digits of it.
+    if peak_deg < 1e6 { println!("peak sway {peak_deg:.4} deg") } else { println!("peak sway {peak_deg:.4e} deg") }
     if let Some(t) = fell {
         println!("the body fell at t = {t:.3} s");
     }
