@@ -78,3 +78,22 @@ fn simulate_reports_the_fall_in_the_peak_sway() {
     let peak: f64 = line.split_whitespace().nth(2).unwrap().parse().unwrap();
     assert!(peak >= 0.5_f64.to_degrees() && line.len() < 40, "{line}");
 }
+
+#[test]
+fn pulse_reports_the_fall_where_the_fmu_stopped() {
+    // Probe: `pulse --amplitude 1e4 --step 0.01` said "the body fell at t = 1.110 s" (the
+    // start of the discarded communication step) with a peak sway of 28.1447 deg, while
+    // the FMU had stopped at the fall, t = 1.1111 s, theta = theta_fall = 28.6479 deg
+    // (the native simulation: "fell at t = 1.111 s").
+    let out_dir = std::env::temp_dir().join(format!("reflexstance-probe2-pulse-{}", std::process::id()));
+    let out_dir = out_dir.to_str().unwrap();
+    let args = ["--amplitude", "1e4", "--stop-time", "3", "--step", "0.01"];
+    let (code, pulse, err) = run(&[&["pulse", "--out-dir", out_dir], &args[..]].concat());
+    let _ = std::fs::remove_dir_all(out_dir);
+    assert_eq!(code, 0, "{err}");
+    let (code, simulate, err) = run(&[&["simulate"], &args[..]].concat());
+    assert_eq!(code, 0, "{err}");
+    let fall = |out: &str| out.lines().find(|l| l.starts_with("the body fell at t = ")).unwrap_or_else(|| panic!("no fall in {out}")).to_string();
+    assert_eq!(fall(&pulse), fall(&simulate), "pulse:\n{pulse}\nsimulate:\n{simulate}");
+    assert!(pulse.contains("peak sway: 28.6479 deg"), "{pulse}");
+}

@@ -48,7 +48,11 @@ struct Api {
     set_real: unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
     get_real: unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
     do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+    get_real_status: unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
 }
+
+/// fmi2StatusKind fmi2LastSuccessfulTime.
+const LAST_SUCCESSFUL_TIME: c_int = 2;
 
 /// A loaded FMU: its unpacked directory, library handle, variables and one instance.
 pub struct LoadedFmu {
@@ -140,6 +144,7 @@ impl LoadedFmu {
             set_real: symbol(handle, "fmi2SetReal")?,
             get_real: symbol(handle, "fmi2GetReal")?,
             do_step: symbol(handle, "fmi2DoStep")?,
+            get_real_status: symbol(handle, "fmi2GetRealStatus")?,
         };
         let callbacks = Box::new(CallbackFunctions {
             logger: print_log,
@@ -201,6 +206,17 @@ impl LoadedFmu {
         // SAFETY: live component.
         let status = unsafe { (self.api.do_step)(self.component, t, h, 1) };
         if status == 2 { Ok(status) } else { check(status, "fmi2DoStep") }
+    }
+}
+
+impl LoadedFmu {
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime): after a discarded step, the time the
+    /// FMU reached (for this FMU: the fall).
+    pub fn last_successful_time(&mut self) -> Result<f64, String> {
+        let mut time = f64::NAN;
+        // SAFETY: live component, one value.
+        check(unsafe { (self.api.get_real_status)(self.component, LAST_SUCCESSFUL_TIME, &mut time) }, "fmi2GetRealStatus")?;
+        Ok(time)
     }
 }
 

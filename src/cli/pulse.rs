@@ -197,7 +197,15 @@ pub fn run_on_fmu(fmu: &std::path::Path, e: &PulseExperiment) -> Result<PulseRun
         let Some(t_next) = next else { break };
         instance.set_real("M_p", moment)?;
         if instance.do_step(t, t_next - t)? == DISCARD {
-            run.fell_at = Some(t);
+            // The FMU stopped at the fall, inside this communication step: its time and
+            // state are the last row (the start of the step was reported as the fall time,
+            // and the peak sway missed the fall).
+            let t_fall = instance.last_successful_time()?;
+            instance.get_reals(&vrs, &mut values)?;
+            run.time.push(t_fall);
+            run.moment.push(moment);
+            run.outputs.push(values);
+            run.fell_at = Some(t_fall);
             break;
         }
     }
