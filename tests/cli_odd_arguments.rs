@@ -97,3 +97,17 @@ fn pulse_reports_the_fall_where_the_fmu_stopped() {
     assert_eq!(fall(&pulse), fall(&simulate), "pulse:\n{pulse}\nsimulate:\n{simulate}");
     assert!(pulse.contains("peak sway: 28.6479 deg"), "{pulse}");
 }
+
+#[test]
+fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
+    // Probe: `chart --set kp=100` and `chart --kp 100` (an option not in its usage) were
+    // accepted and gave the same chart as without; `cycle-map --set kv=3` the same map.
+    refused(&["chart", "--set", "kp=100"], "kp and kv are the chart's axes");
+    refused(&["chart", "--set", "kv=3"], "kp and kv are the chart's axes");
+    refused(&["chart", "--kp", "100"], "unknown option `--kp`");
+    refused(&["cycle-map", "--set", "kv=3"], "kp and kv are the map's axes");
+    // Other parameters still reach the chart (fold gain with a heavier body).
+    let (code, out, err) = run(&["chart", "--set", "mass=90", "--no-regions"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("kp_min = 11.7342"), "{out}");
+}

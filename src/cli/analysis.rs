@@ -159,11 +159,12 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
 pub fn run_chart(args: &[String]) -> Result<(), String> {
     let options = Options::parse(
         args,
-        &["--tau", "--u", "--kf", "-o", "--csv", "--kp-range", "--kv-range", "--kp", "--kv", "--set"],
+        &["--tau", "--u", "--kf", "-o", "--csv", "--kp-range", "--kv-range", "--set"],
         &["--json", "--no-regions"],
         &CHART_USAGE.replace("{SET}", SET_USAGE),
     )?;
-    let base = params_from(&options, &["--kp", "--kv"])?;
+    options.refuse_assignments_to(&["kp", "kv"], "kp and kv are the chart's axes (--kp-range, --kv-range set its window)")?;
+    let base = params_from(&options, &[])?;
     let mut request = GainChartRequest::new(base.clone());
     if let Some(t) = options.list("--tau")? {
         request.taus = t;

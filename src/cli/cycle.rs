@@ -374,6 +374,7 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
         &["--json"],
         &MAP_USAGE.replace("{SET}", SET_USAGE),
     )?;
+    options.refuse_assignments_to(&["kp", "kv"], "kp and kv are the map's axes (--kp-to, --kv-from, --kv-to set its window)")?;
     let params = params_from(&options, BRANCH_A_MIN)?;
     let kv_from = options.number("--kv-from")?.unwrap_or(10.0);
     let kv_to = options.number("--kv-to")?.unwrap_or(50.0);

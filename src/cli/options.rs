@@ -79,6 +79,18 @@ impl Options {
         Ok(())
     }
 
+    /// Refuses `--set NAME=...` for the parameters the command sweeps itself (`what` says
+    /// how): the value would be overwritten without a word.
+    pub(crate) fn refuse_assignments_to(&self, swept: &[&str], what: &str) -> Result<(), String> {
+        for assignment in &self.assignments {
+            let (name, _) = parse_assignment(assignment)?;
+            if swept.contains(&name.as_str()) {
+                return Err(format!("--set {name}=...: {what}"));
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn flag(&self, name: &str) -> bool {
         self.flags.iter().any(|f| f == name)
     }
