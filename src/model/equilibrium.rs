@@ -22,7 +22,7 @@ use num_dual::Dual64;
 /// Why no upright equilibrium was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EquilibriumError {
-    #[error("no upright equilibrium: the CE length equation has no root in (0, {l_slack:.6}) l_m0 for u = {}, kf = {} 1/N", super::show_number(*.u), super::show_number(*.kf))]
+    #[error("no upright equilibrium: no root of the CE length equation found in (0, {l_slack:.6}) l_m0 for u = {}, kf = {} 1/N", super::show_number(*.u), super::show_number(*.kf))]
     NoRoot { u: f64, kf: f64, l_slack: f64 },
     #[error("no upright equilibrium: the tendon slack length l_t >= l_m0 leaves no room for the CE")]
     NoRoom,
@@ -121,8 +121,16 @@ impl StanceModel {
                 break;
             }
         }
-        let residual = g(l).re;
-        if !residual.is_finite() || residual.abs() > 1e-8 {
+        let at_l = g(l);
+        let residual = at_l.re;
+        // g is continuous on (0, l_slack) but can be too steep for |g| <= 1e-8 at any
+        // double: with a narrow force-length curve (l_cesh = 3e-3, Fl(l_slack) = 3e-11) the
+        // root sits 2e-12 below the slack length where g' ~ 4e10, so one ulp of l moves g
+        // by 6e-7. A root within rounding of l (Newton's correction below a few ulps, or a
+        // bracket closed to adjacent doubles) is a root.
+        let within_rounding = (residual / at_l.eps).abs() <= 4.0 * f64::EPSILON * l_slack;
+        let closed = hi - lo <= 4.0 * f64::EPSILON * l_slack;
+        if !residual.is_finite() || (residual.abs() > 1e-8 && !within_rounding && !closed) {
             return Err(no_root);
         }
         let p = &self.params;
