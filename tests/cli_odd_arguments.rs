@@ -111,3 +111,12 @@ fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
     assert_eq!(code, 0, "{err}");
     assert!(!out.contains("kp_min = 11.7342"), "{out}");
 }
+
+#[test]
+fn model_description_refuses_arguments_it_does_not_take() {
+    // Probe: `model-description extra` printed the XML as if the argument were not there.
+    refused(&["model-description", "extra"], "unexpected arguments");
+    let (code, out, _) = run(&["model-description"]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("<?xml"), "{out}");
+}

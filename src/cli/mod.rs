@@ -39,6 +39,9 @@ pub fn main(args: Vec<String>) -> ExitCode {
     let rest = if help_asked { &help_only[..] } else { &args[2..] };
     let result = match command.as_str() {
         "pack" => pack::run_pack(rest),
+        "model-description" if !rest.is_empty() && !help_asked => {
+            Err(format!("model-description: unexpected arguments {rest:?}; usage: reflex-stance model-description"))
+        }
         "model-description" => {
             print!("{}", crate::model_description::generate());
             Ok(())
