@@ -70,3 +70,23 @@ fn a_narrow_force_length_curve_has_its_root_next_to_the_slack_length() {
         assert!((report.lambda_re - pendulum).abs() < 1e-4 && report.lambda_im == 0.0, "{report:?} vs {pendulum}");
     }
 }
+
+#[test]
+fn no_root_is_reported_where_the_excitation_sits_on_its_clip() {
+    // Probe: at u = 1 (kf = 0) the equilibrium excitation is exactly the upper clip, so a
+    // reflex can lower it but not raise it. The roots reported, -1.0394 +- 5.9634j at
+    // kp = 50, kv = 10 (and -0.2163 +- 9.7818j at kp = 300, kv = 30), were the active
+    // side's: the FMU's own simulation at u = 1 decays at -0.78 1/s at 5.36 rad/s (and
+    // -0.53 at 7.49 rad/s), measured from a 1e-5 rad start, while at u = 0.999 it decays at
+    // the reported root to 1e-4. Now the analysis refuses with the reason there, and
+    // keeps answering next to the clip.
+    for (u, kf) in [(1.0, 0.0), (1e-5, 0.0)] {
+        let p = Params { u, kf, ..Params::default() };
+        let error = stability_report(&p).expect_err("one-sided linearisation").to_string();
+        assert!(error.contains("exactly on its clip"), "u = {u}: {error}");
+    }
+    // Next to the clip the linearisation holds (for perturbations below the distance).
+    let report = stability_report(&Params { u: 0.999, ..Params::default() }).unwrap();
+    assert!((report.lambda_re + 1.0395).abs() < 1e-3, "{report:?}");
+    assert!(stability_report(&Params { u: 2e-5, ..Params::default() }).is_ok());
+}

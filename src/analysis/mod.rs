@@ -55,6 +55,8 @@ pub enum AnalysisError {
     Equilibrium(#[from] crate::model::EquilibriumError),
     #[error("the reflexes have no effect at the equilibrium (u = {}, kf = {} 1/N: the excitation is clipped, activation {}); there is no fold gain", show_number(*.u), show_number(*.kf), show_number(*.activation))]
     ReflexSaturated { u: f64, kf: f64, activation: f64 },
+    #[error("the excitation sits exactly on its clip at the equilibrium (u + kf F_se = {}): reflexes pushing it past the clip are cut and those pulling it back are not, so no linearisation describes the sway (at u = 1, kp = 50, kv = 10 a push decays at -0.78 1/s, not at the one-sided root -1.04); take u just off the clip, e.g. {}", show_number(*.bound), show_number(*.suggestion))]
+    ExcitationOnClip { bound: f64, suggestion: f64 },
     #[error("invalid input: {0}")]
     InvalidInput(String),
     #[error("{0}")]

@@ -92,6 +92,15 @@ impl ReflexLoop {
         let open = Params { kp: 0.0, kv: 0.0, ..params.clone() };
         let model_open = StanceModel::new(open.clone());
         let equilibrium = model_open.equilibrium()?;
+        // At a clip bound the excitation's derivative is one-sided: the Jacobians would be
+        // those of the active side only (the simulation at u = 1 decays at -0.78 1/s where
+        // that side's root says -1.04).
+        let drive = params.u + params.kf * equilibrium.force;
+        for (bound, suggestion) in [(1.0, 0.999), (params.a_min, 2.0 * params.a_min)] {
+            if (drive - bound).abs() <= 4.0 * f64::EPSILON * bound {
+                return Err(AnalysisError::ExcitationOnClip { bound, suggestion });
+            }
+        }
         let x = equilibrium.state(0.0, 0.0);
         let inputs = Inputs::default();
         let a0 = model_open.jacobian_current(&x, &x, &inputs);
