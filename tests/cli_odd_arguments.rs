@@ -120,3 +120,17 @@ fn model_description_refuses_arguments_it_does_not_take() {
     assert_eq!(code, 0);
     assert!(out.starts_with("<?xml"), "{out}");
 }
+
+#[test]
+fn a_chart_with_a_combination_on_the_clip_draws_the_others() {
+    // After the clip refusal: `chart --u 0.1,1` failed as a whole on the u = 1 combination.
+    let (code, stdout, stderr) = run(&["chart", "--u", "0.1,1", "--json", "--no-regions"]);
+    assert_eq!(code, 0, "{stderr}");
+    let chart: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(chart["branches"].as_array().unwrap().len(), 1);
+    assert_eq!(chart["branches"][0]["u"], 0.1);
+    let skipped = &chart["without_curves"][0];
+    assert_eq!(skipped["u"], 1.0);
+    assert!(skipped["reason"].as_str().unwrap().contains("exactly on its clip"), "{skipped}");
+    refused(&["chart", "--u", "1"], "exactly on its clip");
+}

@@ -145,9 +145,10 @@ pub fn gain_chart_of(
             .and_then(|reflex_loop| Ok((hopf_branch_of(&reflex_loop, &SweepOptions::default())?, reflex_loop)));
         let (branch, reflex_loop) = match curve {
             Ok(curve) => curve,
-            // One saturated combination among others: chart the others and say why this
-            // one has no curves (alone, it is the error).
-            Err(error @ AnalysisError::ReflexSaturated { .. }) if curves.len() > 1 => {
+            // One saturated combination (or one whose excitation sits on its clip) among
+            // others: chart the others and say why this one has no curves (alone, it is
+            // the error).
+            Err(error @ (AnalysisError::ReflexSaturated { .. } | AnalysisError::ExcitationOnClip { .. })) if curves.len() > 1 => {
                 let report = super::stability_report(&c.params).ok();
                 without_curves.push(CombinationWithoutCurves {
                     tau: c.params.tau,
