@@ -134,3 +134,11 @@ fn a_chart_with_a_combination_on_the_clip_draws_the_others() {
     assert!(skipped["reason"].as_str().unwrap().contains("exactly on its clip"), "{skipped}");
     refused(&["chart", "--u", "1"], "exactly on its clip");
 }
+
+#[test]
+fn a_chart_list_with_a_repeated_value_is_refused() {
+    // Probe: `chart --tau 0.05,0.05` charted the same curves twice, `chart --u 0,0` gave the
+    // saturation reason twice in one error.
+    refused(&["chart", "--tau", "0.05,0.05"], "--tau: 0.05 is listed twice");
+    refused(&["chart", "--u", "0,0.1,0"], "--u: 0 is listed twice");
+}

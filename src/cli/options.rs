@@ -108,6 +108,11 @@ impl Options {
                 if items.is_empty() {
                     return Err(format!("{name}: empty list"));
                 }
+                // A repeated value charted the same curves twice (and listed a saturated
+                // combination twice in the error).
+                if let Some(repeated) = items.iter().enumerate().find_map(|(i, v)| items[..i].contains(v).then_some(*v)) {
+                    return Err(format!("{name}: {} is listed twice", show(repeated)));
+                }
                 Ok(items)
             })
             .transpose()
