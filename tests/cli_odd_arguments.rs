@@ -142,3 +142,13 @@ fn a_chart_list_with_a_repeated_value_is_refused() {
     refused(&["chart", "--tau", "0.05,0.05"], "--tau: 0.05 is listed twice");
     refused(&["chart", "--u", "0,0.1,0"], "--u: 0 is listed twice");
 }
+
+#[test]
+fn simulate_errors_show_simulates_usage_and_name_a_stray_argument() {
+    // Probe: `simulate --kp` printed pulse's usage (no --rtol in it), and `simulate bogus`
+    // said "bogus needs a value".
+    let stderr = refused(&["simulate", "--kp"], "--kp needs a value");
+    assert!(stderr.contains("reflex-stance simulate [--rtol X]") && !stderr.contains("reflex-stance pulse"), "{stderr}");
+    refused(&["simulate", "bogus"], "unexpected argument `bogus`");
+    refused(&["pulse", "bogus"], "unexpected argument `bogus`");
+}

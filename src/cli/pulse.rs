@@ -39,7 +39,7 @@ impl Default for PulseExperiment {
 
 const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
 
-const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
+pub(super) const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
                            [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
 defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
 
@@ -52,6 +52,9 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     while let Some(flag) = it.next() {
         if flag == "-h" || flag == "--help" {
             return Err(USAGE.into());
+        }
+        if !flag.starts_with("--") {
+            return Err(format!("unexpected argument `{flag}`\n{USAGE}"));
         }
         let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
         let number = || value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number"));

@@ -2,7 +2,7 @@
 //! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
 //! Same options as `pulse`, plus `--rtol`.
 
-use super::pulse::{parse, PulseExperiment};
+use super::pulse::{parse, PulseExperiment, USAGE as PULSE_USAGE};
 use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
@@ -52,7 +52,8 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
             rest.push(a.clone());
         }
     }
-    let e = parse(&rest)?;
+    // The pulse options' errors carry pulse's usage; simulate has its own.
+    let e = parse(&rest).map_err(|m| m.replace(PULSE_USAGE, SIMULATE_USAGE))?;
     let params = params_of(&e)?;
     let mut sim = Simulation::new(params, SimulationSettings { rtol, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
     let times = e.communication_times();
