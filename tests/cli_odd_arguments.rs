@@ -152,3 +152,15 @@ fn simulate_errors_show_simulates_usage_and_name_a_stray_argument() {
     refused(&["simulate", "bogus"], "unexpected argument `bogus`");
     refused(&["pulse", "bogus"], "unexpected argument `bogus`");
 }
+
+#[test]
+fn a_refused_pulse_set_up_logs_only_its_reason() {
+    // Probe: after `pulse --set tau=2` was refused, the importer's clean-up called
+    // fmi2Terminate on the uninitialized instance and the FMU logged a second error,
+    // "fmi2Terminate: illegal call sequence in state instantiated".
+    let (code, _, stderr) = run(&["pulse", "--set", "tau=2", "--stop-time", "2"]);
+    assert_eq!(code, 1, "{stderr}");
+    // The FMU's logged reason, then the command's error line.
+    assert!(stderr.contains("exceeds the history") && stderr.contains("\nerror: fmi2SetReal(tau)"), "{stderr}");
+    assert!(!stderr.contains("fmi2Terminate"), "{stderr}");
+}

@@ -62,6 +62,9 @@ pub struct LoadedFmu {
     component: Component,
     callbacks: Box<CallbackFunctions>,
     value_references: HashMap<String, u32>,
+    /// fmi2ExitInitializationMode succeeded: fmi2Terminate is legal (before it, the FMU
+    /// logged an illegal-call error on every drop after a failed set-up).
+    initialized: bool,
 }
 
 struct TempDir(PathBuf);
@@ -163,7 +166,7 @@ impl LoadedFmu {
             unsafe { libc::dlclose(handle) };
             return Err("fmi2Instantiate returned NULL".into());
         }
-        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml) })
+        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml), initialized: false })
     }
 
     pub fn value_reference(&self, name: &str) -> Result<u32, String> {
@@ -198,6 +201,7 @@ impl LoadedFmu {
             check((self.api.enter_initialization_mode)(self.component), "fmi2EnterInitializationMode")?;
             check((self.api.exit_initialization_mode)(self.component), "fmi2ExitInitializationMode")?;
         }
+        self.initialized = true;
         Ok(())
     }
 
@@ -224,7 +228,9 @@ impl Drop for LoadedFmu {
     fn drop(&mut self) {
         // SAFETY: component and handle are live; the callbacks outlive the instance.
         unsafe {
-            (self.api.terminate)(self.component);
+            if self.initialized {
+                (self.api.terminate)(self.component);
+            }
             (self.api.free_instance)(self.component);
             libc::dlclose(self.handle);
         }
