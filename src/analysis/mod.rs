@@ -29,7 +29,7 @@ pub use linear_dde::{LinearDde, C64};
 pub use roots::{rightmost_roots, CharacteristicRoot, RootOptions};
 pub use stance::ReflexLoop;
 
-use crate::model::Params;
+use crate::model::{show_number, Params};
 
 /// What the FMU reports about the stability of its upright equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,8 +53,10 @@ pub enum AnalysisError {
     Params(#[from] crate::model::ParamError),
     #[error(transparent)]
     Equilibrium(#[from] crate::model::EquilibriumError),
-    #[error("the reflexes have no effect at the equilibrium (u = {u}, kf = {kf} 1/N: the excitation is clipped, activation {activation}); there is no fold gain")]
+    #[error("the reflexes have no effect at the equilibrium (u = {}, kf = {} 1/N: the excitation is clipped, activation {}); there is no fold gain", show_number(*.u), show_number(*.kf), show_number(*.activation))]
     ReflexSaturated { u: f64, kf: f64, activation: f64 },
+    #[error("the excitation sits exactly on its clip at the equilibrium (u + kf F_se = {}): reflexes pushing it past the clip are cut and those pulling it back are not, so no linearisation describes the sway (at u = 1, kp = 50, kv = 10 a push decays at -0.78 1/s, not at the one-sided root -1.04); take u just off the clip, e.g. {}", show_number(*.bound), show_number(*.suggestion))]
+    ExcitationOnClip { bound: f64, suggestion: f64 },
     #[error("invalid input: {0}")]
     InvalidInput(String),
     #[error("{0}")]

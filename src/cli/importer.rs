@@ -48,7 +48,11 @@ struct Api {
     set_real: unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
     get_real: unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
     do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+    get_real_status: unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
 }
+
+/// fmi2StatusKind fmi2LastSuccessfulTime.
+const LAST_SUCCESSFUL_TIME: c_int = 2;
 
 /// A loaded FMU: its unpacked directory, library handle, variables and one instance.
 pub struct LoadedFmu {
@@ -58,6 +62,9 @@ pub struct LoadedFmu {
     component: Component,
     callbacks: Box<CallbackFunctions>,
     value_references: HashMap<String, u32>,
+    /// fmi2ExitInitializationMode succeeded: fmi2Terminate is legal (before it, the FMU
+    /// logged an illegal-call error on every drop after a failed set-up).
+    initialized: bool,
 }
 
 struct TempDir(PathBuf);
@@ -140,6 +147,7 @@ impl LoadedFmu {
             set_real: symbol(handle, "fmi2SetReal")?,
             get_real: symbol(handle, "fmi2GetReal")?,
             do_step: symbol(handle, "fmi2DoStep")?,
+            get_real_status: symbol(handle, "fmi2GetRealStatus")?,
         };
         let callbacks = Box::new(CallbackFunctions {
             logger: print_log,
@@ -158,7 +166,7 @@ impl LoadedFmu {
             unsafe { libc::dlclose(handle) };
             return Err("fmi2Instantiate returned NULL".into());
         }
-        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml) })
+        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml), initialized: false })
     }
 
     pub fn value_reference(&self, name: &str) -> Result<u32, String> {
@@ -193,6 +201,7 @@ impl LoadedFmu {
             check((self.api.enter_initialization_mode)(self.component), "fmi2EnterInitializationMode")?;
             check((self.api.exit_initialization_mode)(self.component), "fmi2ExitInitializationMode")?;
         }
+        self.initialized = true;
         Ok(())
     }
 
@@ -204,11 +213,24 @@ impl LoadedFmu {
     }
 }
 
+impl LoadedFmu {
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime): after a discarded step, the time the
+    /// FMU reached (for this FMU: the fall).
+    pub fn last_successful_time(&mut self) -> Result<f64, String> {
+        let mut time = f64::NAN;
+        // SAFETY: live component, one value.
+        check(unsafe { (self.api.get_real_status)(self.component, LAST_SUCCESSFUL_TIME, &mut time) }, "fmi2GetRealStatus")?;
+        Ok(time)
+    }
+}
+
 impl Drop for LoadedFmu {
     fn drop(&mut self) {
         // SAFETY: component and handle are live; the callbacks outlive the instance.
         unsafe {
-            (self.api.terminate)(self.component);
+            if self.initialized {
+                (self.api.terminate)(self.component);
+            }
             (self.api.free_instance)(self.component);
             libc::dlclose(self.handle);
         }

@@ -79,6 +79,18 @@ impl Options {
         Ok(())
     }
 
+    /// Refuses `--set NAME=...` for the parameters the command sweeps itself (`what` says
+    /// how): the value would be overwritten without a word.
+    pub(crate) fn refuse_assignments_to(&self, swept: &[&str], what: &str) -> Result<(), String> {
+        for assignment in &self.assignments {
+            let (name, _) = parse_assignment(assignment)?;
+            if swept.contains(&name.as_str()) {
+                return Err(format!("--set {name}=...: {what}"));
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn flag(&self, name: &str) -> bool {
         self.flags.iter().any(|f| f == name)
     }
@@ -95,6 +107,11 @@ impl Options {
                 let items = items?;
                 if items.is_empty() {
                     return Err(format!("{name}: empty list"));
+                }
+                // A repeated value charted the same curves twice (and listed a saturated
+                // combination twice in the error).
+                if let Some(repeated) = items.iter().enumerate().find_map(|(i, v)| items[..i].contains(v).then_some(*v)) {
+                    return Err(format!("{name}: {} is listed twice", show(repeated)));
                 }
                 Ok(items)
             })
@@ -168,7 +185,7 @@ pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_js
 /// A parameter value for text: as written when ordinary, in exponent form when very large
 /// or small (`{}` writes 1e-300 with 300 digits).
 pub(crate) fn show(value: f64) -> String {
-    if value == 0.0 || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
+    crate::model::show_number(value)
 }
 
 /// The parameters that differ from the defaults, as `name = value` (for text headers).

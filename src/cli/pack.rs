@@ -96,7 +96,7 @@ musculoskeletal systems: a study in human stance", Biological Cybernetics (2004)
 with the tanh smoothing of Appendix B (steepness <code>SC</code>). The model is a delay
 differential equation with six states; the FMU integrates it with DOPRI5 (explicit, order 5) while
 it is not stiff and the L-stable linearly implicit Rosenbrock method ROS34PW2 while it is, with error
-control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6; above 1e-2 it is held at 1e-2,
+control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6; above 1e-2 it is held at 1e-2, below 1e-14 at 1e-14,
 with a warning). <code>tau</code> is 0 (no delay) or up to 1 s; <code>theta_fall</code> at most pi/2
 rad.</p>
 <p>At initialization the muscles start at the upright equilibrium for <code>u</code> and
@@ -106,7 +106,10 @@ and read the sway <code>theta</code> (rad). <code>kp</code>, <code>kv</code>, <c
 <code>u</code> are tunable during the run. The calculated parameters <code>lambda_re</code>,
 <code>lambda_im</code> report the rightmost characteristic root of the upright equilibrium,
 <code>kp_min</code> the fold gain (an error, with the reason, where the reflexes cannot act, e.g.
-<code>u</code> = 0), <code>K_ankle</code> the total static ankle stiffness.
+<code>u</code> = 0), <code>K_ankle</code> the total static ankle stiffness. Where the excitation
+sits exactly on its clip at the equilibrium (<code>u</code> = 1 or <code>u</code> = <code>a_min</code>
+with <code>kf</code> = 0) no linearisation exists and all four are an error with the reason;
+the simulation is unaffected.
 When |theta| reaches <code>theta_fall</code> the body has fallen: <code>fmi2DoStep</code> returns
 <code>fmi2Discard</code> and <code>fmi2Terminated</code> is true.</p>
 <h2>Coupling with other models</h2>

@@ -39,9 +39,12 @@ impl Default for PulseExperiment {
 
 const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
 
-const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
+pub(super) const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
                            [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
 defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
+
+/// Most communication points a run stores.
+const MAX_COMMUNICATION_POINTS: f64 = 1e7;
 
 pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     let mut e = PulseExperiment::default();
@@ -49,6 +52,9 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     while let Some(flag) = it.next() {
         if flag == "-h" || flag == "--help" {
             return Err(USAGE.into());
+        }
+        if !flag.starts_with("--") {
+            return Err(format!("unexpected argument `{flag}`\n{USAGE}"));
         }
         let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
         let number = || value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number"));
@@ -80,6 +86,17 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     }
     if !(e.step.is_finite() && e.step > 0.0 && e.stop_time.is_finite() && e.stop_time > e.step) {
         return Err(format!("need 0 < step < stop-time, got step = {} s, stop-time = {} s", e.step, e.stop_time));
+    }
+    // Every communication point is stored (8 bytes in `simulate`, a CSV row of ~150 bytes
+    // in `pulse`): 1e7 of them is 10,000 s at the default 1 ms step and a 1.5 GB CSV;
+    // beyond, the allocation failed and the process aborted.
+    let points = e.stop_time / e.step;
+    if points > MAX_COMMUNICATION_POINTS {
+        return Err(format!(
+            "--stop-time {} s / --step {} s is {points:.3e} communication points; at most {MAX_COMMUNICATION_POINTS:e} (a longer --step or a shorter --stop-time)",
+            super::options::show(e.stop_time),
+            super::options::show(e.step)
+        ));
     }
     if e.duration == 0.0 {
         return Err("--duration = 0 s: a push of no length is no push".into());
@@ -183,7 +200,15 @@ pub fn run_on_fmu(fmu: &std::path::Path, e: &PulseExperiment) -> Result<PulseRun
         let Some(t_next) = next else { break };
         instance.set_real("M_p", moment)?;
         if instance.do_step(t, t_next - t)? == DISCARD {
-            run.fell_at = Some(t);
+            // The FMU stopped at the fall, inside this communication step: its time and
+            // state are the last row (the start of the step was reported as the fall time,
+            // and the peak sway missed the fall).
+            let t_fall = instance.last_successful_time()?;
+            instance.get_reals(&vrs, &mut values)?;
+            run.time.push(t_fall);
+            run.moment.push(moment);
+            run.outputs.push(values);
+            run.fell_at = Some(t_fall);
             break;
         }
     }

@@ -2,12 +2,12 @@
 //! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
 //! Same options as `pulse`, plus `--rtol`.
 
-use super::pulse::{parse, PulseExperiment};
+use super::pulse::{parse, PulseExperiment, USAGE as PULSE_USAGE};
 use crate::model::Params;
 use crate::model::rhs::THETA;
 use crate::model::Inputs;
 use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
-use crate::simulation::LOOSEST_TOLERANCE;
+use crate::simulation::{LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
 use crate::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {
@@ -27,7 +27,7 @@ const SIMULATE_USAGE: &str = "reflex-stance simulate [--rtol X] [pulse options]
 The pulse experiment on the native simulation (no FMU), with the integrator's work: internal
 steps per simulated second, rejections, Jacobians, wall time.
 
-  --rtol X    relative tolerance of the integrator, 0 < X <= 1e-2 (default 1e-6)
+  --rtol X    relative tolerance of the integrator, 1e-14 <= X <= 1e-2 (default 1e-6)
   pulse options: [--amplitude N.m] [--onset s] [--duration s] [--stop-time s] [--step s]
                  [--set NAME=VALUE]... [--kp X] [--kv X] (any parameter as --NAME X)";
 
@@ -45,11 +45,15 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
             if rtol > LOOSEST_TOLERANCE {
                 return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
             }
+            if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
+                return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
+            }
         } else {
             rest.push(a.clone());
         }
     }
-    let e = parse(&rest)?;
+    // The pulse options' errors carry pulse's usage; simulate has its own.
+    let e = parse(&rest).map_err(|m| m.replace(PULSE_USAGE, SIMULATE_USAGE))?;
     let params = params_of(&e)?;
     let mut sim = Simulation::new(params, SimulationSettings { rtol, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
     let times = e.communication_times();
@@ -62,6 +66,9 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         match sim.advance(pair[1]) {
             Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
             Err(SimulationError::Fell { time, .. }) => {
+                // The state is the one at the fall (|theta| = theta_fall), past every
+                // communication point read before.
+                peak = peak.max(sim.state()[THETA].abs());
                 fell = Some(time);
                 break;
             }
@@ -81,7 +88,10 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         stats.jacobian_evaluations,
         stats.lu_decompositions
     );
-    println!("peak sway {:.4} deg", peak.to_degrees());
+    let peak_deg = peak.to_degrees();
+    // A push of 1e308 N.m passes theta_fall within one ulp of the time: the state at the
+    // fall is then astronomically large, and {:.4} wrote 280 digits of it.
+    if peak_deg < 1e6 { println!("peak sway {peak_deg:.4} deg") } else { println!("peak sway {peak_deg:.4e} deg") }
     if let Some(t) = fell {
         println!("the body fell at t = {t:.3} s");
     }

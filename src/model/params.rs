@@ -122,12 +122,18 @@ impl Default for Params {
     }
 }
 
+/// A number for messages and headers: as `{}` writes it when ordinary, in exponent form
+/// when very large or small (`{}` writes 1e308 with 309 digits and 1e-300 with 300).
+pub fn show_number(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
+}
+
 /// Why a parameter set cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     #[error("parameter {name} = {value} is not a finite number")]
     NotFinite { name: &'static str, value: f64 },
-    #[error("parameter {name} = {value} is out of range: {expected}")]
+    #[error("parameter {name} = {} is out of range: {expected}", show_number(*.value))]
     OutOfRange { name: &'static str, value: f64, expected: &'static str },
 }
 
@@ -235,7 +241,7 @@ impl Params {
             c4: self.mv_sh,
             c5: self.f_max,
             c6: self.mv_sh * self.mv_shl,
-            c7: self.f_max / (self.se_sh.exp() - 1.0),
+            c7: self.f_max / self.se_sh.exp_m1(),
             c8: self.se_sh / self.se_xm,
             c9: self.r * self.se_sh / (self.l_m0 * self.se_xm),
             c10: self.f_max * self.mv_ml,

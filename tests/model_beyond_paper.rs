@@ -1,0 +1,92 @@
+//! The model and its analysis on parameters beyond the paper's (second beyond-paper probe),
+//! each against an independent computation.
+
+use reflex_stance::analysis::stability_report;
+use reflex_stance::model::{Params, StanceModel};
+
+/// The CE length at which the linear tendon of the limit se_sh -> 0 (force
+/// F_max (1 - c1 - l) / se_xm, the limit of c7 (exp(c8 x) - 1) with c7 c8 = F_max / se_xm)
+/// carries the isometric force u F_max Fl(l): bisection from the slack end.
+fn linear_tendon_equilibrium(p: &Params) -> (f64, f64) {
+    let l_slack = 1.0 - p.l_t / p.l_m0;
+    let spring = |l: f64| p.f_max * (l_slack - l) / p.se_xm;
+    let force_length = |l: f64| (-((l - p.l_ce0) / p.l_cesh).powi(2)).exp();
+    let g = |l: f64| spring(l) - p.u * p.f_max * force_length(l);
+    let (mut lo, mut hi) = (0.0, l_slack); // g(0) > 0 > g(l_slack)
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 { lo = mid } else { hi = mid }
+    }
+    (0.5 * (lo + hi), spring(0.5 * (lo + hi)))
+}
+
+#[test]
+fn a_nearly_linear_tendon_has_the_linear_tendons_equilibrium_and_roots() {
+    // Probe: `roots --set se_sh=1e-9` said "no upright equilibrium" and se_sh = 1e-8 gave a
+    // root 2e-5 off its limit: the spring c7 (exp(x) - 1) cancelled, c7 ~ F_max / se_sh.
+    let (l_linear, force_linear) = linear_tendon_equilibrium(&Params::default());
+    let mut previous: Option<(f64, f64)> = None;
+    for se_sh in [1e-6, 1e-9, 1e-12, 1e-200] {
+        let p = Params { se_sh, ..Params::default() };
+        let eq = StanceModel::new(p.clone()).equilibrium().unwrap_or_else(|e| panic!("se_sh = {se_sh:e}: {e}"));
+        // The exponential's curvature moves the equilibrium by ~se_sh relative.
+        assert!((eq.l_ce_normalised - l_linear).abs() < 1e-9 * l_linear + 2.0 * se_sh, "se_sh = {se_sh:e}: {eq:?} vs {l_linear}");
+        assert!((eq.force - force_linear).abs() < 1e-8 * force_linear + 1e4 * se_sh, "se_sh = {se_sh:e}: {eq:?} vs {force_linear}");
+        let report = stability_report(&p).unwrap_or_else(|e| panic!("se_sh = {se_sh:e}: {e}"));
+        if let Some((re, im)) = previous {
+            assert!((report.lambda_re - re).abs() < 1e-6 && (report.lambda_im - im).abs() < 1e-6, "se_sh = {se_sh:e}: {report:?} vs {re} {im}");
+        }
+        previous = Some((report.lambda_re, report.lambda_im));
+    }
+}
+
+#[test]
+fn a_narrow_force_length_curve_has_its_root_next_to_the_slack_length() {
+    // Probe: `roots --set l_cesh=3e-3` (and 1e-3) said "no upright equilibrium: the CE
+    // length equation has no root": the root is 2.4e-12 l_m0 below the slack length, where
+    // the residual moves by 6e-7 per ulp of l and never met |g| <= 1e-8. The independent
+    // model of tests/python finds it (F = 2.75287e-8 N at 3e-3). Independent here: bisection
+    // in the distance below the slack length dl, spring c7 expm1(c8 dl) = u F_max Fl.
+    for l_cesh in [3e-3, 1e-3] {
+        let p = Params { l_cesh, ..Params::default() };
+        let l_slack = 1.0 - p.l_t / p.l_m0;
+        let (c7, c8) = (p.f_max / p.se_sh.exp_m1(), p.se_sh / p.se_xm);
+        let h = |dl: f64| c7 * (c8 * dl).exp_m1() - p.u * p.f_max * (-((l_slack - dl - p.l_ce0) / l_cesh).powi(2)).exp();
+        let (mut below, mut above) = (0.0, 1e-6); // h(0) < 0 < h(1e-6)
+        assert!(h(below) < 0.0 && h(above) > 0.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (below + above);
+            if h(mid) < 0.0 { below = mid } else { above = mid }
+        }
+        let force = c7 * (c8 * above).exp_m1();
+        let eq = StanceModel::new(p.clone()).equilibrium().unwrap_or_else(|e| panic!("l_cesh = {l_cesh:e}: {e}"));
+        // One ulp of l (1.4e-17) is 1.6e-13 N of spring force here, 6e-6 of it.
+        let ulp_force = c7 * c8 * f64::EPSILON * l_slack;
+        assert!((eq.force - force).abs() <= 4.0 * ulp_force, "l_cesh = {l_cesh:e}: {eq:?}, independent {force:e} N");
+        assert!((eq.l_ce_normalised - (l_slack - above)).abs() <= 1e-15, "l_cesh = {l_cesh:e}: {eq:?}");
+        // Muscles that carry nothing: the posture is the inverted pendulum's, root sqrt(m g l / I).
+        let report = stability_report(&p).unwrap_or_else(|e| panic!("l_cesh = {l_cesh:e}: {e}"));
+        let pendulum = (p.mass * p.g * p.l_com / p.inertia).sqrt();
+        assert!((report.lambda_re - pendulum).abs() < 1e-4 && report.lambda_im == 0.0, "{report:?} vs {pendulum}");
+    }
+}
+
+#[test]
+fn no_root_is_reported_where_the_excitation_sits_on_its_clip() {
+    // Probe: at u = 1 (kf = 0) the equilibrium excitation is exactly the upper clip, so a
+    // reflex can lower it but not raise it. The roots reported, -1.0394 +- 5.9634j at
+    // kp = 50, kv = 10 (and -0.2163 +- 9.7818j at kp = 300, kv = 30), were the active
+    // side's: the FMU's own simulation at u = 1 decays at -0.78 1/s at 5.36 rad/s (and
+    // -0.53 at 7.49 rad/s), measured from a 1e-5 rad start, while at u = 0.999 it decays at
+    // the reported root to 1e-4. Now the analysis refuses with the reason there, and
+    // keeps answering next to the clip.
+    for (u, kf) in [(1.0, 0.0), (1e-5, 0.0)] {
+        let p = Params { u, kf, ..Params::default() };
+        let error = stability_report(&p).expect_err("one-sided linearisation").to_string();
+        assert!(error.contains("exactly on its clip"), "u = {u}: {error}");
+    }
+    // Next to the clip the linearisation holds (for perturbations below the distance).
+    let report = stability_report(&Params { u: 0.999, ..Params::default() }).unwrap();
+    assert!((report.lambda_re + 1.0395).abs() < 1e-3, "{report:?}");
+    assert!(stability_report(&Params { u: 2e-5, ..Params::default() }).is_ok());
+}
