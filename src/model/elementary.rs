@@ -1,4 +1,4 @@
-//! `exp` and `sin` for the right-hand side, written to be inlined.
+//! `exp`, `exp_m1` and `sin` for the right-hand side, written to be inlined.
 //!
 //! # exp
 //! The table-driven algorithm of Arm's optimized-routines (Szabolcs Nagy, `math/exp.c`,
@@ -200,6 +200,37 @@ fn exp_outside(x: f64) -> f64 {
     x.exp()
 }
 
+/// `e^x - 1` without the cancellation of `exp(x) - 1` near 0, within 2 ulp of libm's
+/// `exp_m1` (NaN, the ends and `|x| > 708` from libm). The same reduction as [`exp`]:
+/// `e^x - 1 = (s - 1) + s p` with `s = 2^(k/N)` and `p = tail + e^r - 1`; for
+/// `|x| < 0.69` the scale lies in `[1/2, 2]`, where `s - 1` is exact (Sterbenz), and
+/// further out nothing cancels.
+#[inline(always)]
+pub fn exp_m1(x: f64) -> f64 {
+    if !(x >= SAFE_LOW && x <= SAFE_HIGH) {
+        return exp_m1_outside(x);
+    }
+    if x == 0.0 {
+        return x; // keeps the sign of zero
+    }
+    let kd_shifted = x * INV_LN2_N + SHIFT;
+    let ki = kd_shifted.to_bits();
+    let kd = kd_shifted - SHIFT;
+    let r = x + kd * NEG_LN2_HI_N + kd * NEG_LN2_LO_N;
+    let (tail_bits, scale_bits) = TABLE[(ki as usize) & (N - 1)];
+    let scale = f64::from_bits(scale_bits.wrapping_add(ki << (52 - TABLE_BITS)));
+    let tail = f64::from_bits(tail_bits);
+    let r2 = r * r;
+    let p = tail + r + r2 * (0.5 + r * (1.0 / 6.0)) + (r2 * r2) * (1.0 / 24.0 + r * (1.0 / 120.0));
+    (scale - 1.0) + scale * p
+}
+
+#[cold]
+#[inline(never)]
+fn exp_m1_outside(x: f64) -> f64 {
+    x.exp_m1()
+}
+
 /// Where the polynomial `sin` is used, `|x| <=` this \[rad\].
 const SIN_POLYNOMIAL_RANGE: f64 = 0.5;
 
@@ -262,6 +293,35 @@ mod tests {
             }
         }
         assert!(worst.0 <= 1.5, "{} ulp at x = {:e}", worst.0, worst.1);
+    }
+
+    #[test]
+    fn exp_m1_within_two_ulp_of_libm_also_near_zero() {
+        let mut worst: (f64, f64) = (0.0, 0.0);
+        let mut state = 0x853c49e6748fea9b_u64;
+        for i in 0..2_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let x = match i % 4 {
+                0 => -1.0 + 2.0 * u,
+                1 => (u - 0.5) * 1e-6,
+                2 => (u - 0.5) * 1e-12,
+                _ => SAFE_LOW + u * (SAFE_HIGH - SAFE_LOW),
+            };
+            let (a, b) = (exp_m1(x), x.exp_m1());
+            let e = if b == -1.0 || b == 0.0 { (a - b).abs() / f64::EPSILON } else { ulps(a, b) };
+            if e > worst.0 {
+                worst = (e, x);
+            }
+        }
+        assert!(worst.0 <= 2.0, "{} ulp at x = {:e}", worst.0, worst.1);
+        assert_eq!(exp_m1(-0.0).to_bits(), (-0.0f64).to_bits());
+        assert_eq!(exp_m1(1e-300), 1e-300);
+        assert!(exp_m1(f64::NAN).is_nan());
+        assert_eq!(exp_m1(f64::NEG_INFINITY), -1.0);
+        assert_eq!(exp_m1(800.0), f64::INFINITY);
     }
 
     #[test]

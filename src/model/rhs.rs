@@ -48,6 +48,16 @@ fn exp<T: Scalar>(x: T) -> T {
     }
 }
 
+/// `e^x - 1`, like [`exp`]: the inlined [`super::elementary::exp_m1`] for `f64`.
+#[inline(always)]
+fn exp_m1<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::elementary::exp_m1(x.re()))
+    } else {
+        x.exp_m1()
+    }
+}
+
 /// `sin x`, like [`exp`]: the inlined [`super::elementary::sin`] for `f64`.
 #[inline(always)]
 fn sin<T: Scalar>(x: T) -> T {
@@ -194,10 +204,9 @@ impl StanceModel {
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
         // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
         // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
-        // and at se_sh = 1e-9 the equilibrium was not found. exp_m1 there only: it costs
-        // 5 % of a simulation where the paper's tendon (x ~ 2) does not need it.
-        let expm1 = if stretch.re().abs() < 0.5 { stretch.exp_m1() } else { exp(stretch) - 1.0 };
-        expm1 * c.c7
+        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 cost 5 % of a
+        // simulation; the inlined one costs what exp does.)
+        exp_m1(stretch) * c.c7
     }
 
     /// Series-elastic (= muscle) force of one muscle of one leg, \[N\].
