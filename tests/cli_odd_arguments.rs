@@ -164,3 +164,22 @@ fn a_refused_pulse_set_up_logs_only_its_reason() {
     assert!(stderr.contains("exceeds the history") && stderr.contains("\nerror: fmi2SetReal(tau)"), "{stderr}");
     assert!(!stderr.contains("fmi2Terminate"), "{stderr}");
 }
+
+#[test]
+fn the_native_simulation_takes_delays_beyond_the_fmus_history() {
+    // Probe: `simulate --tau 1.5` and `cycle --tau 2` were refused: "tau exceeds the history
+    // this instance allocated (1 s)", the FMU's allocation, which the native runs need not
+    // share. Check: until tau after the push's onset (1 s) the reflexes have not answered
+    // it, so up to t = 2 s every tau >= 1 s gives the same sway (the open loop's).
+    let peak = |tau: &str| {
+        let (code, out, err) = run(&["simulate", "--tau", tau, "--stop-time", "2"]);
+        assert_eq!(code, 0, "tau {tau}: {err}");
+        out.lines().find(|l| l.starts_with("peak sway")).unwrap().to_string()
+    };
+    let reference = peak("1");
+    for tau in ["1.5", "5", "100"] {
+        assert_eq!(peak(tau), reference, "tau {tau}");
+    }
+    let (_, _, err) = run(&["cycle", "--tau", "2"]);
+    assert!(!err.contains("exceeds the history"), "{err}");
+}

@@ -55,7 +55,10 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
     // The pulse options' errors carry pulse's usage; simulate has its own.
     let e = parse(&rest).map_err(|m| m.replace(PULSE_USAGE, SIMULATE_USAGE))?;
     let params = params_of(&e)?;
-    let mut sim = Simulation::new(params, SimulationSettings { rtol, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
+    // History for the delay whatever it is: the 1 s default is the FMU's allocation, and
+    // `simulate --tau 1.5` was refused for exceeding it.
+    let max_delay = params.tau.max(crate::simulation::DEFAULT_MAX_DELAY);
+    let mut sim = Simulation::new(params, SimulationSettings { rtol, max_delay, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
     let times = e.communication_times();
     let started = std::time::Instant::now();
     let mut peak: f64 = 0.0;

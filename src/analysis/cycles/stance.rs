@@ -301,7 +301,10 @@ pub struct SettledOscillation {
 pub fn settle(params: &Params, options: &SettleOptions, samples: usize) -> Result<SettledOscillation, CycleError> {
     let mut p = params.clone();
     p.theta_0 = options.theta_0;
-    let mut sim = Simulation::new(p, SimulationSettings { rtol: options.rtol, ..SimulationSettings::default() })
+    // History for the delay whatever it is (the default span, 1 s, is the FMU's: `cycle
+    // --tau 2` was refused for exceeding "the history this instance allocated").
+    let max_delay = p.tau.max(crate::simulation::DEFAULT_MAX_DELAY);
+    let mut sim = Simulation::new(p, SimulationSettings { rtol: options.rtol, max_delay, ..SimulationSettings::default() })
         .map_err(|e| CycleError::Simulation(e.to_string()))?;
     let steps = (options.duration / options.sample_step).ceil() as usize;
     let mut times = Vec::with_capacity(steps + 1);
