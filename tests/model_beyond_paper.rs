@@ -41,37 +41,6 @@ fn a_nearly_linear_tendon_has_the_linear_tendons_equilibrium_and_roots() {
 }
 
 #[test]
-fn a_narrow_force_length_curve_has_its_root_next_to_the_slack_length() {
-    // Probe: `roots --set l_cesh=3e-3` (and 1e-3) said "no upright equilibrium: the CE
-    // length equation has no root": the root is 2.4e-12 l_m0 below the slack length, where
-    // the residual moves by 6e-7 per ulp of l and never met |g| <= 1e-8. The independent
-    // model of tests/python finds it (F = 2.75287e-8 N at 3e-3). Independent here: bisection
-    // in the distance below the slack length dl, spring c7 expm1(c8 dl) = u F_max Fl.
-    for l_cesh in [3e-3, 1e-3] {
-        let p = Params { l_cesh, ..Params::default() };
-        let l_slack = 1.0 - p.l_t / p.l_m0;
-        let (c7, c8) = (p.f_max / p.se_sh.exp_m1(), p.se_sh / p.se_xm);
-        let h = |dl: f64| c7 * (c8 * dl).exp_m1() - p.u * p.f_max * (-((l_slack - dl - p.l_ce0) / l_cesh).powi(2)).exp();
-        let (mut below, mut above) = (0.0, 1e-6); // h(0) < 0 < h(1e-6)
-        assert!(h(below) < 0.0 && h(above) > 0.0);
-        for _ in 0..200 {
-            let mid = 0.5 * (below + above);
-            if h(mid) < 0.0 { below = mid } else { above = mid }
-        }
-        let force = c7 * (c8 * above).exp_m1();
-        let eq = StanceModel::new(p.clone()).equilibrium().unwrap_or_else(|e| panic!("l_cesh = {l_cesh:e}: {e}"));
-        // One ulp of l (1.4e-17) is 1.6e-13 N of spring force here, 6e-6 of it.
-        let ulp_force = c7 * c8 * f64::EPSILON * l_slack;
-        assert!((eq.force - force).abs() <= 4.0 * ulp_force, "l_cesh = {l_cesh:e}: {eq:?}, independent {force:e} N");
-        assert!((eq.l_ce_normalised - (l_slack - above)).abs() <= 1e-15, "l_cesh = {l_cesh:e}: {eq:?}");
-        // Muscles that carry nothing: the posture is the inverted pendulum's, root sqrt(m g l / I).
-        let report = stability_report(&p).unwrap_or_else(|e| panic!("l_cesh = {l_cesh:e}: {e}"));
-        let pendulum = (p.mass * p.g * p.l_com / p.inertia).sqrt();
-        assert!((report.lambda_re - pendulum).abs() < 1e-4 && report.lambda_im == 0.0, "{report:?} vs {pendulum}");
-    }
-}
-
-#[test]
 fn no_root_is_reported_where_the_excitation_sits_on_its_clip() {
     // Probe: at u = 1 (kf = 0) the equilibrium excitation is exactly the upper clip, so a
     // reflex can lower it but not raise it. The roots reported, -1.0394 +- 5.9634j at

@@ -121,16 +121,12 @@ impl StanceModel {
                 break;
             }
         }
-        let at_l = g(l);
-        let residual = at_l.re;
-        // g is continuous on (0, l_slack) but can be too steep for |g| <= 1e-8 at any
-        // double: with a narrow force-length curve (l_cesh = 3e-3, Fl(l_slack) = 3e-11) the
-        // root sits 2e-12 below the slack length where g' ~ 4e10, so one ulp of l moves g
-        // by 6e-7. A root within rounding of l (Newton's correction below a few ulps, or a
-        // bracket closed to adjacent doubles) is a root.
-        let within_rounding = (residual / at_l.eps).abs() <= 4.0 * f64::EPSILON * l_slack;
-        let closed = hi - lo <= 4.0 * f64::EPSILON * l_slack;
-        if !residual.is_finite() || (residual.abs() > 1e-8 && !within_rounding && !closed) {
+        let residual = g(l).re;
+        // Not relaxed where g is too steep to meet 1e-8 (a force-length curve so narrow that
+        // the root next to the slack length has a Fl = 3e-12, l_cesh = 3e-3): there a Fl is
+        // below the floor a_min FL_FLOOR = 1e-11 that keeps the CE equation finite, so the
+        // root of this equation (which has no floor) is no rest point of the model.
+        if !residual.is_finite() || residual.abs() > 1e-8 {
             return Err(no_root);
         }
         let p = &self.params;
