@@ -59,3 +59,21 @@ fn no_root_is_reported_where_the_excitation_sits_on_its_clip() {
     assert!((report.lambda_re + 1.0395).abs() < 1e-3, "{report:?}");
     assert!(stability_report(&Params { u: 2e-5, ..Params::default() }).is_ok());
 }
+
+#[test]
+fn a_switch_steep_enough_to_amplify_rounding_gives_no_roots() {
+    // Probe: the linearisation at rest does not depend on SC (Fv = 1 exactly, where the
+    // smoothed switch is 1/2 and both force-velocity branches vanish), yet `roots --set
+    // SC=1e12` gave -1.455998 (paper set: -1.455922), SC = 1e15 -1.495255 +- 4.462912j:
+    // the solved equilibrium's Fv - 1 ~ 7e-16 of rounding, times SC, moved the switch.
+    let paper = stability_report(&Params::default()).unwrap();
+    for sc in [1e2, 1e5, 1e8, 1e9] {
+        let report = stability_report(&Params { sc, ..Params::default() }).unwrap();
+        assert!((report.lambda_re - paper.lambda_re).abs() < 1e-6 * paper.lambda_re.abs(), "SC = {sc:e}: {report:?}");
+        assert!((report.lambda_im - paper.lambda_im).abs() < 1e-6 * paper.lambda_im, "SC = {sc:e}: {report:?}");
+    }
+    for sc in [1e10, 1e12, 1e15, 1e300] {
+        let error = stability_report(&Params { sc, ..Params::default() }).expect_err("rounding-driven roots").to_string();
+        assert!(error.contains("amplifies the rounding"), "SC = {sc:e}: {error}");
+    }
+}

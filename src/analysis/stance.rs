@@ -101,6 +101,17 @@ impl ReflexLoop {
                 return Err(AnalysisError::ExcitationOnClip { bound, suggestion });
             }
         }
+        // At rest Fv = 1 exactly, where the smoothed force-velocity switch w(Fv - 1) is 1/2
+        // and the linearisation does not depend on SC; but the solved equilibrium has
+        // Fv - 1 ~ 1e-16 of rounding, which a huge SC turns into a switch off 1/2.
+        let l = equilibrium.l_ce_normalised;
+        let fv = model_open.se_spring(crate::model::Muscle::Soleus, l, 0.0)
+            / (equilibrium.activation * model_open.force_length(l) * params.f_max);
+        let rounding = (fv - 1.0).abs();
+        // 1e-6 moves the roots by ~1e-7 of themselves (the drift is ~0.15 SC (Fv - 1)).
+        if params.sc * rounding > 1e-6 {
+            return Err(AnalysisError::SwitchBeyondRounding { sc: params.sc, rounding });
+        }
         let x = equilibrium.state(0.0, 0.0);
         let inputs = Inputs::default();
         let a0 = model_open.jacobian_current(&x, &x, &inputs);
