@@ -33,8 +33,40 @@ use num_dual::DualNum;
 
 /// The number types the equations are written for: `f64`, and dual numbers for exact
 /// Jacobians (num-dual).
-pub trait Scalar: DualNum<Primitive = f64> + Copy {}
-impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
+impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
+
+/// `e^x`: for `f64` the inlined [`super::elementary::exp`] (within 1 ulp of libm; the right-hand
+/// side's eight exponentials through libm were a sixth of a simulation's instructions),
+/// for dual numbers their own `exp`. The type test is resolved at compile time.
+#[inline(always)]
+fn exp<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::elementary::exp(x.re()))
+    } else {
+        x.exp()
+    }
+}
+
+/// `e^x - 1`, like [`exp`]: the inlined [`super::elementary::exp_m1`] for `f64`.
+#[inline(always)]
+fn exp_m1<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::elementary::exp_m1(x.re()))
+    } else {
+        x.exp_m1()
+    }
+}
+
+/// `sin x`, like [`exp`]: the inlined [`super::elementary::sin`] for `f64`.
+#[inline(always)]
+fn sin<T: Scalar>(x: T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(super::elementary::sin(x.re()))
+    } else {
+        x.sin()
+    }
+}
 
 pub const N_STATES: usize = 6;
 pub const A_TA: usize = 0;
@@ -114,7 +146,7 @@ fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
     if z.re() <= -SMOOTH_STEP_SATURATION {
         return T::from(SMOOTH_STEP_LOW);
     }
-    ((z * -2.0).exp() + 1.0).recip()
+    (exp(z * -2.0) + 1.0).recip()
 }
 
 /// `1 / (1 + exp(-80))` and `1 / (1 + exp(80))`.
@@ -127,7 +159,7 @@ mod tests {
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
-        let logistic = |z: f64| 1.0 / ((-2.0 * z).exp() + 1.0);
+        let logistic = |z: f64| 1.0 / (crate::model::elementary::exp(-2.0 * z) + 1.0);
         assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
         assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
         // And the logistic is (1 + tanh)/2, the paper's form.
@@ -156,7 +188,7 @@ impl StanceModel {
     /// CE force-length value `Fl` for the normalised CE length `l`, [-].
     pub fn force_length<T: Scalar>(&self, l: T) -> T {
         let z = l * self.c.c2 - self.c.c3;
-        (-(z * z)).exp()
+        exp(-(z * z))
     }
 
     /// `a Fl`, floored so that a switched-off muscle keeps a finite CE equation.
@@ -172,10 +204,9 @@ impl StanceModel {
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
         // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
         // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
-        // and at se_sh = 1e-9 the equilibrium was not found. exp_m1 there only: it costs
-        // 5 % of a simulation where the paper's tendon (x ~ 2) does not need it.
-        let expm1 = if stretch.re().abs() < 0.5 { stretch.exp_m1() } else { stretch.exp() - 1.0 };
-        expm1 * c.c7
+        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 cost 5 % of a
+        // simulation; the inlined one costs what exp does.)
+        exp_m1(stretch) * c.c7
     }
 
     /// Series-elastic (= muscle) force of one muscle of one leg, \[N\].
@@ -272,7 +303,7 @@ impl StanceModel {
         dx[L_SOL] = self.ce_velocity(x[L_SOL], afl_sol, f_sol);
         dx[THETA] = x[OMEGA];
         dx[OMEGA] = (f_ta - f_sol) * (self.params.n_legs * c.c12)
-            + x[THETA].sin() * c.c13
+            + sin(x[THETA]) * c.c13
             + (m_p + m_ext) * c.c11;
         dx
     }
