@@ -62,7 +62,7 @@ CASES = [
 OURS_TOL = 1e-6
 # Dense near the operating point, so that "our cheapest run at least as accurate as
 # jitcdde's" is not a whole factor of 3 more accurate than needed.
-OURS_LADDER = [1e-5, 5e-6, 3e-6, 2e-6, 1.5e-6, 1e-6, 7e-7, 5e-7, 3e-7, 2e-7, 1e-7, 3e-8, 1e-8, 1e-9]
+OURS_LADDER = [1e-5, 5e-6, 3e-6, 2e-6, 1.5e-6, 1.3e-6, 1.2e-6, 1e-6, 7e-7, 5e-7, 3e-7, 2e-7, 1e-7, 3e-8, 1e-8, 1e-9]
 REF_TOL = 1e-11
 THETA_FALL = 0.5  # [rad] the FMU's default theta_fall
 
