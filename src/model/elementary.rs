@@ -175,12 +175,11 @@ const TABLE: [(u64, u64); N] = [
     (0x3c5305c14160cc89, 0x3feff3c22b8f71f1),
 ];
 
-/// `e^x`, within 1 ulp; NaN for NaN, 0 and +inf at the ends like libm.
+/// `e^x = s (1 + p)`: the scale `s = 2^(k/N)` and `p = tail + e^r - 1` of the reduction
+/// (module comment), for `x` in `[SAFE_LOW, SAFE_HIGH]`. [`exp`] and [`exp_m1`] differ only
+/// in how they combine the two.
 #[inline(always)]
-pub fn exp(x: f64) -> f64 {
-    if !(x >= SAFE_LOW && x <= SAFE_HIGH) {
-        return exp_outside(x);
-    }
+fn reduced(x: f64) -> (f64, f64) {
     let kd_shifted = x * INV_LN2_N + SHIFT;
     let ki = kd_shifted.to_bits();
     let kd = kd_shifted - SHIFT;
@@ -191,6 +190,16 @@ pub fn exp(x: f64) -> f64 {
     let r2 = r * r;
     // tail + (exp(r) - 1), Estrin-like: the three groups are independent.
     let p = tail + r + r2 * (0.5 + r * (1.0 / 6.0)) + (r2 * r2) * (1.0 / 24.0 + r * (1.0 / 120.0));
+    (scale, p)
+}
+
+/// `e^x`, within 1 ulp; NaN for NaN, 0 and +inf at the ends like libm.
+#[inline(always)]
+pub fn exp(x: f64) -> f64 {
+    if !(x >= SAFE_LOW && x <= SAFE_HIGH) {
+        return exp_outside(x);
+    }
+    let (scale, p) = reduced(x);
     scale + scale * p
 }
 
@@ -213,15 +222,7 @@ pub fn exp_m1(x: f64) -> f64 {
     if x == 0.0 {
         return x; // keeps the sign of zero
     }
-    let kd_shifted = x * INV_LN2_N + SHIFT;
-    let ki = kd_shifted.to_bits();
-    let kd = kd_shifted - SHIFT;
-    let r = x + kd * NEG_LN2_HI_N + kd * NEG_LN2_LO_N;
-    let (tail_bits, scale_bits) = TABLE[(ki as usize) & (N - 1)];
-    let scale = f64::from_bits(scale_bits.wrapping_add(ki << (52 - TABLE_BITS)));
-    let tail = f64::from_bits(tail_bits);
-    let r2 = r * r;
-    let p = tail + r + r2 * (0.5 + r * (1.0 / 6.0)) + (r2 * r2) * (1.0 / 24.0 + r * (1.0 / 120.0));
+    let (scale, p) = reduced(x);
     (scale - 1.0) + scale * p
 }
 
@@ -275,47 +276,54 @@ mod tests {
         ((a - b) / (b.abs() * f64::EPSILON)).abs()
     }
 
-    #[test]
-    fn within_one_ulp_of_libm_over_the_whole_normal_range() {
-        // libm's exp is itself within ~0.5 ulp, so 1.5 ulp between the two bounds ours by 1.
+    /// The largest `error(x)` and its `x` over `count` points `x = point(i, u)`, `u` uniform in
+    /// [0, 1) from a xorshift stream started at `seed`.
+    fn worst_error(seed: u64, count: usize, point: impl Fn(usize, f64) -> f64, error: impl Fn(f64) -> f64) -> (f64, f64) {
         let mut worst: (f64, f64) = (0.0, 0.0);
-        let mut state = 0x2545f4914f6cdd1d_u64;
-        for i in 0..2_000_000 {
+        let mut state = seed;
+        for i in 0..count {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             let u = (state >> 11) as f64 / (1u64 << 53) as f64;
-            // Half over the whole range, half over the model's (|x| < 40).
-            let x = if i % 2 == 0 { SAFE_LOW + u * (SAFE_HIGH - SAFE_LOW) } else { -40.0 + 80.0 * u };
-            let e = ulps(exp(x), x.exp());
+            let x = point(i, u);
+            let e = error(x);
             if e > worst.0 {
                 worst = (e, x);
             }
         }
+        worst
+    }
+
+    #[test]
+    fn within_one_ulp_of_libm_over_the_whole_normal_range() {
+        // libm's exp is itself within ~0.5 ulp, so 1.5 ulp between the two bounds ours by 1.
+        // Half over the whole range, half over the model's (|x| < 40).
+        let worst = worst_error(
+            0x2545f4914f6cdd1d,
+            2_000_000,
+            |i, u| if i % 2 == 0 { SAFE_LOW + u * (SAFE_HIGH - SAFE_LOW) } else { -40.0 + 80.0 * u },
+            |x| ulps(exp(x), x.exp()),
+        );
         assert!(worst.0 <= 1.5, "{} ulp at x = {:e}", worst.0, worst.1);
     }
 
     #[test]
     fn exp_m1_within_two_ulp_of_libm_also_near_zero() {
-        let mut worst: (f64, f64) = (0.0, 0.0);
-        let mut state = 0x853c49e6748fea9b_u64;
-        for i in 0..2_000_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
-            let x = match i % 4 {
+        let worst = worst_error(
+            0x853c49e6748fea9b,
+            2_000_000,
+            |i, u| match i % 4 {
                 0 => -1.0 + 2.0 * u,
                 1 => (u - 0.5) * 1e-6,
                 2 => (u - 0.5) * 1e-12,
                 _ => SAFE_LOW + u * (SAFE_HIGH - SAFE_LOW),
-            };
-            let (a, b) = (exp_m1(x), x.exp_m1());
-            let e = if b == -1.0 || b == 0.0 { (a - b).abs() / f64::EPSILON } else { ulps(a, b) };
-            if e > worst.0 {
-                worst = (e, x);
-            }
-        }
+            },
+            |x| {
+                let (a, b) = (exp_m1(x), x.exp_m1());
+                if b == -1.0 || b == 0.0 { (a - b).abs() / f64::EPSILON } else { ulps(a, b) }
+            },
+        );
         assert!(worst.0 <= 2.0, "{} ulp at x = {:e}", worst.0, worst.1);
         assert_eq!(exp_m1(-0.0).to_bits(), (-0.0f64).to_bits());
         assert_eq!(exp_m1(1e-300), 1e-300);
@@ -326,25 +334,20 @@ mod tests {
 
     #[test]
     fn sin_within_one_ulp_of_libm() {
-        let mut worst: (f64, f64) = (0.0, 0.0);
-        let mut state = 0x9e3779b97f4a7c15_u64;
-        for i in 0..1_000_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
-            // Over the polynomial's range, across its edge, and tiny angles.
-            let x = match i % 3 {
+        // Over the polynomial's range, across its edge, and tiny angles.
+        let worst = worst_error(
+            0x9e3779b97f4a7c15,
+            1_000_000,
+            |i, u| match i % 3 {
                 0 => -0.5 + u,
                 1 => -2.0 + 4.0 * u,
                 _ => (u - 0.5) * 1e-6,
-            };
-            let (a, b) = (sin(x), x.sin());
-            let e = if b == 0.0 { (a - b).abs() } else { ulps(a, b) };
-            if e > worst.0 {
-                worst = (e, x);
-            }
-        }
+            },
+            |x| {
+                let (a, b) = (sin(x), x.sin());
+                if b == 0.0 { (a - b).abs() } else { ulps(a, b) }
+            },
+        );
         assert!(worst.0 <= 1.0, "{} ulp at x = {:e}", worst.0, worst.1);
         assert_eq!(sin(0.0).to_bits(), 0.0f64.to_bits());
         assert_eq!(sin(-0.0).to_bits(), (-0.0f64).to_bits());
