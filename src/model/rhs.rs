@@ -36,36 +36,35 @@ use num_dual::DualNum;
 pub trait Scalar: DualNum<Primitive = f64> + Copy + 'static {}
 impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
-/// `e^x`: for `f64` the inlined [`super::elementary::exp`] (within 1 ulp of libm; the right-hand
-/// side's eight exponentials through libm were a sixth of a simulation's instructions),
-/// for dual numbers their own `exp`. The type test is resolved at compile time.
+/// `fast(x)` for `f64`, `dual(x)` for dual numbers: the inlined functions of
+/// [`super::elementary`] where the right-hand side is evaluated in `f64` (its eight
+/// exponentials through libm were a sixth of a simulation's instructions), the dual numbers'
+/// own where derivatives are carried. The type test is resolved at compile time.
+#[inline(always)]
+fn elementary<T: Scalar>(x: T, fast: fn(f64) -> f64, dual: fn(&T) -> T) -> T {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
+        T::from(fast(x.re()))
+    } else {
+        dual(&x)
+    }
+}
+
+/// `e^x` (within 1 ulp of libm in `f64`).
 #[inline(always)]
 fn exp<T: Scalar>(x: T) -> T {
-    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
-        T::from(super::elementary::exp(x.re()))
-    } else {
-        x.exp()
-    }
+    elementary(x, super::elementary::exp, T::exp)
 }
 
-/// `e^x - 1`, like [`exp`]: the inlined [`super::elementary::exp_m1`] for `f64`.
+/// `e^x - 1` without cancellation near 0.
 #[inline(always)]
 fn exp_m1<T: Scalar>(x: T) -> T {
-    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
-        T::from(super::elementary::exp_m1(x.re()))
-    } else {
-        x.exp_m1()
-    }
+    elementary(x, super::elementary::exp_m1, T::exp_m1)
 }
 
-/// `sin x`, like [`exp`]: the inlined [`super::elementary::sin`] for `f64`.
+/// `sin x`.
 #[inline(always)]
 fn sin<T: Scalar>(x: T) -> T {
-    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>() {
-        T::from(super::elementary::sin(x.re()))
-    } else {
-        x.sin()
-    }
+    elementary(x, super::elementary::sin, T::sin)
 }
 
 pub const N_STATES: usize = 6;
