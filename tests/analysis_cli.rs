@@ -1,16 +1,8 @@
 //! The `roots` and `chart` commands as a user runs them: JSON schema, sorting, and bad input
 //! giving a message and a non-zero exit (never a panic).
 
-use std::process::Command;
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_reflex-stance")).args(args).output().expect("binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod cli_common;
+use cli_common::run;
 
 #[test]
 fn roots_json_has_the_documented_schema() {
