@@ -131,8 +131,16 @@ pub struct Simulation {
     fallen_at: Option<f64>,
     /// The last communication point reached, \[s\] (the solver may be ahead of it).
     time: f64,
-    /// The state at `time`.
+    /// The state at `time`, unless `state_on_dense_output`.
     state: [f64; N_STATES],
+    /// `time` was reached inside the solver's last step, whose dense output holds the state
+    /// there: read when asked for ([`Self::state`], [`Self::state_component`]), so that a
+    /// communication step costs no interpolation of components nobody reads (a 1 ms master
+    /// reading theta: BENCHMARKS.md). The solver does not move while this is set (every
+    /// change of it settles the state first), and snapshots are settled
+    /// ([`Self::settle_state`]), so a serialized simulation never needs it.
+    #[serde(skip)]
+    state_on_dense_output: bool,
     /// An input or gain changed at `time`: the next step lands on its end.
     changed_at_time: bool,
     /// The communication step that ended at `time` also started with a change.
@@ -192,6 +200,7 @@ impl Simulation {
             fallen_at: None,
             time: settings.start_time,
             state: x0,
+            state_on_dense_output: false,
             changed_at_time: true,
             changed_at_previous: false,
             outputs: None,
@@ -236,19 +245,42 @@ impl Simulation {
 
     /// The state at [`Self::time`].
     pub fn state(&self) -> [f64; N_STATES] {
+        if self.state_on_dense_output {
+            // Cannot fail: `time` lies in the solver's last step (see the field); NaN, which
+            // every reader refuses, rather than a stale state if that were ever broken.
+            return self.solver.interpolate(self.time).unwrap_or([f64::NAN; N_STATES]);
+        }
         self.state
+    }
+
+    /// Component `index` of [`Self::state`] (bit for bit), computing only that one.
+    pub fn state_component(&self, index: usize) -> f64 {
+        if self.state_on_dense_output {
+            return self.solver.interpolate_component(self.time, index).unwrap_or(f64::NAN);
+        }
+        self.state[index]
+    }
+
+    /// Reads the state at [`Self::time`] from the dense output if it has not been yet:
+    /// before the solver moves, and for a snapshot that may be serialized.
+    pub fn settle_state(&mut self) {
+        if self.state_on_dense_output {
+            self.state = self.state();
+            self.state_on_dense_output = false;
+        }
     }
 
     /// Whether the communication-point time and state and the solver's own (possibly
     /// ahead) time and state are all finite: a restored snapshot must be.
     pub fn is_finite(&self) -> bool {
         let finite = |x: &[f64; N_STATES]| x.iter().all(|v| v.is_finite());
-        self.time.is_finite() && finite(&self.state) && self.solver.t().is_finite() && finite(&self.solver.x())
+        self.time.is_finite() && finite(&self.state()) && self.solver.t().is_finite() && finite(&self.solver.x())
     }
 
     /// Brings the solver back to the communication point before the right-hand side
     /// changes there (it may have stepped past it), and marks the change.
     fn change_here(&mut self) -> Result<(), SolverError> {
+        self.settle_state();
         self.solver.rollback_to(self.time)?;
         self.solver.mark_discontinuity(self.solver.t());
         self.changed_at_time = true;
@@ -338,8 +370,14 @@ impl Simulation {
             // The solver is already past t_end (a step passed it and nothing changed since):
             // the communication point is on its dense output, no step to take. Most of the
             // communication steps of a 1 ms master are this (BENCHMARKS.md).
-            return self.reach_on_dense_output(t_end);
+            self.time = t_end;
+            self.state_on_dense_output = true;
+            self.changed_at_previous = self.changed_at_time;
+            self.changed_at_time = false;
+            self.outputs = None;
+            return Ok(());
         }
+        self.settle_state();
         self.model();
         let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);
         if land {
@@ -354,6 +392,7 @@ impl Simulation {
             if self.solver.x()[THETA].abs() >= theta_fall && t_solver <= t_end {
                 self.fallen_at = Some(t_solver);
                 (self.time, self.state, self.outputs) = (t_solver, self.solver.x(), None);
+                self.state_on_dense_output = false;
                 return Err(SimulationError::Fell { time: t_solver, theta_fall });
             }
             if t_solver >= t_end || self.solver.x()[THETA].abs() >= theta_fall {
@@ -373,6 +412,7 @@ impl Simulation {
                 Err(e) => {
                     // The simulation stays where the solver is (its last accepted step).
                     (self.time, self.state, self.outputs) = (self.solver.t(), self.solver.x(), None);
+                    self.state_on_dense_output = false;
                     return Err(e.into());
                 }
             }
@@ -391,6 +431,7 @@ impl Simulation {
         }
         self.time = t_end;
         self.state = x;
+        self.state_on_dense_output = false;
         self.changed_at_previous = self.changed_at_time;
         self.changed_at_time = false;
         self.outputs = None;
@@ -421,7 +462,7 @@ impl Simulation {
     /// muscle forces and moment left at zero: what a master reading only those needs,
     /// without the four `exp` of the forces per communication step.
     pub fn state_outputs(&self) -> Reported {
-        state_reported(self.params.l_m0, &self.state)
+        state_reported(self.params.l_m0, &self.state())
     }
 
     /// Outputs at the current time (calculated parameters left at zero: see
@@ -430,7 +471,7 @@ impl Simulation {
         if let Some(outputs) = self.outputs {
             return outputs;
         }
-        let x = self.state;
+        let x = self.state();
         let outputs = reported_at(self.model(), &x);
         self.outputs = Some(outputs);
         outputs

@@ -5,7 +5,7 @@
 //! All variables are `Real`. Value references are the index in [`VARIABLES`].
 
 use crate::model::params::Params;
-use crate::model::rhs::Inputs;
+use crate::model::rhs::{Inputs, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 
 /// FMI causality of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,6 +55,26 @@ pub enum Binding {
     Reported(fn(&Reported) -> f64),
 }
 
+/// An output that is a component of the model's state: `x[index]`, times `l_m0` for the
+/// CE lengths (normalised on l_m0 in the state, reported in m). Such outputs are read
+/// without computing any other (one component of the solver's dense output).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateComponent {
+    pub index: usize,
+    pub times_l_m0: bool,
+}
+
+impl StateComponent {
+    /// The output's value, in SI units, from the state component `x_index`.
+    pub fn in_si(&self, x_index: f64, l_m0: f64) -> f64 {
+        if self.times_l_m0 {
+            x_index * l_m0
+        } else {
+            x_index
+        }
+    }
+}
+
 /// One row of the table.
 #[derive(Clone, Copy)]
 pub struct Variable {
@@ -71,6 +91,9 @@ pub struct Variable {
     /// fmi2GetRealOutputDerivatives provides; 0 for all others. `canInterpolateInputs` and
     /// `maxOutputDerivativeOrder` of modelDescription.xml are derived from these.
     pub derivative_order: usize,
+    /// For an output that is a state component, which one; `None` for all others (the
+    /// outputs computed from the muscle forces among them).
+    pub state_component: Option<StateComponent>,
 }
 
 impl Variable {
@@ -150,6 +173,7 @@ macro_rules! param {
             description: $desc,
             binding: Binding::Param(|p| &mut p.$field),
             derivative_order: 0,
+            state_component: None,
         }
     };
 }
@@ -171,12 +195,17 @@ macro_rules! input {
                 Variability::Continuous => crate::model::MAX_INPUT_DERIVATIVE_ORDER,
                 _ => 0,
             },
+            state_component: None,
         }
     };
 }
 
+/// A reported value; `$state` says which state component an output is (`None` if none).
 macro_rules! reported {
     ($name:literal, $field:ident, $causality:ident, $var:ident, $unit:literal, $display:literal, $desc:literal) => {
+        reported!($name, $field, $causality, $var, $unit, $display, $desc, None)
+    };
+    ($name:literal, $field:ident, $causality:ident, $var:ident, $unit:literal, $display:literal, $desc:literal, $state:expr) => {
         Variable {
             name: $name,
             causality: Causality::$causality,
@@ -191,6 +220,7 @@ macro_rules! reported {
                 Variability::Continuous => crate::simulation::MAX_OUTPUT_DERIVATIVE_ORDER,
                 _ => 0,
             },
+            state_component: $state,
         }
     };
 }
@@ -215,6 +245,7 @@ pub const VARIABLES: &[Variable] = &[
         description: "Initial ankle angle (forward positive), muscles at their upright equilibrium",
         binding: Binding::Param(|p| &mut p.theta_0),
         derivative_order: 0,
+        state_component: None,
     },
     Variable {
         name: "omega_0",
@@ -225,6 +256,7 @@ pub const VARIABLES: &[Variable] = &[
         description: "Initial angular velocity of the body about the ankle",
         binding: Binding::Param(|p| &mut p.omega_0),
         derivative_order: 0,
+        state_component: None,
     },
     Variable {
         name: "theta_fall",
@@ -235,6 +267,7 @@ pub const VARIABLES: &[Variable] = &[
         description: "Angle beyond which the body counts as fallen: the step ends with fmi2Discard",
         binding: Binding::Param(|p| &mut p.theta_fall),
         derivative_order: 0,
+        state_component: None,
     },
     // segment
     param!("mass", mass, Fixed, "kg", "Body mass"),
@@ -266,12 +299,12 @@ pub const VARIABLES: &[Variable] = &[
     input!("du_ta", du_ta, Continuous, "", "Neural input fluctuation added to u of the tibialis anterior"),
     input!("du_sol", du_sol, Continuous, "", "Neural input fluctuation added to u of the soleus"),
     // outputs
-    reported!("theta", theta, Output, Continuous, "rad", "deg", "Ankle angle of the body from vertical, forward positive"),
-    reported!("omega", omega, Output, Continuous, "rad/s", "deg/s", "Angular velocity of the body about the ankle"),
-    reported!("a_ta", a_ta, Output, Continuous, "", "", "Active state of the tibialis anterior"),
-    reported!("a_sol", a_sol, Output, Continuous, "", "", "Active state of the soleus"),
-    reported!("l_ce_ta", l_ce_ta, Output, Continuous, "m", "mm", "CE length of the tibialis anterior"),
-    reported!("l_ce_sol", l_ce_sol, Output, Continuous, "m", "mm", "CE length of the soleus"),
+    reported!("theta", theta, Output, Continuous, "rad", "deg", "Ankle angle of the body from vertical, forward positive", Some(StateComponent { index: THETA, times_l_m0: false })),
+    reported!("omega", omega, Output, Continuous, "rad/s", "deg/s", "Angular velocity of the body about the ankle", Some(StateComponent { index: OMEGA, times_l_m0: false })),
+    reported!("a_ta", a_ta, Output, Continuous, "", "", "Active state of the tibialis anterior", Some(StateComponent { index: A_TA, times_l_m0: false })),
+    reported!("a_sol", a_sol, Output, Continuous, "", "", "Active state of the soleus", Some(StateComponent { index: A_SOL, times_l_m0: false })),
+    reported!("l_ce_ta", l_ce_ta, Output, Continuous, "m", "mm", "CE length of the tibialis anterior", Some(StateComponent { index: L_TA, times_l_m0: true })),
+    reported!("l_ce_sol", l_ce_sol, Output, Continuous, "m", "mm", "CE length of the soleus", Some(StateComponent { index: L_SOL, times_l_m0: true })),
     reported!("F_ta", f_ta, Output, Continuous, "N", "", "SE force of the tibialis anterior of one leg"),
     reported!("F_sol", f_sol, Output, Continuous, "N", "", "SE force of the soleus of one leg"),
     reported!("M_mus", m_mus, Output, Continuous, "N.m", "", "Net muscle moment of both legs about the ankle, positive tilts forward"),

@@ -232,3 +232,39 @@ fn a_payload_that_decodes_to_an_inconsistent_state_is_refused() {
     }
     target.assert_untouched();
 }
+
+/// A state saved at a communication point inside a solver step (whose state the FMU reads
+/// from the step's dense output only when asked) restores, through its serialized form,
+/// into a fresh instance that reports every output identically before and along the
+/// continued run: the blob holds the state itself, not where to read it.
+#[test]
+fn a_state_saved_between_solver_steps_restores_bit_identically_through_its_blob() {
+    let outputs = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
+    let original = Fmu::new("between steps");
+    original.initialize();
+    let h = 1e-3;
+    for n in 0..537 {
+        assert_eq!(original.set("M_p", if (100..150).contains(&n) { 12.0 } else { 0.0 }), fmi2Status::fmi2OK);
+        assert_eq!(original.step(n as f64 * h, h), fmi2Status::fmi2OK, "{:?}", original.entries());
+    }
+    // Nothing read since the last steps: the saved state is one the FMU had not read yet.
+    let bytes = original.snapshot_bytes();
+    let copy = Fmu::new("copy");
+    copy.initialize();
+    let mut slot: fmi2FMUstate = null_mut();
+    assert_eq!(copy.deserialize(&bytes, &mut slot), fmi2Status::fmi2OK, "{:?}", copy.entries());
+    assert_eq!(copy.set_state(slot), fmi2Status::fmi2OK);
+    copy.free_state(slot);
+    for n in 537..800 {
+        for name in outputs {
+            assert_eq!(original.get(name).to_bits(), copy.get(name).to_bits(), "{name} at step {n}");
+        }
+        for fmu in [&original, &copy] {
+            assert_eq!(fmu.set("M_p", if (600..620).contains(&n) { -8.0 } else { 0.0 }), fmi2Status::fmi2OK);
+            assert_eq!(fmu.step(n as f64 * h, h), fmi2Status::fmi2OK);
+        }
+    }
+    assert!(original.get("theta").abs() > 1e-6, "the run moved");
+    original.free();
+    copy.free();
+}

@@ -119,6 +119,15 @@ impl<const N: usize> SegmentPolynomial<N> {
         x
     }
 
+    /// Component `index` of [`Self::value`] (the same operations, so the same rounding).
+    #[inline]
+    fn component(&self, t: f64, index: usize) -> f64 {
+        let s = (t - self.t_start) * self.inverse_step;
+        let [c0, c1, c2, c3, c4] = &self.coefficients;
+        let s2 = s * s;
+        (c0[index] + c1[index] * s) + s2 * ((c2[index] + c3[index] * s) + c4[index] * s2)
+    }
+
     fn derivative(&self, t: f64) -> SVector<f64, N> {
         let s = (t - self.t_start) * self.inverse_step;
         let [_, c1, c2, c3, c4] = &self.coefficients;
@@ -269,6 +278,21 @@ impl<const N: usize> History<N> {
             return Lookup::TooOld { oldest: self.oldest_time() };
         }
         Lookup::Value(self.points[upper].segment.value(t))
+    }
+
+    /// Component `index` of [`Self::value`] at `t`, equal to it bit for bit; inside the
+    /// newest segment (a communication point the last step passed) only that component is
+    /// evaluated. `None` outside the stored history; `index < N`.
+    #[inline]
+    pub fn component(&self, t: f64, index: usize) -> Option<f64> {
+        let newest = self.newest();
+        if t < newest.t && t >= newest.segment.t_start && self.points.len() >= 2 {
+            return Some(newest.segment.component(t, index));
+        }
+        match self.value(t) {
+            Lookup::Value(v) => Some(v[index]),
+            Lookup::TooOld { .. } | Lookup::TooNew { .. } => None,
+        }
     }
 }
 
@@ -431,6 +455,34 @@ mod tests {
         }
         assert_eq!(value(&h, -3.0), x(0.0));
         assert_eq!(h.value(2.0 + 1e-9), Lookup::TooNew { newest: 2.0 });
+    }
+
+    #[test]
+    fn one_component_is_the_full_value_bit_for_bit_everywhere() {
+        // Three components of different polynomials, quartic corrections on, over the initial
+        // function, every segment (the newest one's own path too), the points and outside.
+        let x = |t: f64| SVector::<f64, 3>::new(t * t * t - t, (0.3 * t).sin(), 2.0 - t * t);
+        let dx = |t: f64| SVector::<f64, 3>::new(3.0 * t * t - 1.0, 0.3 * (0.3 * t).cos(), -2.0 * t);
+        let mut h = History::new(0.0, x(0.0), 1.0);
+        h.set_newest_right_derivative(dx(0.0));
+        for (k, t) in [0.3, 0.7, 1.2, 1.6, 2.5].into_iter().enumerate() {
+            h.push(HistoryPoint::new(t, x(t), dx(t), dx(t), SVector::<f64, 3>::repeat(0.01 * (k as f64 + 1.0))));
+        }
+        for i in -5..=270 {
+            let t = 0.01 * i as f64 + 1e-4;
+            for index in 0..3 {
+                let expected = match h.value(t) {
+                    Lookup::Value(v) => Some(v[index]),
+                    _ => None,
+                };
+                let got = h.component(t, index);
+                assert_eq!(got.map(f64::to_bits), expected.map(f64::to_bits), "t = {t}, component {index}");
+            }
+        }
+        // Pruned (span 1 s before 2.5) and beyond the newest point: no value.
+        assert_eq!(h.component(0.5, 1), None);
+        assert_eq!(h.component(2.6, 0), None);
+        assert_eq!(h.component(2.5, 2), Some(x(2.5)[2]));
     }
 
     #[test]

@@ -461,6 +461,14 @@ impl<const N: usize> Solver<N> {
         }
     }
 
+    /// Component `index` of [`Self::interpolate`] (bit for bit), evaluating only that
+    /// component where it can: a caller reading one output per communication point.
+    /// `None` outside the stored history (where `interpolate` says why); `index < N`.
+    #[inline]
+    pub fn interpolate_component(&self, t: f64, index: usize) -> Option<f64> {
+        self.history.component(t, index)
+    }
+
     /// `x'(t)` of the dense output within the stored history (`t <= t0` gives 0, the
     /// constant initial function): the exact derivative of the delayed argument the
     /// integrator itself uses, for callers that need `d/dt x(t - tau)`.

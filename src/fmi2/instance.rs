@@ -226,18 +226,10 @@ pub fn instantiate(
     Ok(instance)
 }
 
-/// The outputs computed from the muscle forces (`Simulation::outputs`); the others are
-/// state components (`Simulation::state_outputs`).
-const FORCE_OUTPUTS: [&str; 3] = ["F_ta", "F_sol", "M_mus"];
-
-/// Whether value reference `vr` is one of [`FORCE_OUTPUTS`]. Their value references are
-/// looked up once: comparing names on every fmi2GetReal was four `memcmp` calls per read
-/// of theta (the names are 5 bytes like "F_sol" and "M_mus").
-fn is_force_output(vr: u32) -> bool {
-    static FORCE_VRS: std::sync::OnceLock<[u32; 3]> = std::sync::OnceLock::new();
-    FORCE_VRS
-        .get_or_init(|| FORCE_OUTPUTS.map(|name| crate::variables::by_name(name).expect("a row of the table").value_reference()))
-        .contains(&vr)
+/// Whether `variable` is an output computed from the muscle forces (`Simulation::outputs`)
+/// rather than a state component (`Simulation::state_outputs`).
+fn is_force_output(variable: &Variable) -> bool {
+    variable.causality == Causality::Output && variable.state_component.is_none()
 }
 
 fn lookup(vr: u32) -> Result<&'static Variable, FmiError> {
@@ -433,11 +425,13 @@ impl Instance {
         // The common case, a master reading state outputs of a running simulation every
         // step: straight from the state, nothing copied. Anything else (or a value that is
         // not finite, to be reported) takes the general path, which sets every value again.
+        // Each output read alone: one component of the dense output where the last
+        // communication step ended inside a solver step.
         if let Some(simulation) = self.data.simulation.as_ref() {
-            let mut state: Option<Reported> = None;
+            let l_m0 = simulation.params().l_m0;
             let all_read = vrs.iter().zip(values.iter_mut()).all(|(&vr, slot)| match by_value_reference(vr) {
-                Some(Variable { binding: Binding::Reported(field), causality: Causality::Output, .. }) if !is_force_output(vr) => {
-                    let value = field(state.get_or_insert_with(|| simulation.state_outputs()));
+                Some(Variable { state_component: Some(component), .. }) => {
+                    let value = component.in_si(simulation.state_component(component.index), l_m0);
                     *slot = value;
                     value.is_finite()
                 }
@@ -463,6 +457,9 @@ impl Instance {
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
+    // Kept out of get_real (and set_real_general out of set_real): inlined, its stack frame
+    // and saved registers were set up for every call of the fast path.
+    #[inline(never)]
     fn get_real_general(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // Copied on first use: a master reading outputs every step needs no parameters.
         let mut params: Option<Params> = None;
@@ -478,7 +475,7 @@ impl Instance {
                 Binding::Input(field) => *field(&mut inputs),
                 Binding::Reported(field) => {
                     let calculated_parameter = variable.causality == Causality::CalculatedParameter;
-                    if !calculated_parameter && !outputs_with_forces && is_force_output(vr) {
+                    if !calculated_parameter && !outputs_with_forces && is_force_output(variable) {
                         outputs = None;
                         outputs_with_forces = true;
                     }
@@ -530,6 +527,7 @@ impl Instance {
         self.set_real_general(vrs, values)
     }
 
+    #[inline(never)]
     fn set_real_general(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status, FmiError> {
         let after_init = self.data.state == State::StepComplete;
         // Parameters copied on first use: setting an input every step needs no copy.
@@ -720,7 +718,12 @@ impl Instance {
     }
 
     pub fn snapshot(&self) -> FmuState {
-        FmuState::new(self.data.clone())
+        let mut data = self.data.clone();
+        // A snapshot may be serialized, which keeps the state, not where to read it.
+        if let Some(simulation) = data.simulation.as_mut() {
+            simulation.settle_state();
+        }
+        FmuState::new(data)
     }
 
     pub fn restore(&mut self, state: &FmuState) -> Result<Status, FmiError> {
@@ -773,29 +776,36 @@ mod tests {
     use super::*;
     use crate::variables::VARIABLES;
 
-    /// Every output not in FORCE_OUTPUTS reads the same from the state-only outputs as
-    /// from the full ones, and every name in FORCE_OUTPUTS is an output.
+    /// The table's state components are what the outputs report (from the state-only
+    /// outputs, the full ones and one component alone, bit for bit), at a communication
+    /// point inside a solver step and at one it landed on; the other outputs are the
+    /// computed forces and moment.
     #[test]
     fn state_outputs_cover_all_outputs_but_the_forces() {
         let mut simulation = Simulation::new(Params::default(), SimulationSettings::default()).unwrap();
         simulation.set_inputs(Inputs { m_p: 10.0, ..Inputs::default() }).unwrap();
-        simulation.advance(0.3).unwrap();
-        let (cheap, full) = (simulation.state_outputs(), simulation.outputs());
-        for name in FORCE_OUTPUTS {
-            let variable = crate::variables::by_name(name).expect("a variable of the table");
-            assert_eq!(variable.causality, Causality::Output, "{name}");
-            assert!(is_force_output(variable.value_reference()), "{name}");
-        }
-        for (vr, variable) in VARIABLES.iter().enumerate() {
-            assert_eq!(is_force_output(vr as u32), FORCE_OUTPUTS.contains(&variable.name), "{}", variable.name);
-        }
-        for variable in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
-            let Binding::Reported(field) = variable.binding else { continue };
-            if !FORCE_OUTPUTS.contains(&variable.name) {
-                assert_eq!(field(&cheap).to_bits(), field(&full).to_bits(), "{}", variable.name);
-            } else {
-                assert!(field(&full) != 0.0, "{} is computed", variable.name);
+        let l_m0 = simulation.params().l_m0;
+        for t_end in [0.3, 0.3005, 0.301] {
+            simulation.advance(t_end).unwrap();
+            let (cheap, full, x) = (simulation.state_outputs(), simulation.outputs(), simulation.state());
+            for variable in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+                let Binding::Reported(field) = variable.binding else { panic!("{} is reported", variable.name) };
+                match variable.state_component {
+                    Some(component) => {
+                        let alone = component.in_si(simulation.state_component(component.index), l_m0);
+                        assert_eq!(field(&cheap).to_bits(), field(&full).to_bits(), "{}", variable.name);
+                        assert_eq!(alone.to_bits(), field(&full).to_bits(), "{}", variable.name);
+                        assert_eq!(component.in_si(x[component.index], l_m0).to_bits(), alone.to_bits(), "{}", variable.name);
+                    }
+                    None => {
+                        assert!(field(&full) != 0.0, "{} is computed", variable.name);
+                        assert!(is_force_output(variable));
+                    }
+                }
             }
         }
+        let force_outputs: Vec<&str> = VARIABLES.iter().filter(|v| is_force_output(v)).map(|v| v.name).collect();
+        assert_eq!(force_outputs, ["F_ta", "F_sol", "M_mus"]);
+        assert!(VARIABLES.iter().filter(|v| v.causality != Causality::Output).all(|v| v.state_component.is_none() && !is_force_output(v)));
     }
 }

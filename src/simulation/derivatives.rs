@@ -35,7 +35,7 @@ pub(super) fn as_reported(v: [f64; 9]) -> Reported {
 impl Simulation {
     /// `[x', x'']` at the current time [`Simulation::time`].
     pub fn state_time_derivatives(&mut self) -> Result<[[f64; N_STATES]; 2], SimulationError> {
-        let (t, x, tau) = (self.time, self.state, self.params.tau);
+        let (t, x, tau) = (self.time, self.state(), self.params.tau);
         let u = self.inputs.at(t);
         let u_dot = self.inputs.derivative_at(1, t);
         self.model();
@@ -60,7 +60,7 @@ impl Simulation {
     /// calculated-parameter fields stay zero).
     pub fn output_derivatives(&mut self) -> Result<[Reported; MAX_OUTPUT_DERIVATIVE_ORDER], SimulationError> {
         let [dx, ddx] = self.state_time_derivatives()?;
-        let x = self.state;
+        let x = self.state();
         let outputs = outputs_of(self.model(), &curve(&x, &dx, &ddx));
         Ok([as_reported(outputs.map(|g| g.v1)), as_reported(outputs.map(|g| g.v2))])
     }
