@@ -357,16 +357,12 @@ impl Simulation {
 
     /// Integrates to `t_end` with the current inputs. On `Fell` or a solver error the
     /// simulation stays at the last accepted step, whose time [`Self::time`] reports.
+    // Inlined: most communication steps of a 1 ms master are the first branch, a few
+    // assignments, which the call and the error result's layout would otherwise outweigh.
+    #[inline]
     pub fn advance(&mut self, t_end: f64) -> Result<(), SimulationError> {
-        if let Some(time) = self.fallen_at {
-            return Err(SimulationError::Fell { time, theta_fall: self.params.theta_fall });
-        }
-        let theta_fall = self.params.theta_fall;
-        if t_end < self.time {
-            return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
-        }
         let land = self.changed_at_time && self.changed_at_previous;
-        if !land && self.solver.t() > t_end && t_end.is_finite() {
+        if self.fallen_at.is_none() && !land && t_end >= self.time && self.solver.t() > t_end && t_end.is_finite() {
             // The solver is already past t_end (a step passed it and nothing changed since):
             // the communication point is on its dense output, no step to take. Most of the
             // communication steps of a 1 ms master are this (BENCHMARKS.md).
@@ -377,6 +373,19 @@ impl Simulation {
             self.outputs = None;
             return Ok(());
         }
+        self.advance_by_steps(t_end)
+    }
+
+    #[inline(never)]
+    fn advance_by_steps(&mut self, t_end: f64) -> Result<(), SimulationError> {
+        if let Some(time) = self.fallen_at {
+            return Err(SimulationError::Fell { time, theta_fall: self.params.theta_fall });
+        }
+        let theta_fall = self.params.theta_fall;
+        if t_end < self.time {
+            return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
+        }
+        let land = self.changed_at_time && self.changed_at_previous;
         self.settle_state();
         self.model();
         let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);

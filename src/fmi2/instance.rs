@@ -672,6 +672,9 @@ impl Instance {
         }
     }
 
+    // Inlined into fmi2DoStep, like Simulation::advance's no-step branch into it: at 1 ms
+    // communication steps most calls are checks and a few assignments.
+    #[inline]
     pub fn do_step(&mut self, communication_point: f64, step: f64) -> Result<Status, FmiError> {
         if !(step.is_finite() && step > 0.0) {
             return Err(FmiError::InvalidStepSize { step });
