@@ -254,6 +254,7 @@ impl Simulation {
     }
 
     /// Component `index` of [`Self::state`] (bit for bit), computing only that one.
+    #[inline]
     pub fn state_component(&self, index: usize) -> f64 {
         if self.state_on_dense_output {
             return self.solver.interpolate_component(self.time, index).unwrap_or(f64::NAN);

@@ -421,6 +421,7 @@ impl Instance {
         result.map(report_as_reported).map_err(|reason| FmiError::Analysis { name, reason })
     }
 
+    #[inline]
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // The common case, a master reading state outputs of a running simulation every
         // step: straight from the state, nothing copied. Anything else (or a value that is
@@ -502,6 +503,7 @@ impl Instance {
     /// (before initialization only constraints of the variables being set are enforced
     /// here, since a constraint between two parameters, such as l_t < l_m0, may be met by
     /// a later call; fmi2ExitInitializationMode checks the whole set).
+    #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<Status, FmiError> {
         // The common case, a master setting inputs of a running simulation every step,
         // mostly to the values they already have: checked and compared here, nothing else
