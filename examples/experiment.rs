@@ -114,7 +114,7 @@ fn direct(args: &Args, torque: &[f64]) -> Result<Run, String> {
     for (k, &m) in torque.iter().enumerate() {
         sim.set_inputs(Inputs { m_p: m, ..Inputs::default() }).map_err(|e| e.to_string())?;
         match sim.advance((k + 1) as f64 * args.step) {
-            Ok(()) => theta.push(sim.state_outputs().theta),
+            Ok(()) => theta.push(sim.state_component(THETA)),
             Err(SimulationError::Fell { time, .. }) => {
                 fell_at = Some(time);
                 break;
