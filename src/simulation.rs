@@ -136,9 +136,10 @@ pub struct Simulation {
     /// `time` was reached inside the solver's last step, whose dense output holds the state
     /// there: read when asked for ([`Self::state`], [`Self::state_component`]), so that a
     /// communication step costs no interpolation of components nobody reads (a 1 ms master
-    /// reading theta: BENCHMARKS.md). The solver does not move while this is set (every
-    /// change of it settles the state first), and snapshots are settled
-    /// ([`Self::settle_state`]), so a serialized simulation never needs it.
+    /// reading theta: BENCHMARKS.md). The solver does not move back while this is set (a
+    /// rollback settles the state first); when it steps on, time and state are set anew.
+    /// Snapshots are settled ([`Self::settle_state`]), so a serialized simulation never
+    /// needs it.
     #[serde(skip)]
     state_on_dense_output: bool,
     /// An input or gain changed at `time`: the next step lands on its end.
@@ -263,7 +264,7 @@ impl Simulation {
     }
 
     /// Reads the state at [`Self::time`] from the dense output if it has not been yet:
-    /// before the solver moves, and for a snapshot that may be serialized.
+    /// before the solver is rolled back, and for a snapshot that may be serialized.
     pub fn settle_state(&mut self) {
         if self.state_on_dense_output {
             self.state = self.state();
@@ -387,7 +388,9 @@ impl Simulation {
             return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
         }
         let land = self.changed_at_time && self.changed_at_previous;
-        self.settle_state();
+        // The state at `time` is not settled before the solver moves: every way out of
+        // this loop sets time and state anew (the early returns before it leave the solver
+        // where it was).
         self.model();
         let system = StanceSystem::new(self.model.as_ref().expect("model built"), &self.inputs);
         if land {
@@ -416,7 +419,11 @@ impl Simulation {
                     // theta_fall on the dense output, so that the time reported is the
                     // crossing, not the end of a step of up to tau.
                     let t_fall = self.fall_crossing(t_before, theta_fall);
-                    self.solver.rollback_to(t_fall)?;
+                    if let Err(e) = self.solver.rollback_to(t_fall) {
+                        (self.time, self.state, self.outputs) = (self.solver.t(), self.solver.x(), None);
+                        self.state_on_dense_output = false;
+                        return Err(e.into());
+                    }
                 }
                 Ok(_) => {}
                 Err(e) => {
