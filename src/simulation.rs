@@ -229,6 +229,7 @@ impl Simulation {
     }
 
     /// The inputs if they are held constant (no input derivatives in force).
+    #[inline]
     pub fn held_inputs(&self) -> Option<Inputs> {
         self.inputs.held_value()
     }

@@ -696,7 +696,8 @@ impl Instance {
                 return Err(FmiError::BeyondStopTime { target, stop });
             }
         }
-        let simulation = self.data.simulation.as_mut().ok_or(FmiError::IllegalCall {
+        // ok_or_else: an error built eagerly was dropped on every call (8 instructions).
+        let simulation = self.data.simulation.as_mut().ok_or_else(|| FmiError::IllegalCall {
             state: self.data.state,
             hint: " (no simulation: fmi2ExitInitializationMode did not succeed)",
         })?;

@@ -113,11 +113,13 @@ impl InputSignal {
     }
 
     /// Whether every derivative is zero (the inputs are constant).
+    #[inline]
     pub fn is_held(&self) -> bool {
         self.derivatives.iter().all(|d| *d == Inputs::default())
     }
 
     /// The constant value if the inputs are held (every derivative zero).
+    #[inline]
     pub fn held_value(&self) -> Option<Inputs> {
         self.is_held().then_some(self.value)
     }
