@@ -34,7 +34,7 @@ fn pulse_experiment(kp: f64, kv: f64, t_end: f64) -> Outcome {
         let m_p = if (1.0..1.1).contains(&t) { 10.0 } else { 0.0 };
         sim.set_inputs(Inputs { m_p, ..Inputs::default() }).expect("finite input");
         match sim.advance((k + 1) as f64 * step) {
-            Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
+            Ok(()) => peak = peak.max(sim.state_component(THETA).abs()),
             Err(SimulationError::Fell { time, .. }) => return Outcome { peak: 0.5, simulated: time, fell: true },
             Err(e) => panic!("kp={kp} kv={kv}: {e}"),
         }

@@ -67,7 +67,7 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
         let m_p = e.moment_over(pair[0], pair[1]);
         sim.set_inputs(Inputs { m_p, ..Inputs::default() }).map_err(|e| e.to_string())?;
         match sim.advance(pair[1]) {
-            Ok(()) => peak = peak.max(sim.state()[THETA].abs()),
+            Ok(()) => peak = peak.max(sim.state_component(THETA).abs()),
             Err(SimulationError::Fell { time, .. }) => {
                 // The state is the one at the fall (|theta| = theta_fall), past every
                 // communication point read before.
