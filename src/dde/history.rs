@@ -217,12 +217,6 @@ impl<const N: usize> History<N> {
         self.points.back_mut().expect("history always holds the current point").dx_right = dx;
     }
 
-    /// Sets the quartic correction of the newest segment (the step just accepted).
-    pub fn set_newest_quartic(&mut self, quartic: SVector<f64, N>) {
-        self.points.back_mut().expect("history always holds the current point").quartic = quartic;
-        self.rebuild_newest_segment();
-    }
-
     /// The polynomial of the segment ending at the newest point, from the points.
     fn rebuild_newest_segment(&mut self) {
         let n = self.points.len();
@@ -232,10 +226,10 @@ impl<const N: usize> History<N> {
     }
 
     /// Appends an accepted step end and drops points no longer needed.
-    pub fn push(&mut self, point: HistoryPoint<N>) {
+    pub fn push(&mut self, mut point: HistoryPoint<N>) {
         debug_assert!(point.t > self.newest().t);
+        point.segment = SegmentPolynomial::between(self.newest(), &point);
         self.points.push_back(point);
-        self.rebuild_newest_segment();
         // Keep the segment that contains `t_new - span`: the oldest kept point must be at or
         // before it, so drop the front while the second point is still at or before it.
         let keep_from = self.newest().t - self.span;
@@ -513,8 +507,8 @@ mod tests {
         let mut h = History::new(0.0, SVector::<f64, 1>::new(x(0.0)), 10.0);
         h.set_newest_right_derivative(SVector::<f64, 1>::new(dx(0.0)));
         for t in [0.1, 0.25, 0.3, 0.5] {
-            h.push(point(t, x(t), dx(t)));
-            h.set_newest_quartic(SVector::<f64, 1>::new(t * 1e-3));
+            let v = |a: f64| SVector::<f64, 1>::new(a);
+            h.push(HistoryPoint::new(t, v(x(t)), v(dx(t)), v(dx(t)), v(t * 1e-3)));
         }
         let json = serde_json::to_string(&h).expect("serializes");
         assert!(!json.contains("segment"), "derived data stays out of the stored form: {json}");

@@ -791,8 +791,7 @@ impl<const N: usize> Solver<N> {
                         let err = if self.options.fixed_step.is_some() { 0.0 } else { self.error_norm(&a.error, &self.x, &a.x_new) };
                         let h_rho = if a.stiffness_den > 0.0 { h * a.stiffness_num / a.stiffness_den } else { 0.0 };
                         if err <= 1.0 {
-                            self.accept(tau, t_new, h, h_proposed, lands, limit_is_source, a.x_new, a.f_new, err);
-                            self.history.set_newest_quartic(a.quartic);
+                            self.accept(tau, t_new, h, h_proposed, lands, limit_is_source, a.x_new, a.f_new, a.quartic, err);
                             self.vote_explicit(h_rho, false);
                             return Ok(if self.at_stop() { StopReason::StopTime } else { StopReason::InternalStep });
                         }
@@ -841,7 +840,7 @@ impl<const N: usize> Solver<N> {
                         self.error_norm(&a.error, &self.x, &a.x_new)
                     };
                     if err <= 1.0 {
-                        self.accept(tau, t_new, h, h_proposed, lands, limit_is_source, a.x_new, f_new, err);
+                        self.accept(tau, t_new, h, h_proposed, lands, limit_is_source, a.x_new, f_new, SVector::zeros(), err);
                         self.vote_rosenbrock();
                         return Ok(if self.at_stop() { StopReason::StopTime } else { StopReason::InternalStep });
                     }
@@ -1020,9 +1019,12 @@ impl<const N: usize> Solver<N> {
         landed_on_source: bool,
         x_new: SVector<f64, N>,
         f_new: SVector<f64, N>,
+        quartic: SVector<f64, N>,
         err: f64,
     ) {
-        self.history.push(HistoryPoint::new(t_new, x_new, f_new, f_new, SVector::zeros()));
+        // With the step's quartic correction (zero for ROS34PW2): its segment polynomial is
+        // built once, here (setting the quartic afterwards built it twice per step).
+        self.history.push(HistoryPoint::new(t_new, x_new, f_new, f_new, quartic));
         self.overlap = None;
         self.t = t_new;
         self.x = x_new;
