@@ -80,43 +80,32 @@ pub(crate) fn attempt<const N: usize>(
     h: f64,
     mut rhs: impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, AttemptFailure>,
 ) -> Result<Attempt<N>, AttemptFailure> {
-    let mut k = [SVector::<f64, N>::zeros(); 7];
-    k[0] = *f0;
-    let mut x6 = *x;
-    let mut x_new = *x;
-    for i in 1..7 {
-        let mut x_i = *x;
-        for j in 0..i {
-            if A[i][j] != 0.0 {
-                x_i.axpy(h * A[i][j], &k[j], 1.0);
-            }
-        }
-        if !x_i.iter().all(|v| v.is_finite()) {
+    // The stages written out, zero entries of `A`, `E` and `D` left out: a loop over the
+    // rows of `A` with a test per entry was a sixth of the instructions of a step outside
+    // the right-hand side. Sums are formed in the order of the rows (left to right).
+    let mut stage = |i: usize, x_i: SVector<f64, N>| {
+        if !super::all_finite(&x_i) {
             return Err(AttemptFailure::NonFinite { time: t + C[i] * h });
         }
-        k[i] = rhs(t + C[i] * h, &x_i)?;
-        if i == 5 {
-            x6 = x_i;
-        }
-        if i == 6 {
-            x_new = x_i;
-        }
-    }
-    let mut error = SVector::<f64, N>::zeros();
-    for i in 0..7 {
-        if E[i] != 0.0 {
-            error.axpy(h * E[i], &k[i], 1.0);
-        }
-    }
-    let mut quartic = SVector::<f64, N>::zeros();
-    for i in 0..7 {
-        if D[i] != 0.0 {
-            quartic.axpy(h * D[i], &k[i], 1.0);
-        }
-    }
-    let stiffness_num = (k[6] - k[5]).norm();
+        rhs(t + C[i] * h, &x_i).map(|k_i| (x_i, k_i))
+    };
+    let a = |i: usize, j: usize| h * A[i][j];
+    let k1 = *f0;
+    let (_, k2) = stage(1, x + k1 * a(1, 0))?;
+    let (_, k3) = stage(2, x + k1 * a(2, 0) + k2 * a(2, 1))?;
+    let (_, k4) = stage(3, x + k1 * a(3, 0) + k2 * a(3, 1) + k3 * a(3, 2))?;
+    let (_, k5) = stage(4, x + k1 * a(4, 0) + k2 * a(4, 1) + k3 * a(4, 2) + k4 * a(4, 3))?;
+    let (x6, k6) = stage(5, x + k1 * a(5, 0) + k2 * a(5, 1) + k3 * a(5, 2) + k4 * a(5, 3) + k5 * a(5, 4))?;
+    // A[6][1] = 0.
+    let (x_new, k7) = stage(6, x + k1 * a(6, 0) + k3 * a(6, 2) + k4 * a(6, 3) + k5 * a(6, 4) + k6 * a(6, 5))?;
+    // E[1] = D[1] = 0.
+    let e = |i: usize| h * E[i];
+    let error = k1 * e(0) + k3 * e(2) + k4 * e(3) + k5 * e(4) + k6 * e(5) + k7 * e(6);
+    let d = |i: usize| h * D[i];
+    let quartic = k1 * d(0) + k3 * d(2) + k4 * d(3) + k5 * d(4) + k6 * d(5) + k7 * d(6);
+    let stiffness_num = (k7 - k6).norm();
     let stiffness_den = (x_new - x6).norm();
-    Ok(Attempt { x_new, f_new: k[6], error, quartic, stiffness_num, stiffness_den })
+    Ok(Attempt { x_new, f_new: k7, error, quartic, stiffness_num, stiffness_den })
 }
 
 #[cfg(test)]

@@ -310,6 +310,21 @@ fn to_array<const N: usize>(v: &SVector<f64, N>) -> [f64; N] {
     a
 }
 
+/// The components of `v` as the array they are stored in (no copy: the right-hand side is
+/// called with these six times per step).
+#[inline(always)]
+fn as_array<const N: usize>(v: &SVector<f64, N>) -> &[f64; N] {
+    &v.data.0[0]
+}
+
+/// Whether every component is finite, without a branch per component: `|v| < inf` is
+/// false for infinities and NaN, and the comparisons fold into one test (the checks of
+/// each stage and each right-hand side were ~30 instructions each with early exits).
+#[inline(always)]
+pub(crate) fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
+    v.iter().fold(true, |ok, c| ok & (c.abs() < f64::INFINITY))
+}
+
 impl<const N: usize> Solver<N> {
     /// A solver at `(t0, x0)` with the constant initial function `x(t) = x0` for `t <= t0`,
     /// keeping `max_delay` \[s\] of history. Invalid settings are reported by the first `step`.
@@ -562,8 +577,8 @@ impl<const N: usize> Solver<N> {
     ) -> Result<SVector<f64, N>, AttemptFailure> {
         let xd = if tau > 0.0 { self.delayed(t - tau)? } else { *x };
         *rhs_count += 1;
-        let f = SVector::<f64, N>::from(system.rhs(t, &to_array(x), &to_array(&xd)));
-        if f.iter().all(|v| v.is_finite()) {
+        let f = SVector::<f64, N>::from(system.rhs(t, as_array(x), as_array(&xd)));
+        if all_finite(&f) {
             Ok(f)
         } else {
             Err(AttemptFailure::NonFinite { time: t })
