@@ -105,7 +105,7 @@ impl<const N: usize> SegmentPolynomial<N> {
         SegmentPolynomial { t_start: ta, inverse_step: 1.0 / h, coefficients: [xa, slope_a, c2, c3, q] }
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn value(&self, t: f64) -> SVector<f64, N> {
         let s = (t - self.t_start) * self.inverse_step;
         let [c0, c1, c2, c3, c4] = &self.coefficients;
@@ -243,13 +243,34 @@ impl<const N: usize> History<N> {
     }
 
     /// The solution at `t`: the initial function before `t0`, the Hermite interpolant inside.
+    ///
+    /// Inlined up to the two segments most lookups fall in: the newest one (a communication
+    /// point the last step passed) and the one the last search found (the delayed argument
+    /// `t - tau` moves forward with the steps). Everything else is [`Self::value_searched`].
+    #[inline(always)]
     pub fn value(&self, t: f64) -> Lookup<N> {
+        let n = self.points.len();
         let newest = self.newest();
-        // Inside the newest segment (a communication point the last step passed): no search.
-        // Its polynomial starts at the point before the newest, which exists when len >= 2.
-        if t < newest.t && t >= newest.segment.t_start && self.points.len() >= 2 {
+        // The newest polynomial starts at the point before the newest, which exists when n >= 2.
+        if t < newest.t && t >= newest.segment.t_start && n >= 2 {
             return Lookup::Value(newest.segment.value(t));
         }
+        // The hinted segment ends at points[hint] and starts at points[hint - 1] (the oldest
+        // point's polynomial is unused, hence hint >= 1).
+        let hint = self.hint.0.load(Ordering::Relaxed);
+        if hint >= 1 && hint < n {
+            let end = &self.points[hint];
+            if t >= end.segment.t_start && t < end.t {
+                return Lookup::Value(end.segment.value(t));
+            }
+        }
+        self.value_searched(t)
+    }
+
+    /// [`Self::value`] outside the newest and the hinted segment.
+    #[inline(never)]
+    fn value_searched(&self, t: f64) -> Lookup<N> {
+        let newest = self.newest();
         if t <= self.t0 {
             return Lookup::Value(self.x0);
         }
@@ -517,6 +538,73 @@ mod tests {
         for i in 0..=50 {
             let t = 0.01 * i as f64;
             assert_eq!(value(&loaded, t), value(&h, t), "t = {t}");
+        }
+    }
+
+    /// The value at `t` by a linear scan for the segment, with no hint: what every lookup
+    /// must return bit for bit whatever the hint holds.
+    fn scanned_value(h: &History<1>, t: f64) -> Lookup<1> {
+        let newest = h.newest();
+        if t <= h.t0 {
+            return Lookup::Value(h.x0);
+        }
+        if t >= newest.t {
+            return if t == newest.t { Lookup::Value(newest.x) } else { Lookup::TooNew { newest: newest.t } };
+        }
+        match h.points.iter().position(|p| p.t > t) {
+            Some(0) | None => Lookup::TooOld { oldest: h.oldest_time() },
+            Some(upper) => Lookup::Value(h.points[upper].segment.value(t)),
+        }
+    }
+
+    #[test]
+    fn hinted_lookups_agree_with_a_scan_forward_backward_and_after_truncation() {
+        // Uneven steps (a pseudo-random sequence), a span that prunes, a quartic per segment.
+        let x = |t: f64| (2.0 * t).sin() + 0.3 * t;
+        let dx = |t: f64| 2.0 * (2.0 * t).cos() + 0.3;
+        let v = |a: f64| SVector::<f64, 1>::new(a);
+        let mut h = History::new(0.25, v(x(0.25)), 0.3);
+        h.set_newest_right_derivative(v(dx(0.25)));
+        let mut state = 12345u64;
+        let mut uniform = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut t = 0.25;
+        let check = |h: &History<1>, t: f64| {
+            assert_eq!(h.value(t), scanned_value(h, t), "t = {t}");
+        };
+        for step in 0..400 {
+            t += 0.002 + 0.02 * uniform();
+            h.push(HistoryPoint::new(t, v(x(t)), v(dx(t)), v(dx(t)), v(1e-4 * uniform())));
+            // The lookups a step makes (forward, a delay behind), one at a random time in the
+            // kept span (hint far off), stored points exactly, and outside on both sides.
+            let tau = 0.1;
+            for c in [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0] {
+                check(&h, t - tau + c * 0.01);
+            }
+            check(&h, h.oldest_time() + (t - h.oldest_time()) * uniform());
+            check(&h, h.points[h.len() / 2].t);
+            check(&h, h.oldest_time() - 1e-3);
+            check(&h, t + 1e-3);
+            check(&h, 0.25);
+            check(&h, -1.0);
+            // Now and then back in time: truncated (rollback), then lookups before and after
+            // the cut, backwards from the newest.
+            if step % 37 == 36 {
+                let cut = t - 0.05 * uniform();
+                h.truncate_to(cut).expect("inside the history");
+                t = cut;
+                for k in 0..20 {
+                    check(&h, t - 0.01 * k as f64);
+                }
+            }
+        }
+        // And a loaded history (its hint starts afresh).
+        let loaded: History<1> = serde_json::from_str(&serde_json::to_string(&h).expect("serializes")).expect("loads");
+        for k in 0..50 {
+            let s = loaded.oldest_time() + (t - loaded.oldest_time()) * k as f64 / 49.0;
+            assert_eq!(loaded.value(s), scanned_value(&h, s), "loaded, t = {s}");
         }
     }
 
