@@ -266,6 +266,10 @@ pub struct Solver<const N: usize> {
     /// the previous iterate of the step, where delayed arguments after `t` are read.
     #[serde(skip)]
     overlap: Option<SegmentPolynomial<N>>,
+    /// The settings (options and history span, fixed for the solver's life) passed
+    /// [`Solver::validate`] once; not stored, so a loaded solver checks them again.
+    #[serde(skip)]
+    settings_checked: bool,
 }
 
 /// Controller constants.
@@ -308,6 +312,23 @@ fn to_array<const N: usize>(v: &SVector<f64, N>) -> [f64; N] {
     let mut a = [0.0; N];
     a.copy_from_slice(v.as_slice());
     a
+}
+
+/// The right-hand sides evaluated by one attempt (or probe), and the last delayed value it
+/// looked up: stages at the same time (DOPRI5's last two, both at the step end) search the
+/// history once. Made afresh for each attempt, so that the value is that of the history
+/// and dense output the attempt sees.
+struct RhsWork<const N: usize> {
+    count: u64,
+    delayed_time: f64,
+    delayed: SVector<f64, N>,
+}
+
+impl<const N: usize> RhsWork<N> {
+    fn new() -> Self {
+        // NaN equals no time: the first lookup always searches.
+        RhsWork { count: 0, delayed_time: f64::NAN, delayed: SVector::zeros() }
+    }
 }
 
 /// The components of `v` as the array they are stored in (no copy: the right-hand side is
@@ -359,6 +380,7 @@ impl<const N: usize> Solver<N> {
             switch_votes: 0,
             w_radius: 0.0,
             overlap: None,
+            settings_checked: false,
         }
     }
 
@@ -515,7 +537,23 @@ impl<const N: usize> Solver<N> {
         self.stats
     }
 
-    fn validate<S: DdeSystem<N>>(&self, system: &S) -> Result<f64, SolverError> {
+    /// The delay of `system`, after checking it and (on the first call) the settings.
+    fn validate<S: DdeSystem<N>>(&mut self, system: &S) -> Result<f64, SolverError> {
+        if !self.settings_checked {
+            self.check_settings()?;
+            self.settings_checked = true;
+        }
+        let tau = system.delay();
+        if !(tau.is_finite() && tau >= 0.0) {
+            return Err(SolverError::InvalidSetting { name: "delay", value: tau, expected: "a non-negative finite delay" });
+        }
+        if tau > self.max_delay {
+            return Err(SolverError::DelayTooLarge { delay: tau, span: self.max_delay });
+        }
+        Ok(tau)
+    }
+
+    fn check_settings(&self) -> Result<(), SolverError> {
         let o = &self.options;
         let bad = |name, value, expected| Err(SolverError::InvalidSetting { name, value, expected });
         if !(o.rtol.is_finite() && o.rtol > 0.0) {
@@ -541,14 +579,7 @@ impl<const N: usize> Solver<N> {
         if !(self.max_delay.is_finite() && self.max_delay >= 0.0) {
             return bad("max_delay", self.max_delay, "a non-negative finite span");
         }
-        let tau = system.delay();
-        if !(tau.is_finite() && tau >= 0.0) {
-            return bad("delay", tau, "a non-negative finite delay");
-        }
-        if tau > self.max_delay {
-            return Err(SolverError::DelayTooLarge { delay: tau, span: self.max_delay });
-        }
-        Ok(tau)
+        Ok(())
     }
 
     /// `x(s)` from the history, `s` clamped to the current time (rounding of `t + h - tau`).
@@ -566,17 +597,27 @@ impl<const N: usize> Solver<N> {
         }
     }
 
-    /// `f(t, x, x(t - tau))`, with the delayed value from the history (or `x` when `tau = 0`).
+    /// `f(t, x, x(t - tau))`, with the delayed value from the history (or `x` when `tau = 0`),
+    /// counted in `work`.
     fn eval_rhs<S: DdeSystem<N>>(
         &self,
         system: &S,
         tau: f64,
         t: f64,
         x: &SVector<f64, N>,
-        rhs_count: &mut u64,
+        work: &mut RhsWork<N>,
     ) -> Result<SVector<f64, N>, AttemptFailure> {
-        let xd = if tau > 0.0 { self.delayed(t - tau)? } else { *x };
-        *rhs_count += 1;
+        let xd = if tau > 0.0 {
+            let s = t - tau;
+            if s != work.delayed_time {
+                work.delayed = self.delayed(s)?;
+                work.delayed_time = s;
+            }
+            work.delayed
+        } else {
+            *x
+        };
+        work.count += 1;
         let f = SVector::<f64, N>::from(system.rhs(t, as_array(x), as_array(&xd)));
         if all_finite(&f) {
             Ok(f)
@@ -683,12 +724,12 @@ impl<const N: usize> Solver<N> {
         let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
         h0 = h0.min(h_cap);
         let x1 = self.x + f0 * h0;
-        let mut count = 0;
-        let d2 = match self.eval_rhs(system, tau, self.t + h0, &x1, &mut count) {
+        let mut work = RhsWork::new();
+        let d2 = match self.eval_rhs(system, tau, self.t + h0, &x1, &mut work) {
             Ok(f1) => self.wrms(&(f1 - f0), &self.x) / h0,
             Err(_) => f64::INFINITY,
         };
-        self.stats.rhs_evaluations += count;
+        self.stats.rhs_evaluations += work.count;
         let h1 = if !d2.is_finite() {
             h0
         } else if d1.max(d2) <= 1e-15 {
@@ -719,9 +760,9 @@ impl<const N: usize> Solver<N> {
         let f0 = if self.derivative_current {
             self.history.newest().dx_right
         } else {
-            let mut count = 0;
-            let f = self.eval_rhs(system, tau, self.t, &self.x, &mut count);
-            self.stats.rhs_evaluations += count;
+            let mut work = RhsWork::new();
+            let f = self.eval_rhs(system, tau, self.t, &self.x, &mut work);
+            self.stats.rhs_evaluations += work.count;
             let f = f.map_err(Self::failure_to_error)?;
             self.history.set_newest_right_derivative(f);
             self.derivative_current = true;
@@ -796,7 +837,12 @@ impl<const N: usize> Solver<N> {
                     tau,
                     h,
                     &f0,
-                    |this| explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut count)),
+                    |this| {
+                        let mut work = RhsWork::new();
+                        let a = explicit::attempt(this.t, &this.x, &f0, h, |ts, xs| this.eval_rhs(system, tau, ts, xs, &mut work));
+                        count += work.count;
+                        a
+                    },
                     |a| (a.x_new, a.f_new, a.quartic),
                 );
                 self.stats.rhs_evaluations += count;
@@ -836,11 +882,16 @@ impl<const N: usize> Solver<N> {
                 |this| {
                     let w = &this.jacobian.as_ref().expect("Jacobian set above").w;
                     let lu = this.factorization.as_ref().expect("factorised above");
-                    let a = rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
-                        this.eval_rhs(system, tau, ts, xs, &mut count)
-                    })?;
-                    let f_new = this.eval_rhs(system, tau, t_new, &a.x_new, &mut count)?;
-                    Ok((a, f_new))
+                    let mut work = RhsWork::new();
+                    let outcome = rosenbrock::attempt(this.t, &this.x, &f0, h, w, lu, h_w, |ts, xs| {
+                        this.eval_rhs(system, tau, ts, xs, &mut work)
+                    })
+                    .and_then(|a| {
+                        let f_new = this.eval_rhs(system, tau, t_new, &a.x_new, &mut work)?;
+                        Ok((a, f_new))
+                    });
+                    count += work.count;
+                    outcome
                 },
                 |(a, f_new)| (a.x_new, *f_new, SVector::zeros()),
             );
@@ -1093,6 +1144,39 @@ mod tests {
 
     fn exact(t: f64) -> f64 {
         NegativeFeedback::exact(t)
+    }
+
+    #[test]
+    fn settings_are_checked_on_every_step_until_they_pass_and_again_after_loading() {
+        let system = NegativeFeedback;
+        let bad = SolverOptions { rtol: -1.0, ..SolverOptions::default() };
+        let mut solver = Solver::new(0.0, [1.0], 1.0, bad);
+        solver.set_stop_time(0.5).unwrap();
+        for _ in 0..2 {
+            assert!(matches!(solver.step(&system), Err(SolverError::InvalidSetting { name: "rtol", .. })));
+        }
+        // A valid solver steps; the same state loaded with a damaged setting is refused.
+        let mut good = Solver::new(0.0, [1.0], 1.0, SolverOptions::default());
+        good.set_stop_time(0.5).unwrap();
+        good.step(&system).unwrap();
+        let mut stored: serde_json::Value = serde_json::to_value(&good).unwrap();
+        stored["options"]["atol"] = serde_json::json!(0.0);
+        let mut loaded: Solver<1> = serde_json::from_value(stored).unwrap();
+        assert!(matches!(loaded.step(&system), Err(SolverError::InvalidSetting { name: "atol", .. })));
+        // And a delay beyond the history span is refused on any step, checked or not.
+        struct LongDelay;
+        impl DdeSystem<1> for LongDelay {
+            fn delay(&self) -> f64 {
+                2.0
+            }
+            fn rhs(&self, _: f64, x: &[f64; 1], _: &[f64; 1]) -> [f64; 1] {
+                [-x[0]]
+            }
+            fn jacobian(&self, _: f64, _: &[f64; 1], _: &[f64; 1]) -> SMatrix<f64, 1, 1> {
+                SMatrix::<f64, 1, 1>::new(-1.0)
+            }
+        }
+        assert!(matches!(good.step(&LongDelay), Err(SolverError::DelayTooLarge { .. })));
     }
 
     #[test]
