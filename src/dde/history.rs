@@ -85,6 +85,7 @@ impl<const N: usize> SegmentPolynomial<N> {
 
     /// The cubic Hermite interpolant through `(ta, xa, dxa)` and `(tb, xb, dxb)` plus
     /// `s^2 (1 - s)^2 q`.
+    #[inline]
     pub(crate) fn hermite(
         ta: f64,
         xa: &SVector<f64, N>,
@@ -226,10 +227,11 @@ impl<const N: usize> History<N> {
     }
 
     /// Appends an accepted step end and drops points no longer needed.
-    pub fn push(&mut self, mut point: HistoryPoint<N>) {
+    #[inline]
+    pub fn push(&mut self, point: HistoryPoint<N>) {
         debug_assert!(point.t > self.newest().t);
-        point.segment = SegmentPolynomial::between(self.newest(), &point);
-        self.points.push_back(point);
+        let segment = SegmentPolynomial::between(self.newest(), &point);
+        self.points.push_back(HistoryPoint { segment, ..point });
         // Keep the segment that contains `t_new - span`: the oldest kept point must be at or
         // before it, so drop the front while the second point is still at or before it.
         let keep_from = self.newest().t - self.span;
