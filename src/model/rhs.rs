@@ -131,26 +131,33 @@ const SMOOTH_STEP_SATURATION: f64 = 40.0;
 /// logistic `1 / (1 + exp(-2 SC x))`: one `exp` instead of libm's `tanh` (which goes through
 /// `expm1`), and the four switches were ~20% of the time of a simulation (perf profile).
 /// The two agree to rounding (a few ulps).
-///
-/// The argument is clipped at +-40 first: past it the slope is below 1e-34, and the clip
-/// keeps `exp` (and dual-number derivatives, which once went through cosh and overflowed
-/// for |SC x| > 710) finite.
 fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
-    // Clipped, the value is a constant (no derivative): skip the exp. The constants are
-    // the logistic at +-40 (checked bit for bit by a test).
-    let z = x * sc;
-    if z.re() >= SMOOTH_STEP_SATURATION {
-        return T::from(SMOOTH_STEP_HIGH);
-    }
-    if z.re() <= -SMOOTH_STEP_SATURATION {
-        return T::from(SMOOTH_STEP_LOW);
-    }
-    (exp(z * -2.0) + 1.0).recip()
+    (smooth_step_odds(x, sc) + 1.0).recip()
 }
 
-/// `1 / (1 + exp(-80))` and `1 / (1 + exp(80))`.
-const SMOOTH_STEP_HIGH: f64 = 1.0;
-const SMOOTH_STEP_LOW: f64 = 1.804_851_387_845_415_3e-35;
+/// `E = exp(-2 SC x)`, the odds against the smoothed step: `w(x) = 1 / (1 + E)` and
+/// `1 - w(x) = E / (1 + E)`, so that a weighted mean `w p + (1 - w) q` is
+/// `(p + E q) / (1 + E)`, one division.
+///
+/// The argument is clipped at +-40 first: past it the slope of `w` is below 1e-34, and the
+/// clip keeps `exp` (and dual-number derivatives, which once went through cosh and
+/// overflowed for |SC x| > 710) finite.
+fn smooth_step_odds<T: Scalar>(x: T, sc: f64) -> T {
+    // Clipped, the value is a constant (no derivative): skip the exp. The constants are
+    // exp(-+80) (checked bit for bit by a test).
+    let z = x * sc;
+    if z.re() >= SMOOTH_STEP_SATURATION {
+        return T::from(ODDS_AT_HIGH_CLIP);
+    }
+    if z.re() <= -SMOOTH_STEP_SATURATION {
+        return T::from(ODDS_AT_LOW_CLIP);
+    }
+    exp(z * -2.0)
+}
+
+/// `exp(-80)` and `exp(80)`: the odds at `SC x = +40` and `-40`.
+const ODDS_AT_HIGH_CLIP: f64 = 1.804_851_387_845_415_3e-35;
+const ODDS_AT_LOW_CLIP: f64 = 5.540_622_384_393_51e34;
 
 #[cfg(test)]
 mod tests {
@@ -158,9 +165,12 @@ mod tests {
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
-        let logistic = |z: f64| 1.0 / (crate::model::elementary::exp(-2.0 * z) + 1.0);
-        assert_eq!(SMOOTH_STEP_HIGH.to_bits(), logistic(SMOOTH_STEP_SATURATION).to_bits());
-        assert_eq!(SMOOTH_STEP_LOW.to_bits(), logistic(-SMOOTH_STEP_SATURATION).to_bits());
+        let exp = crate::model::elementary::exp;
+        assert_eq!(ODDS_AT_HIGH_CLIP.to_bits(), exp(-2.0 * SMOOTH_STEP_SATURATION).to_bits());
+        assert_eq!(ODDS_AT_LOW_CLIP.to_bits(), exp(2.0 * SMOOTH_STEP_SATURATION).to_bits());
+        // Clipped, the step is exactly 1 above and the logistic at the clip below.
+        assert_eq!(smooth_step(1.0_f64, 1e3), 1.0);
+        assert_eq!(smooth_step(-1.0_f64, 1e3).to_bits(), (1.0 / (1.0 + exp(80.0))).to_bits());
         // And the logistic is (1 + tanh)/2, the paper's form.
         for z in [-39.0, -3.0, -0.1, 0.0, 0.2, 5.0, 39.0] {
             let paper = 0.5 * (1.0 + f64::tanh(z));
@@ -253,11 +263,13 @@ impl StanceModel {
         min_re(max_re(e, T::from(p.a_min)), T::from(1.0))
     }
 
+    /// `a' = (e - a) / tau_act` with `tau_act = w(e - a) tau_ac + (1 - w(e - a)) tau_da`,
+    /// written with the odds `E` of the switch (`smooth_step_odds`) as
+    /// `a' = (e - a) (1 + E) / (tau_ac + E tau_da)`: one division instead of two.
     fn activation_rate<T: Scalar>(&self, e: T, a: T) -> T {
         let p = &self.params;
-        let w = smooth_step(e - a, p.sc);
-        let tau_act = w * p.tau_ac + (-w + 1.0) * p.tau_da;
-        (e - a) / tau_act
+        let odds = smooth_step_odds(e - a, p.sc);
+        (e - a) * (odds + 1.0) / (odds * p.tau_da + p.tau_ac)
     }
 
     /// Net muscle moment about the ankle of both legs, [N.m] (positive tilts forward).
