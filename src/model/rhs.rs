@@ -127,17 +127,19 @@ pub struct StanceModel {
 /// Beyond this |SC x| the smoothed step equals 0 or 1 to within 1e-34.
 const SMOOTH_STEP_SATURATION: f64 = 40.0;
 
-/// Smoothed Heaviside step `(1 + tanh(SC x)) / 2` (Appendix B), evaluated as the equal
-/// logistic `1 / (1 + exp(-2 SC x))`: one `exp` instead of libm's `tanh` (which goes through
-/// `expm1`), and the four switches were ~20% of the time of a simulation (perf profile).
-/// The two agree to rounding (a few ulps).
+/// Smoothed Heaviside step `w(x) = (1 + tanh(SC x)) / 2` (Appendix B), the paper's form as
+/// the right-hand side uses it: the logistic `1 / (1 + E)` of [`smooth_step_odds`] (the tests
+/// compare the blends written with `E` against it).
+#[cfg(test)]
 fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
     (smooth_step_odds(x, sc) + 1.0).recip()
 }
 
-/// `E = exp(-2 SC x)`, the odds against the smoothed step: `w(x) = 1 / (1 + E)` and
-/// `1 - w(x) = E / (1 + E)`, so that a weighted mean `w p + (1 - w) q` is
-/// `(p + E q) / (1 + E)`, one division.
+/// `E = exp(-2 SC x)`, the odds against the smoothed step `w(x) = (1 + tanh(SC x)) / 2`
+/// (Appendix B): `w = 1 / (1 + E)` (equal to the tanh form to rounding, a few ulps, with one
+/// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches were ~20%
+/// of the time of a simulation) and `1 - w = E / (1 + E)`, so that a weighted mean
+/// `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
 ///
 /// The argument is clipped at +-40 first: past it the slope of `w` is below 1e-34, and the
 /// clip keeps `exp` (and dual-number derivatives, which once went through cosh and
@@ -162,6 +164,46 @@ const ODDS_AT_LOW_CLIP: f64 = 5.540_622_384_393_51e34;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ce_velocity_is_the_blend_of_the_two_hyperbolas() {
+        // The paper's form, (1 - w) v_con + w v_len, against the one-denominator form of
+        // `ce_velocity`, across both branches, the switch and its clips, and the guards.
+        let model = StanceModel::new(Params::default());
+        let c = &model.c;
+        for afl in [1e-11, 1e-3, 0.05, 0.4, 1.0] {
+            for fv in [0.0, 0.3, 0.9, 0.96, 0.999, 1.0, 1.0004, 1.03, 1.05, 1.2, 1.5, c.c17 - 0.3] {
+                let f_se = fv * afl * c.c5;
+                let fv_used = f_se / (afl * c.c5);
+                let vmax = ((1.0 - afl) * (-c.c15) + 1.0) * c.c14;
+                let v_con = vmax * c.c4 * (fv_used - 1.0) / (fv_used + c.c4);
+                let v_len = -vmax * c.c6 * (fv_used - 1.0) / (fv_used - c.c17);
+                let w = smooth_step(fv_used - 1.0, model.params.sc);
+                let paper = (1.0 - w) * v_con + w * v_len;
+                let v = model.ce_velocity(0.5, afl, f_se);
+                assert!((v - paper).abs() <= 1e-14 * (1.0 + paper.abs()), "afl {afl}, Fv {fv}: {v} vs {paper}");
+                // At l = 0 the CE does not shorten further (MN 6).
+                assert_eq!(model.ce_velocity(0.0, afl, f_se), v.max(0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn activation_rate_is_the_paper_form() {
+        // (e - a) / (w tau_ac + (1 - w) tau_da) against the odds form, through the switch
+        // and past both clips.
+        let model = StanceModel::new(Params::default());
+        let p = &model.params;
+        for a in [1e-5, 0.02, 0.5, 1.0] {
+            for d in [-0.9, -0.05, -0.04, -0.01, -1e-4, 0.0, 3e-5, 0.002, 0.039, 0.041, 0.5] {
+                let e = a + d;
+                let w = smooth_step(e - a, p.sc);
+                let paper = (e - a) / (w * p.tau_ac + (1.0 - w) * p.tau_da);
+                let rate = model.activation_rate(e, a);
+                assert!((rate - paper).abs() <= 1e-14 * (1e-3 + paper.abs()), "a {a}, e - a {d}: {rate} vs {paper}");
+            }
+        }
+    }
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
@@ -239,10 +281,12 @@ impl StanceModel {
         let c = &self.c;
         let fv = f_se / (afl * c.c5);
         let vmax = ((-afl + 1.0) * (-c.c15) + 1.0) * c.c14;
-        let v_con = vmax * c.c4 * (fv - 1.0) / (fv + c.c4);
-        let v_len = -vmax * c.c6 * (fv - 1.0) / (fv - c.c17);
-        let w = smooth_step(fv - 1.0, self.params.sc);
-        let v = (-w + 1.0) * v_con + w * v_len;
+        // v = (1 - w) v_con + w v_len with v_con = vmax c4 (Fv - 1)/(Fv + c4),
+        // v_len = -vmax c6 (Fv - 1)/(Fv - c17) and w = w(Fv - 1) = 1/(1 + E)
+        // (`smooth_step_odds`), over one denominator: one division instead of three.
+        let odds = smooth_step_odds(fv - 1.0, self.params.sc);
+        let (con, len) = (fv + c.c4, fv - c.c17);
+        let v = vmax * (fv - 1.0) * (odds * c.c4 * len - con * c.c6) / ((odds + 1.0) * con * len);
         if l.re() <= 0.0 { max_re(v, T::from(0.0)) } else { v }
     }
 
