@@ -203,6 +203,16 @@ pub fn exp(x: f64) -> f64 {
     scale + scale * p
 }
 
+/// [`exp`] for an argument the caller keeps in `[-708, 709]` (or NaN, which gives NaN): the
+/// same bits without the range test. The smoothed switches clip their argument to +-80, and
+/// their four exponentials are half of those of a right-hand side.
+#[inline(always)]
+pub fn exp_in_range(x: f64) -> f64 {
+    debug_assert!(!(x < SAFE_LOW || x > SAFE_HIGH), "exp_in_range({x})");
+    let (scale, p) = reduced(x);
+    scale + scale * p
+}
+
 #[cold]
 #[inline(never)]
 fn exp_outside(x: f64) -> f64 {
@@ -306,6 +316,18 @@ mod tests {
             |x| ulps(exp(x), x.exp()),
         );
         assert!(worst.0 <= 1.5, "{} ulp at x = {:e}", worst.0, worst.1);
+    }
+
+    #[test]
+    fn exp_in_range_is_exp_without_the_test() {
+        for i in 0..=20_000 {
+            let x = SAFE_LOW + (SAFE_HIGH - SAFE_LOW) * i as f64 / 20_000.0;
+            assert_eq!(exp_in_range(x).to_bits(), exp(x).to_bits(), "x = {x}");
+        }
+        for x in [-80.0, -1e-300, -0.0, 0.0, 1e-300, 80.0] {
+            assert_eq!(exp_in_range(x).to_bits(), exp(x).to_bits(), "x = {x}");
+        }
+        assert!(exp_in_range(f64::NAN).is_nan());
     }
 
     #[test]

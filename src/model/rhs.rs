@@ -55,6 +55,12 @@ fn exp<T: Scalar>(x: T) -> T {
     elementary(x, super::elementary::exp, T::exp)
 }
 
+/// `e^x` for `x` within +-708 (the clipped switches): no range test in `f64`.
+#[inline(always)]
+fn exp_in_range<T: Scalar>(x: T) -> T {
+    elementary(x, super::elementary::exp_in_range, T::exp)
+}
+
 /// `e^x - 1` without cancellation near 0.
 #[inline(always)]
 fn exp_m1<T: Scalar>(x: T) -> T {
@@ -154,7 +160,7 @@ fn smooth_step_odds<T: Scalar>(x: T, sc: f64) -> T {
     if z.re() <= -SMOOTH_STEP_SATURATION {
         return T::from(ODDS_AT_LOW_CLIP);
     }
-    exp(z * -2.0)
+    exp_in_range(z * -2.0)
 }
 
 /// `exp(-80)` and `exp(80)`: the odds at `SC x = +40` and `-40`.
