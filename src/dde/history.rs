@@ -306,6 +306,13 @@ impl<const N: usize> History<N> {
         if t < newest.t && t >= newest.segment.t_start && self.points.len() >= 2 {
             return Some(newest.segment.component(t, index));
         }
+        self.component_elsewhere(t, index)
+    }
+
+    /// [`Self::component`] outside the newest segment: out of line, so that the common case
+    /// inlines into its caller (fmi2GetReal).
+    #[inline(never)]
+    fn component_elsewhere(&self, t: f64, index: usize) -> Option<f64> {
         match self.value(t) {
             Lookup::Value(v) => Some(v[index]),
             Lookup::TooOld { .. } | Lookup::TooNew { .. } => None,
