@@ -265,6 +265,14 @@ impl<const N: usize> History<N> {
             if t >= end.segment.t_start && t < end.t {
                 return Lookup::Value(end.segment.value(t));
             }
+            // Once a step the delayed argument moves on into the next segment.
+            if t >= end.t && hint + 1 < n {
+                let next = &self.points[hint + 1];
+                if t < next.t {
+                    self.hint.0.store(hint + 1, Ordering::Relaxed);
+                    return Lookup::Value(next.segment.value(t));
+                }
+            }
         }
         self.value_searched(t)
     }
