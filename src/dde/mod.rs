@@ -270,10 +270,6 @@ pub struct Solver<const N: usize> {
     /// [`Solver::validate`] once; not stored, so a loaded solver checks them again.
     #[serde(skip)]
     settings_checked: bool,
-    /// `(err_last, ln err_last)` as the last accepted step computed it (derived, not
-    /// stored): the PI controller works on logarithms.
-    #[serde(skip)]
-    ln_err_last: Option<(f64, f64)>,
 }
 
 /// Controller constants.
@@ -385,7 +381,6 @@ impl<const N: usize> Solver<N> {
             w_radius: 0.0,
             overlap: None,
             settings_checked: false,
-            ln_err_last: None,
         }
     }
 
@@ -1129,15 +1124,7 @@ impl<const N: usize> Solver<N> {
                 // the next one through the PI memory nor hide a growing error.
                 let (h_ref, err_ref) = if shortened { (h_proposed, err * (h_proposed / h).powf(q1)) } else { (h, err) };
                 let err_floor = err_ref.max(1e-10);
-                // err^(-beta1/q1) err_last^(beta2/q1) as one exp of logarithms, the one of
-                // err_last kept from the step that set it (two pow per step were 0.25 ms
-                // of the 60 s benchmark's 15).
-                let ln_err = err_floor.ln();
-                let ln_err_last = match self.ln_err_last {
-                    Some((e, ln)) if e == self.err_last => ln,
-                    _ => self.err_last.ln(),
-                };
-                let mut factor = SAFETY * ((PI_BETA2 * ln_err_last - PI_BETA1 * ln_err) / q1).exp();
+                let mut factor = SAFETY * err_floor.powf(-PI_BETA1 / q1) * self.err_last.powf(PI_BETA2 / q1);
                 factor = factor.clamp(FACTOR_MIN, if self.rejected_last { 1.0 } else { FACTOR_MAX });
                 let mut h_new = h_ref * factor;
                 // Keep the step (and its LU) when the change would be marginal.
@@ -1146,7 +1133,6 @@ impl<const N: usize> Solver<N> {
                 }
                 self.h_next = Some(h_new);
                 self.err_last = err_floor;
-                self.ln_err_last = Some((err_floor, ln_err));
             }
         }
         self.rejected_last = false;
