@@ -208,7 +208,7 @@ pub fn exp(x: f64) -> f64 {
 /// their four exponentials are half of those of a right-hand side.
 #[inline(always)]
 pub fn exp_in_range(x: f64) -> f64 {
-    debug_assert!(!(x < SAFE_LOW || x > SAFE_HIGH), "exp_in_range({x})");
+    debug_assert!(x.is_nan() || (SAFE_LOW..=SAFE_HIGH).contains(&x), "exp_in_range({x})");
     let (scale, p) = reduced(x);
     scale + scale * p
 }
