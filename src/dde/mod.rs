@@ -598,18 +598,12 @@ impl<const N: usize> Solver<N> {
     /// `x(s)` from the history, `s` clamped to the current time (rounding of `t + h - tau`).
     #[inline]
     fn delayed(&self, s: f64) -> Result<SVector<f64, N>, AttemptFailure> {
-        // `s.min(self.t)` with one comparison (NaN goes to the current time, as with min).
-        let clamped = if s <= self.t {
-            s
-        } else {
-            if s > self.t {
-                if let Some(segment) = &self.overlap {
-                    return Ok(segment.value(s));
-                }
+        if s > self.t {
+            if let Some(segment) = &self.overlap {
+                return Ok(segment.value(s));
             }
-            self.t
-        };
-        match self.history.value(clamped) {
+        }
+        match self.history.value(s.min(self.t)) {
             Lookup::Value(v) => Ok(v),
             Lookup::TooOld { oldest } => Err(AttemptFailure::OutsideHistory { t: s, oldest, newest: self.t }),
             Lookup::TooNew { newest } => Err(AttemptFailure::OutsideHistory { t: s, oldest: self.history.oldest_time(), newest }),
