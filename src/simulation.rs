@@ -97,7 +97,12 @@ impl DdeSystem<N_STATES> for StanceSystem<'_> {
         self.model.params.tau
     }
     fn rhs(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> [f64; N_STATES] {
-        self.model.rhs(x, xd, &self.inputs_at(t))
+        // Held inputs by reference: copying the Option<Inputs> out was ~13 instructions of
+        // every evaluation.
+        match &self.held {
+            Some(inputs) => self.model.rhs(x, xd, inputs),
+            None => self.model.rhs(x, xd, &self.inputs.at(t)),
+        }
     }
     fn jacobian(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> Matrix6 {
         self.model.jacobian_current(x, xd, &self.inputs_at(t))
