@@ -458,9 +458,10 @@ impl Instance {
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
-    // Kept out of get_real (and set_real_general out of set_real): inlined, its stack frame
-    // and saved registers were set up for every call of the fast path.
-    #[inline(never)]
+    // Inlined (measured, alternating builds): out of line it cost 0.24M fewer instructions
+    // on the 60 s benchmark but 0.5 ms more time, and fmi2GetReal(F_ta) 34 instead of 30 ns.
+    // set_real_general stays out of line (there inlining was the slower one).
+    #[inline]
     fn get_real_general(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // Copied on first use: a master reading outputs every step needs no parameters.
         let mut params: Option<Params> = None;
