@@ -460,7 +460,8 @@ impl Instance {
 
     // Inlined (measured, alternating builds): out of line it cost 0.24M fewer instructions
     // on the 60 s benchmark but 0.5 ms more time, and fmi2GetReal(F_ta) 34 instead of 30 ns.
-    // set_real_general stays out of line (as in c196008; not measured on its own).
+    // set_real_general stays out of line: inlined, the benchmark took 12.2-12.8 ms against
+    // 11.1-11.3 ms.
     #[inline]
     fn get_real_general(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // Copied on first use: a master reading outputs every step needs no parameters.
