@@ -147,6 +147,11 @@ pub struct Simulation {
     /// needs it.
     #[serde(skip)]
     state_on_dense_output: bool,
+    /// `time` lies inside the solver's last step (checked when a stepping call ends; false
+    /// after a rollback and in a restored simulation), so a later communication point that
+    /// the step also passed is on its dense output.
+    #[serde(skip)]
+    time_in_last_step: bool,
     /// An input or gain changed at `time`: the next step lands on its end.
     changed_at_time: bool,
     /// The communication step that ended at `time` also started with a change.
@@ -207,6 +212,7 @@ impl Simulation {
             time: settings.start_time,
             state: x0,
             state_on_dense_output: false,
+            time_in_last_step: false,
             changed_at_time: true,
             changed_at_previous: false,
             outputs: None,
@@ -279,16 +285,22 @@ impl Simulation {
     }
 
     /// Whether the communication-point time and state and the solver's own (possibly
-    /// ahead) time and state are all finite: a restored snapshot must be.
+    /// ahead) time and state are all finite, and its stored history too: a restored
+    /// snapshot must be.
     pub fn is_finite(&self) -> bool {
         let finite = |x: &[f64; N_STATES]| x.iter().all(|v| v.is_finite());
-        self.time.is_finite() && finite(&self.state()) && self.solver.t().is_finite() && finite(&self.solver.x())
+        self.time.is_finite()
+            && finite(&self.state())
+            && self.solver.t().is_finite()
+            && finite(&self.solver.x())
+            && self.solver.history_is_finite()
     }
 
     /// Brings the solver back to the communication point before the right-hand side
     /// changes there (it may have stepped past it), and marks the change.
     fn change_here(&mut self) -> Result<(), SolverError> {
         self.settle_state();
+        self.time_in_last_step = false;
         self.solver.rollback_to(self.time)?;
         self.solver.mark_discontinuity(self.solver.t());
         self.changed_at_time = true;
@@ -370,10 +382,12 @@ impl Simulation {
     #[inline]
     pub fn advance(&mut self, t_end: f64) -> Result<(), SimulationError> {
         let land = self.changed_at_time && self.changed_at_previous;
-        if self.fallen_at.is_none() && !land && t_end >= self.time && self.solver.t() > t_end && t_end.is_finite() {
-            // The solver is already past t_end (a step passed it and nothing changed since):
-            // the communication point is on its dense output, no step to take. Most of the
-            // communication steps of a 1 ms master are this (BENCHMARKS.md).
+        if self.fallen_at.is_none() && !land && self.time_in_last_step && t_end >= self.time && self.solver.t() > t_end {
+            // The solver's last step passed t_end and nothing changed since: the
+            // communication point is on its dense output, no step to take. Most of the
+            // communication steps of a 1 ms master are this (BENCHMARKS.md). Anywhere else
+            // (a restored solver further ahead: found by fuzzing fmi2DeSerializeFMUstate) the
+            // stepping path reads and checks the state at once.
             self.time = t_end;
             self.state_on_dense_output = true;
             self.changed_at_previous = self.changed_at_time;
@@ -441,7 +455,9 @@ impl Simulation {
             }
         }
         // At or past t_end (or within rounding of it: the stop test's tolerance).
-        self.reach_on_dense_output(t_end)
+        self.reach_on_dense_output(t_end)?;
+        self.time_in_last_step = self.solver.last_step_holds(t_end);
+        Ok(())
     }
 
     /// Makes `t_end` (at or within rounding before the solver's time) the communication

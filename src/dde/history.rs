@@ -305,6 +305,25 @@ impl<const N: usize> History<N> {
         Lookup::Value(self.points[upper].segment.value(t))
     }
 
+    /// Whether `t` lies inside the newest segment (at or after its start, before the newest
+    /// point): a time a reader may record now and evaluate later, as long as the history is
+    /// not cut back.
+    #[inline]
+    pub fn newest_segment_holds(&self, t: f64) -> bool {
+        let newest = self.newest();
+        self.points.len() >= 2 && t >= newest.segment.t_start && t < newest.t
+    }
+
+    /// Whether every stored number is finite: a restored history must be (fuzzing
+    /// fmi2DeSerializeFMUstate: a NaN right derivative of the newest point, in no segment
+    /// yet, went into the segment of the next step).
+    pub fn is_finite(&self) -> bool {
+        let finite = |v: &SVector<f64, N>| v.iter().all(|x| x.is_finite());
+        finite(&self.x0)
+            && self.t0.is_finite()
+            && self.points.iter().all(|p| p.t.is_finite() && finite(&p.x) && finite(&p.dx_left) && finite(&p.dx_right) && finite(&p.quartic))
+    }
+
     /// Component `index` of [`Self::value`] at `t`, equal to it bit for bit; inside the
     /// newest segment (a communication point the last step passed) only that component is
     /// evaluated. `None` outside the stored history; `index < N`.

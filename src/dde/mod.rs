@@ -498,6 +498,18 @@ impl<const N: usize> Solver<N> {
         }
     }
 
+    /// Whether `t` lies inside the last step (before its end): the state at `t` may be read
+    /// later from its dense output, until the solver is rolled back.
+    #[inline]
+    pub fn last_step_holds(&self, t: f64) -> bool {
+        self.history.newest_segment_holds(t)
+    }
+
+    /// Whether every number of the stored history is finite: checked for a restored solver.
+    pub fn history_is_finite(&self) -> bool {
+        self.history.is_finite()
+    }
+
     /// Component `index` of [`Self::interpolate`] (bit for bit), evaluating only that
     /// component where it can: a caller reading one output per communication point.
     /// `None` outside the stored history (where `interpolate` says why); `index < N`.
