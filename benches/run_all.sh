@@ -17,7 +17,7 @@ echo "== machine"; date -u; lscpu | grep -E "^Model name|^CPU\(s\)|^Thread"; upt
 git log -1 --format="commit %h %s" 2>/dev/null || true
 
 cargo run --release -q -- pack
-cargo build --release -q --examples
+cargo build --release -q --workspace --examples
 "$PY" -c "import sys; from pathlib import Path; sys.path.insert(0, 'benches'); \
 from compare_jitcdde import torque_values, write_torque; write_torque(Path('out/bench/torque.txt'), torque_values())"
 
@@ -45,6 +45,6 @@ if [ "$QUICK" = "--quick" ]; then N=100,1000; else N=100,1000,10000; fi
 
 if [ "$QUICK" != "--quick" ]; then
   echo; echo "== criterion microbenchmarks"
-  cargo bench --bench dde --bench fmu
+  cargo bench -p reflex-dde --bench dde && cargo bench -p reflex-cli --bench fmu
 fi
 echo; echo "done: out/bench/run_all.log"

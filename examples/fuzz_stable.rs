@@ -44,7 +44,7 @@ impl Rng {
 fn real_blobs() -> Vec<Vec<u8>> {
     let log = reflex_stance::fmi2::host::RecordingLog::default();
     let functions = log.callbacks();
-    let guid = std::ffi::CString::new(reflex_stance::model_description::GUID).unwrap();
+    let guid = std::ffi::CString::new(reflex_stance::fmi2::GUID).unwrap();
     let mut blobs = Vec::new();
     unsafe {
         let c = fmi2Instantiate(c"seed".as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
@@ -54,7 +54,7 @@ fn real_blobs() -> Vec<Vec<u8>> {
         fmi2EnterInitializationMode(c);
         fmi2ExitInitializationMode(c);
         snapshot(c);
-        let m_p = reflex_stance::variables::by_name("M_p").unwrap().value_reference();
+        let m_p = reflex_sim::variables::by_name("M_p").unwrap().value_reference();
         fmi2SetReal(c, &m_p, 1, &10.0);
         for n in 0..20 {
             fmi2DoStep(c, n as f64 * 0.01, 0.01, 0);
@@ -68,7 +68,7 @@ fn real_blobs() -> Vec<Vec<u8>> {
 fn builtin_seeds(target: &str) -> Vec<Vec<u8>> {
     match target {
         "deserialize_state" => {
-            let header = 12 + reflex_stance::model_description::GUID.len() + 8;
+            let header = 12 + reflex_stance::fmi2::GUID.len() + 8;
             real_blobs()
                 .into_iter()
                 .flat_map(|blob| {
@@ -79,7 +79,7 @@ fn builtin_seeds(target: &str) -> Vec<Vec<u8>> {
         }
         "instantiate_and_set" => {
             let pair = |name: &str, value: f64| {
-                let vr = reflex_stance::variables::by_name(name).unwrap().value_reference();
+                let vr = reflex_sim::variables::by_name(name).unwrap().value_reference();
                 [vr.to_le_bytes().to_vec(), value.to_le_bytes().to_vec()].concat()
             };
             let strings = |name: &[u8], guid: &[u8], resource: &[u8]| {
@@ -93,7 +93,7 @@ fn builtin_seeds(target: &str) -> Vec<Vec<u8>> {
             vec![
                 [vec![1 | 8], strings(b"inst", b"", b"file:///tmp/res"), pair("kp", 80.0), pair("M_p", 5.0)].concat(),
                 [vec![1 | 8 | 16], strings(b"inst%s", b"", b"file:/tmp/a%20b"), pair("tau", 0.2), pair("kv", -1e3), pair("kp", 1e6)].concat(),
-                [vec![8], strings(b"x", reflex_stance::model_description::GUID.as_bytes(), b""), pair("u", 0.5)].concat(),
+                [vec![8], strings(b"x", reflex_stance::fmi2::GUID.as_bytes(), b""), pair("u", 0.5)].concat(),
                 [vec![1 | 8], strings(b"n", b"", b"file://localhost/x"), pair("kf", 1e-2), pair("theta_0", 0.4), pair("M_p", 1e4)].concat(),
             ]
         }

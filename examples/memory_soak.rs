@@ -20,7 +20,7 @@
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::host::stderr_error_callbacks;
 use reflex_stance::fmi2::*;
-use reflex_stance::variables::by_name;
+use reflex_sim::variables::by_name;
 use std::ffi::CString;
 use std::ptr::null;
 use std::time::Instant;
@@ -28,7 +28,7 @@ use std::time::Instant;
 fn instance(name: &str, tau: f64) -> fmi2Component {
     // Errors only: recording every message of a one-hour run would itself grow memory.
     let functions = stderr_error_callbacks();
-    let (name, guid) = (CString::new(name).unwrap(), CString::new(reflex_stance::model_description::GUID).unwrap());
+    let (name, guid) = (CString::new(name).unwrap(), CString::new(reflex_stance::fmi2::GUID).unwrap());
     unsafe {
         let c = fmi2Instantiate(name.as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
         assert!(!c.is_null());

@@ -26,12 +26,12 @@ fi
 echo "== fuzzing with $engine, ${seconds} s per target"
 
 if [[ "$engine" == stable ]]; then
-    cargo run --release --quiet --example fuzz_stable -- all "$seconds"
+    cargo run --release --quiet -p reflex-stance --example fuzz_stable -- all "$seconds"
     exit $?
 fi
 
 # Start corpus: the built-in seeds (real serialized states etc.) plus what earlier runs kept.
-cargo run --release --quiet --example fuzz_stable -- --seeds fuzz/corpus
+cargo run --release --quiet -p reflex-stance --example fuzz_stable -- --seeds fuzz/corpus
 status=0
 for target in "${targets[@]}"; do
     mkdir -p "fuzz/corpus/$target" "fuzz/artifacts/$target"

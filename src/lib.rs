@@ -1,25 +1,25 @@
-//! # ReflexStance
+//! # ReflexStance.fmu
 //!
 //! Human stance held by delayed stretch reflexes (Verdaasdonk et al., "Bifurcation and
-//! stability analysis in musculoskeletal systems: a study in human stance") as
-//! * an FMI 2.0 Co-Simulation FMU ([`fmi2`]; it and the command line's FMU importer
-//!   `cli::importer` are the only modules with `unsafe`), and
-//! * a native stability and bifurcation analysis of the delay differential equation
-//!   ([`analysis`]).
+//! stability analysis in musculoskeletal systems: a study in human stance") as an FMI 2.0
+//! Co-Simulation FMU: this package is the FMU's library, the C ABI ([`fmi2`]) and nothing
+//! else. The core lives in the workspace's crates, each knowing only those below it (the
+//! compiler holds the direction: a crate cannot name one that depends on it):
 //!
-//! Layers, each knowing only those below it:
-//! * [`model`]: the equations, parameters, equilibrium and Jacobians (no FMI, no solver);
-//! * [`dde`]: a DDE integrator for any system (no muscles);
-//! * [`analysis`]: characteristic roots, fold and Hopf curves, charts (uses [`model`]);
-//! * [`simulation`]: model + solver stepped between communication points;
-//! * [`variables`] and [`model_description`]: the one variable table and the XML from it;
-//! * [`fmi2`]: thin C ABI over [`simulation`].
+//! ```text
+//! reflex-cli        the reflex-stance command line: pack, importer, experiments, charts
+//!    |          \
+//! reflex-stance   reflex-analysis   periodic orbits (clonus), figures, charts
+//!  (this: FMI 2)    |
+//!    \             /
+//! reflex-sim        simulation between communication points, variable table, modelDescription.xml
+//!    |        \
+//! reflex-dde   reflex-stability     characteristic roots, fold and Hopf curves
+//!  (no model)       |
+//!              reflex-model         equations, parameters, equilibrium, Jacobians
+//! ```
+//!
+//! `fmi2` is the only module with `unsafe` in this package (the command line's importer
+//! is the other place).
 
-pub mod analysis;
-pub mod cli;
-pub mod dde;
 pub mod fmi2;
-pub mod model;
-pub mod model_description;
-pub mod simulation;
-pub mod variables;

@@ -19,7 +19,7 @@ mod robust_common;
 
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::*;
-use reflex_stance::model_description::GUID;
+use reflex_stance::fmi2::GUID;
 use robust_common::spec::*;
 use robust_common::*;
 use std::ffi::{CStr, CString};

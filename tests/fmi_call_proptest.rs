@@ -12,7 +12,7 @@
 //!    interleaved with calls that must not change the run (reads, setting an input to the
 //!    value it has, fmi2GetFMUstate/fmi2SetFMUstate of the current state, a serialize /
 //!    deserialize round trip, status queries): the trajectory equals, bit for bit, that of
-//!    the straightforward run of `reflex_stance::simulation::Simulation` with the same
+//!    the straightforward run of `reflex_sim::simulation::Simulation` with the same
 //!    inputs and communication points.
 //!
 //! `CALL_STATS=1 cargo test --release --test fmi_call_proptest -- --nocapture` prints
@@ -24,9 +24,9 @@ mod robust_common;
 use proptest::prelude::*;
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::*;
-use reflex_stance::model::{Inputs, Params};
-use reflex_stance::simulation::{Simulation, SimulationSettings, DEFAULT_MAX_DELAY};
-use reflex_stance::variables::VARIABLES;
+use reflex_model::{Inputs, Params};
+use reflex_sim::simulation::{Simulation, SimulationSettings, DEFAULT_MAX_DELAY};
+use reflex_sim::variables::VARIABLES;
 use robust_common::spec::*;
 use robust_common::*;
 use std::ffi::CString;

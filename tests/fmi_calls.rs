@@ -8,8 +8,8 @@ mod robust_common;
 
 use robust_common::{vr, Fmu, Log};
 use reflex_stance::fmi2::*;
-use reflex_stance::model_description::GUID;
-use reflex_stance::variables::VARIABLES;
+use reflex_stance::fmi2::GUID;
+use reflex_sim::variables::VARIABLES;
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
 
@@ -269,7 +269,7 @@ fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavaila
     let fmu = Fmu::new("saturated");
     assert_eq!(fmu.set("u", 0.0), fmi2Status::fmi2OK);
     fmu.initialize();
-    let p = reflex_stance::model::Params { u: 0.0, ..Default::default() };
+    let p = reflex_model::Params { u: 0.0, ..Default::default() };
     let k_ankle = fmu.get("K_ankle");
     // Gravity dominates: the muscles at the activation floor add almost nothing.
     assert!(k_ankle < 0.0 && (k_ankle - p.gravity_stiffness()).abs() < 1.0, "K_ankle = {k_ankle}");

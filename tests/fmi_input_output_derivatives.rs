@@ -12,10 +12,10 @@
 
 mod robust_common;
 
-use reflex_stance::dde::{DdeSystem, Solver, SolverOptions};
-use reflex_stance::model::linearization::Matrix6;
-use reflex_stance::model::rhs::THETA;
-use reflex_stance::model::{Inputs, Params, StanceModel};
+use reflex_dde::{DdeSystem, Solver, SolverOptions};
+use reflex_model::linearization::Matrix6;
+use reflex_model::rhs::THETA;
+use reflex_model::{Inputs, Params, StanceModel};
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::*;
 use robust_common::*;

@@ -12,7 +12,7 @@
 mod robust_common;
 
 use reflex_stance::fmi2::ffi::*;
-use reflex_stance::model_description::GUID;
+use reflex_stance::fmi2::GUID;
 use robust_common::*;
 use std::ptr::null_mut;
 

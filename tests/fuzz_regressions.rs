@@ -31,7 +31,7 @@ fn every_kept_regression_input_passes_its_property() {
 
 #[test]
 fn xml_escape_gives_well_formed_text_for_controls_and_whitespace() {
-    use reflex_stance::model_description::xml_escape;
+    use reflex_sim::model_description::xml_escape;
     // Found by fuzzing: control characters went through raw (not well-formed XML), and a
     // raw newline in an attribute reads back as a space.
     assert_eq!(xml_escape("a\tb\nc\rd"), "a&#9;b&#10;c&#13;d");
@@ -53,7 +53,7 @@ fn a_checksummed_state_with_a_nan_solver_time_is_refused() {
     assert!(data.check_consistent().is_ok());
     // The solver time is the first field of the solver; find its 8 bytes (0.0) in the
     // payload after the simulation's parameters by re-encoding with a marker value.
-    let header = 12 + reflex_stance::model_description::GUID.len() + 8;
+    let header = 12 + reflex_stance::fmi2::GUID.len() + 8;
     let payload = &good[header..good.len() - 4];
     let marker = 0.0f64.to_le_bytes();
     let mut rejected = 0;
@@ -94,7 +94,7 @@ fn a_checksummed_state_in_a_state_the_fmu_never_enters_is_refused() {
     // The state machine state is the first field of the payload (a postcard varint):
     // 0 = instantiated, ... 3 = stepInProgress, 5 = stepCanceled, 8 = fatal.
     assert_eq!(data.state.name(), "instantiated");
-    let header = 12 + reflex_stance::model_description::GUID.len() + 8;
+    let header = 12 + reflex_stance::fmi2::GUID.len() + 8;
     let payload = &good[header..good.len() - 4];
     assert_eq!(payload[0], 0);
     for (variant, name) in [(3u8, "stepInProgress"), (5, "stepCanceled"), (8, "fatal")] {

@@ -15,7 +15,7 @@ fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 
 echo "== Rust tests"
-cargo test --release
+cargo test --release --workspace
 
 echo "== fuzzing, short form (stable driver, fixed seed, 20 s per target)"
 FUZZ_ENGINE=stable bash fuzz/run.sh 20

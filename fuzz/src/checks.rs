@@ -22,8 +22,8 @@
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::host::RecordingLog as Log;
 use reflex_stance::fmi2::*;
-use reflex_stance::model_description::GUID;
-use reflex_stance::variables::VARIABLES;
+use reflex_stance::fmi2::GUID;
+use reflex_sim::variables::VARIABLES;
 use std::ptr::{null, null_mut};
 
 /// The targets by name (the names of the libFuzzer targets and of `fuzz/regressions/*`).
@@ -76,8 +76,8 @@ fn instance(log: &Log, name: &str) -> fmi2Component {
 const READ_CALCULATED_PARAMETERS: bool = true;
 
 fn is_calculated(vr: u32) -> bool {
-    reflex_stance::variables::by_value_reference(vr)
-        .is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
+    reflex_sim::variables::by_value_reference(vr)
+        .is_some_and(|v| v.causality == reflex_sim::variables::Causality::CalculatedParameter)
 }
 
 /// Reads every variable; whatever is handed back with fmi2OK must be finite.
@@ -289,7 +289,7 @@ fn read_attribute(text: &str) -> Result<String, String> {
 /// XML cannot carry replaced by U+FFFD.
 pub fn xml_escape(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
-    let escaped = reflex_stance::model_description::xml_escape(&text);
+    let escaped = reflex_sim::model_description::xml_escape(&text);
     let read = read_attribute(&escaped).unwrap_or_else(|e| panic!("xml_escape({text:?}) = {escaped:?}: {e}"));
     let expected: String = text.chars().map(|c| if is_xml_char(c) { c } else { '\u{FFFD}' }).collect();
     assert_eq!(read, expected, "xml_escape({text:?}) = {escaped:?} does not read back");
@@ -300,7 +300,7 @@ pub fn xml_escape(data: &[u8]) {
 /// The generated modelDescription.xml: well-formed in the sense [`read_attribute`]
 /// checks for every attribute value, and every character allowed.
 pub fn model_description_attributes_are_well_formed() {
-    let xml = reflex_stance::model_description::generate();
+    let xml = reflex_sim::model_description::generate();
     assert!(xml.chars().all(is_xml_char));
     for (i, chunk) in xml.split('"').enumerate() {
         if i % 2 == 1 {

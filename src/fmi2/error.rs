@@ -19,9 +19,9 @@
 
 use super::ffi::fmi2Status;
 use super::table::State;
-use crate::model::ParamError;
-use crate::simulation::SimulationError;
-use crate::dde::SolverError;
+use reflex_model::ParamError;
+use reflex_sim::simulation::SimulationError;
+use reflex_dde::SolverError;
 
 /// Status of a call, ordered so that the status of a call can only rise as it goes on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -72,7 +72,7 @@ pub enum FmiError {
     NotSettable { name: &'static str, what: &'static str },
     #[error("{0}; the value is unchanged")]
     InvalidParameter(ParamError),
-    #[error("tau = {} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged", crate::model::show_number(*.tau))]
+    #[error("tau = {} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged", reflex_model::show_number(*.tau))]
     DelayTooLarge { tau: f64, max_delay: f64 },
     #[error("{0}")]
     InvalidExperiment(String),

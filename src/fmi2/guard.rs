@@ -283,7 +283,7 @@ mod tests {
     /// An instance made through fmi2Instantiate, with a recording logger.
     fn instance(log: &RecordingLog) -> fmi2Component {
         let functions = log.callbacks();
-        let guid = std::ffi::CString::new(crate::model_description::GUID).unwrap();
+        let guid = std::ffi::CString::new(crate::fmi2::GUID).unwrap();
         let c = unsafe { instantiate_guarded(c"unit".as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), &functions, 0, 0) };
         assert!(!c.is_null());
         c

@@ -8,9 +8,9 @@
 //! * before fmi2ExitInitializationMode, parameters and inputs are kept as pending
 //!   [`Params`] and [`InputSignal`] (values and input derivatives, all describing the start
 //!   time); outputs read in initialization mode are those of the initial state computed
-//!   from them ([`crate::simulation::initial_outputs`]);
+//!   from them ([`reflex_sim::simulation::initial_outputs`]);
 //! * inputs (fmi2SetReal) and input derivatives (fmi2SetRealInputDerivatives) at a
-//!   communication point change the input polynomials as [`crate::model::input_signal`]
+//!   communication point change the input polynomials as [`reflex_model::input_signal`]
 //!   says; output derivatives (fmi2GetRealOutputDerivatives) are computed on request at
 //!   the current time with the inputs as set ([`Simulation::output_derivatives`]);
 //! * fmi2ExitInitializationMode builds the [`Simulation`] from them; from then on the
@@ -26,12 +26,12 @@ use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, 
 use super::logger::Logger;
 use super::state::FmuState;
 use super::table::{Function, State};
-use crate::analysis::StabilityReport;
-use crate::model::{InputSignal, Inputs, ParamError, Params};
-use crate::simulation::{
+use reflex_stability::StabilityReport;
+use reflex_model::{InputSignal, Inputs, ParamError, Params};
+use reflex_sim::simulation::{
     initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE,
 };
-use crate::variables::{by_value_reference, Binding, Causality, Reported, Variable};
+use reflex_sim::variables::{by_value_reference, Binding, Causality, Reported, Variable};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -211,8 +211,8 @@ pub fn instantiate(
     let Some(guid) = guid else {
         return Err((logger, InstantiateError::MissingGuid));
     };
-    if guid != crate::model_description::GUID {
-        return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: crate::model_description::GUID }));
+    if guid != super::GUID {
+        return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: super::GUID }));
     }
     let resource_dir = match resource_location.as_deref().map(parse_resource_location).transpose() {
         Ok(dir) => dir.flatten(),
@@ -411,7 +411,7 @@ impl Instance {
             None => {
                 let computed = match &self.data.simulation {
                     Some(simulation) => simulation.stability(),
-                    None => crate::analysis::stability_report(&params),
+                    None => reflex_stability::stability_report(&params),
                 };
                 let result = computed.map(ReportValues::from).map_err(|e| e.to_string());
                 self.data.report = Some(CachedReport { params, result: result.clone() });
@@ -449,7 +449,7 @@ impl Instance {
     /// cannot act (NaN) the analysis's reason, else the output's name and value.
     fn not_finite(&self, variable: &Variable, value: f64) -> FmiError {
         if variable.causality == Causality::CalculatedParameter && value.is_nan() {
-            let reason = crate::analysis::ReflexLoop::new(self.params())
+            let reason = reflex_stability::ReflexLoop::new(self.params())
                 .and_then(|l| l.fold_kp())
                 .err()
                 .map_or_else(String::new, |e| e.to_string());
@@ -557,7 +557,7 @@ impl Instance {
                 }
                 Binding::Input(field) => {
                     // A new value at a communication point without derivatives for the
-                    // step resets them: see crate::model::input_signal.
+                    // step resets them: see reflex_model::input_signal.
                     inputs.set_value(field, now, value);
                     inputs_changed = true;
                 }
@@ -598,7 +598,7 @@ impl Instance {
 
     /// fmi2SetRealInputDerivatives: the `order[k]`-th time derivative of input `vr[k]` at
     /// the current communication point, for the step that starts there (FMI 2.0.4, 4.2.1;
-    /// the rules: [`crate::model::input_signal`]). All or nothing: every entry is checked
+    /// the rules: [`reflex_model::input_signal`]). All or nothing: every entry is checked
     /// (an input, an order from 1 to its `derivative_order`, a finite value) before
     /// anything changes.
     pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> Result<Status, FmiError> {
@@ -782,7 +782,7 @@ pub fn status_not_available(function: Function, kind: fmi2StatusKind) -> FmiErro
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::variables::VARIABLES;
+    use reflex_sim::variables::VARIABLES;
 
     /// The table's state components are what the outputs report (from the state-only
     /// outputs, the full ones and one component alone, bit for bit), at a communication

@@ -26,17 +26,7 @@ pub enum Category {
     StatusPending,
 }
 
-/// Name and description of each category, for `<LogCategories>` in modelDescription.xml;
-/// `logAll` switches all of them in fmi2SetDebugLogging.
-pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    ("logEvents", "State changes of the instance: initialization, parameter changes, steps"),
-    ("logStatusWarning", "Calls that returned fmi2Warning"),
-    ("logStatusDiscard", "Calls that returned fmi2Discard (the body fell, the integrator gave up)"),
-    ("logStatusError", "Calls that returned fmi2Error, with the reason"),
-    ("logStatusFatal", "Calls that returned fmi2Fatal"),
-    ("logStatusPending", "Calls that returned fmi2Pending (never: steps are synchronous)"),
-    ("logAll", "All of the above"),
-];
+pub use reflex_sim::model_description::LOG_CATEGORIES;
 
 const ALL_CATEGORIES: [Category; 6] = [
     Category::Events,

@@ -10,7 +10,7 @@
 //!    |
 //! instance.rs  the instance: logger, experiment, pending parameters, Simulation, report
 //!    |
-//! crate::simulation, crate::variables, crate::analysis   (no FMI types below this line)
+//! reflex_sim::simulation, reflex_sim::variables, reflex_stability   (no FMI types below this line)
 //! ```
 //!
 //! * [`table`]: the one table of the states in which each function is legal.
@@ -28,7 +28,7 @@
 //! `fmi2FunctionTypes.h`.
 //!
 //! Value references, names and all other facts of the variables come from
-//! [`crate::variables`]; nothing here repeats them.
+//! [`reflex_sim::variables`]; nothing here repeats them.
 
 pub mod error;
 pub mod exports;
@@ -44,6 +44,10 @@ pub use error::{FmiError, Status};
 pub use exports::*;
 pub use logger::LOG_CATEGORIES;
 pub use table::{Function, State};
+
+/// The GUID of the committed modelDescription.xml, read by build.rs: fmi2Instantiate
+/// refuses any other, and a serialized FMU state carries it.
+pub const GUID: &str = env!("REFLEXSTANCE_GUID");
 
 /// The C header cbindgen generated from [`exports`] for this build.
 pub const C_HEADER: &str = include_str!(concat!(env!("OUT_DIR"), "/ReflexStance.h"));

@@ -1,7 +1,7 @@
 //! FMU states: the snapshots behind fmi2GetFMUstate and their serialized form.
 //!
 //! A snapshot is a clone of the instance's [`InstanceData`]: state-machine state,
-//! experiment settings, parameters, inputs and the whole [`crate::simulation::Simulation`]
+//! experiment settings, parameters, inputs and the whole [`reflex_sim::simulation::Simulation`]
 //! (solver state with its delay history), plus time, status flags and the cached stability
 //! report. The instance name, the importer's logger and the debug-logging settings belong
 //! to the instance, not to its state, and are not part of it.
@@ -23,7 +23,7 @@
 //! refused with a [`BlobError`] naming the reason.
 
 use super::instance::InstanceData;
-use crate::model_description::GUID;
+use super::GUID;
 
 /// First four bytes of every serialized state.
 pub const MAGIC: [u8; 4] = *b"RSTS";

@@ -6,4 +6,4 @@
 #   tests/memory/run.sh [SIMULATED_SECONDS (3600)] [STEP (0.001)]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-cargo run --release --quiet --example memory_soak -- "${1:-3600}" "${2:-0.001}"
+cargo run --release --quiet -p reflex-stance --example memory_soak -- "${1:-3600}" "${2:-0.001}"

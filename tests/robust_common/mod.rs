@@ -9,8 +9,8 @@ pub mod spec;
 
 use reflex_stance::fmi2::ffi::*;
 use reflex_stance::fmi2::*;
-use reflex_stance::model_description::GUID;
-use reflex_stance::variables::by_name;
+use reflex_stance::fmi2::GUID;
+use reflex_sim::variables::by_name;
 use std::ffi::CString;
 use std::ptr::{null, null_mut};
 

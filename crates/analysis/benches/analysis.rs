@@ -3,10 +3,10 @@
 //! Hopf curve, the Fig. 7 family, and the whole `figures` set.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reflex_stance::analysis::figures::{gain_chart, GainChartRequest};
-use reflex_stance::analysis::hopf::{hopf_branch_of, SweepOptions};
-use reflex_stance::analysis::{rightmost_roots, stability_report, ReflexLoop, RootOptions};
-use reflex_stance::model::Params;
+use reflex_analysis::figures::{gain_chart, GainChartRequest};
+use reflex_analysis::hopf::{hopf_branch_of, SweepOptions};
+use reflex_analysis::{rightmost_roots, stability_report, ReflexLoop, RootOptions};
+use reflex_model::Params;
 use std::hint::black_box;
 
 fn benches(c: &mut Criterion) {
@@ -41,7 +41,7 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("figures");
     group.sample_size(10);
     group.bench_function("all figures (Figs. 3-14, SVG + CSV + JSON)", |b| {
-        b.iter(|| reflex_stance::analysis::figures::write_all(&dir).unwrap())
+        b.iter(|| reflex_analysis::figures::write_all(&dir).unwrap())
     });
     group.finish();
 }

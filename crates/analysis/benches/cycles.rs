@@ -4,9 +4,9 @@
 //! from the Hopf point at kv = 20 (mesh adapted to every orbit, multipliers of every orbit).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reflex_stance::analysis::cycles::stance::{analyse_orbit, settle, stance_branch, stance_continuation_options, CycleParameter, OrbitOptions, SettleOptions};
-use reflex_stance::analysis::cycles::PeriodicOrbit;
-use reflex_stance::model::{Params, N_STATES};
+use reflex_analysis::cycles::stance::{analyse_orbit, settle, stance_branch, stance_continuation_options, CycleParameter, OrbitOptions, SettleOptions};
+use reflex_analysis::cycles::PeriodicOrbit;
+use reflex_model::{Params, N_STATES};
 use std::hint::black_box;
 
 fn one_orbit(c: &mut Criterion) {

@@ -1,7 +1,7 @@
 //! A small chart description and its SVG rendering (plotters, SVG backend only), plus CSV
 //! of the same series, so that every figure is one data structure rendered two ways.
 
-use super::AnalysisError;
+use crate::AnalysisError;
 use plotters::prelude::*;
 use plotters::series::DashedLineSeries;
 use plotters::style::text_anchor::{HPos, Pos, VPos};

@@ -3,12 +3,12 @@
 //! (Fig. 3), kp_min against u (Fig. 9) and kf (Fig. 11), and the stiffness / damping areas
 //! (Figs. 13, 14).
 
-use super::chart::{ChartSpec, Marker, MarkerShape, Series, Shade, TextLabel};
-use super::hopf::{classify, hopf_branch_of, HopfBranch, Region, SweepOptions};
-use super::roots::{rightmost_roots, RootOptions};
-use super::stance::ReflexLoop;
-use super::AnalysisError;
-use crate::model::Params;
+use crate::chart::{ChartSpec, Marker, MarkerShape, Series, Shade, TextLabel};
+use crate::hopf::{classify, hopf_branch_of, HopfBranch, Region, SweepOptions};
+use crate::roots::{rightmost_roots, RootOptions};
+use crate::stance::ReflexLoop;
+use crate::AnalysisError;
+use reflex_model::Params;
 use serde::Serialize;
 
 /// Which parameter combinations a gain chart shows.
@@ -375,7 +375,7 @@ const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 /// Neural input that keeps the co-contraction of `base` (at kf = 0) when force feedback
 /// `kf` is added: at the equilibrium `a = u + kf F_se` with `a`, and so `F_se`, unchanged.
 pub fn u_for_constant_cocontraction(base: &Params, kf: f64) -> Result<f64, AnalysisError> {
-    let eq = crate::model::StanceModel::new(Params { kf: 0.0, ..base.clone() }).equilibrium()?;
+    let eq = reflex_model::StanceModel::new(Params { kf: 0.0, ..base.clone() }).equilibrium()?;
     let u = eq.activation - kf * eq.force;
     if !(0.0..=1.0).contains(&u) {
         return Err(AnalysisError::InvalidInput(format!(

@@ -1,8 +1,8 @@
 //! Parameter sets far outside the physiological range: the analysis answers or refuses,
 //! it never hangs (found by fuzzing the FMU: a delay of 1e-305 s, kp = -7e304 1/m).
 
-use reflex_stance::analysis::stability_report;
-use reflex_stance::model::Params;
+use reflex_analysis::stability_report;
+use reflex_model::Params;
 
 fn with(tau: f64, kp: f64) -> Params {
     Params { tau, kp, ..Params::default() }
@@ -56,7 +56,7 @@ fn short_delays_give_the_resolvable_roots_instead_of_failing() {
     // Re ~ ln(tau)/tau, out of reach of the discretisation. The resolvable roots are an
     // answer; each must be a converged root, and the rightmost the undelayed one moved by
     // the delay.
-    use reflex_stance::analysis::{rightmost_roots, ReflexLoop, RootOptions};
+    use reflex_analysis::{rightmost_roots, ReflexLoop, RootOptions};
     for tau in [1e-3, 1e-4, 1e-6] {
         let params = Params { tau, ..Params::default() };
         let dde = ReflexLoop::new(&params).unwrap().dde_at_params().unwrap();

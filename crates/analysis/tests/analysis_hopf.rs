@@ -1,11 +1,11 @@
 //! Fold and Hopf curves in the (kp, kv) plane against the paper's printed special points,
 //! and against the full characteristic equation (no loop decomposition) solved directly.
 
-use reflex_stance::analysis::hopf::{classify, hopf_branch, SweepOptions};
-use reflex_stance::analysis::{LinearDde, ReflexLoop, Region, C64};
-use reflex_stance::model::Params;
+use reflex_analysis::hopf::{classify, hopf_branch, SweepOptions};
+use reflex_analysis::{LinearDde, ReflexLoop, Region, C64};
+use reflex_model::Params;
 
-fn branch(tau: f64) -> reflex_stance::analysis::HopfBranch {
+fn branch(tau: f64) -> reflex_analysis::HopfBranch {
     hopf_branch(&Params { tau, ..Params::default() }, &SweepOptions::default()).unwrap()
 }
 
@@ -128,7 +128,7 @@ fn regions_are_classified_as_in_fig4() {
 /// parameters beyond the paper's.
 #[test]
 fn chart_shading_agrees_with_the_fold_and_hopf_curves() {
-    use reflex_stance::analysis::figures::{gain_chart, GainChartRequest};
+    use reflex_analysis::figures::{gain_chart, GainChartRequest};
     let base = Params { u: 0.25, kf: 5e-5, tau: 0.08, ..Params::default() };
     let chart = gain_chart(&GainChartRequest::new(base)).unwrap();
     let branch = &chart.branches[0];
@@ -139,7 +139,7 @@ fn chart_shading_agrees_with_the_fold_and_hopf_curves() {
     let fh_omega = branch.fold_hopf.expect("fold-Hopf point").omega;
     let arc: Vec<_> = branch.hopf.iter().filter(|p| p.omega <= fh_omega).collect();
     let turn = arc.iter().position(|p| p.omega >= branch.turning_point.omega).unwrap();
-    let kv_on = |part: &[&reflex_stance::analysis::HopfPoint], kp: f64| -> Option<f64> {
+    let kv_on = |part: &[&reflex_analysis::HopfPoint], kp: f64| -> Option<f64> {
         part.windows(2).find_map(|w| {
             let (a, b) = (w[0], w[1]);
             let inside = (a.kp - kp) * (b.kp - kp) <= 0.0 && a.kp != b.kp;
@@ -171,7 +171,7 @@ fn regions_at_tiny_delays_are_those_of_the_undelayed_system() {
     // is unstable). For tau (|A0| + |A1|) << 1 every right-half-plane root is a continuation
     // of an eigenvalue of A0 + A1 (|lambda| <= |A0| + |A1| there), so those decide, away from
     // the region boundaries.
-    use reflex_stance::analysis::roots::eigenvalues;
+    use reflex_analysis::roots::eigenvalues;
     let mut wrong = Vec::new();
     for i in 0..=20 {
         let tau = 10f64.powf(-12.0 + 4.0 * i as f64 / 20.0);

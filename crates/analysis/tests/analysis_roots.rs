@@ -3,9 +3,9 @@
 //! argument-principle count, and the numbers printed in the paper.
 
 use nalgebra::DMatrix;
-use reflex_stance::analysis::pade::{pade_roots, PadeOrder};
-use reflex_stance::analysis::{rightmost_roots, stability_report, LinearDde, ReflexLoop, RootOptions, C64};
-use reflex_stance::model::Params;
+use reflex_analysis::pade::{pade_roots, PadeOrder};
+use reflex_analysis::{rightmost_roots, stability_report, LinearDde, ReflexLoop, RootOptions, C64};
+use reflex_model::Params;
 use std::f64::consts::PI;
 
 // ---------------------------------------------------------------- Lambert W
@@ -106,7 +106,7 @@ fn pseudospectral_estimates_converge_to_lambert_w_before_newton() {
     let reference = scalar_roots_lambert(a, b, tau, 5)[0];
     let dde = scalar_dde(a, b, tau);
     let error = |nodes| {
-        let values = reflex_stance::analysis::roots::generator_eigenvalues(&dde, &RootOptions { nodes }).unwrap();
+        let values = reflex_analysis::roots::generator_eigenvalues(&dde, &RootOptions { nodes }).unwrap();
         values.iter().map(|l| (l - reference).norm()).fold(f64::INFINITY, f64::min)
     };
     let (e4, e8, e16) = (error(4), error(8), error(16));
@@ -141,7 +141,7 @@ fn stance_model_at_zero_delay_matches_a_tiny_delay() {
 
 // ---------------------------------------------------------------- the paper
 
-fn stance_roots(kp: f64, kv: f64, count: usize) -> (LinearDde, Vec<reflex_stance::analysis::CharacteristicRoot>) {
+fn stance_roots(kp: f64, kv: f64, count: usize) -> (LinearDde, Vec<reflex_analysis::CharacteristicRoot>) {
     let params = Params { kp, kv, ..Params::default() };
     let dde = ReflexLoop::new(&params).unwrap().dde_at_params().unwrap();
     // As the CLI: enough nodes to resolve a dozen roots, not just the rightmost.
@@ -270,7 +270,7 @@ fn hessenberg_qr_matches_nalgebra_schur_on_random_matrices() {
         for trial in 0..5 {
             // Widely scaled entries, as in the generator matrices.
             let m = DMatrix::from_fn(n, n, |i, j| next() * 10f64.powi(((i + 2 * j + trial) % 5) as i32 - 2));
-            let mut ours = reflex_stance::analysis::eigen::hessenberg_qr_eigenvalues(&m).unwrap();
+            let mut ours = reflex_analysis::eigen::hessenberg_qr_eigenvalues(&m).unwrap();
             let mut reference: Vec<C64> = m.clone().complex_eigenvalues().iter().copied().collect();
             let key = |c: &C64| (c.re, c.im);
             ours.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());

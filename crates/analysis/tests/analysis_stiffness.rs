@@ -1,8 +1,8 @@
 //! Fold gain and static ankle stiffness: the linearisation against the hand-derived static
 //! muscle equations of Sect. 2.3 and the paper's printed kp_min.
 
-use reflex_stance::analysis::{stability_report, ReflexLoop};
-use reflex_stance::model::Params;
+use reflex_analysis::{stability_report, ReflexLoop};
+use reflex_model::Params;
 
 #[test]
 fn fold_gain_is_the_papers_and_matches_the_stiffness_formula() {

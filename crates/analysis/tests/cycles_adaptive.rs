@@ -3,10 +3,10 @@
 //! branch continued from the Hopf point against the orbit started from a simulation at the
 //! same gains, and the trivial multiplier against its exact value 1.
 
-use reflex_stance::analysis::cycles::stance::{cycle_from_simulation, stance_branch, stance_continuation_options, summarise, CycleParameter, OrbitOptions, SettleOptions};
-use reflex_stance::model::rhs::THETA;
-use reflex_stance::model::{Inputs, Params, StanceModel};
-use reflex_stance::simulation::{Simulation, SimulationSettings};
+use reflex_analysis::cycles::stance::{cycle_from_simulation, stance_branch, stance_continuation_options, summarise, CycleParameter, OrbitOptions, SettleOptions};
+use reflex_model::rhs::THETA;
+use reflex_model::{Inputs, Params, StanceModel};
+use reflex_sim::simulation::{Simulation, SimulationSettings};
 
 /// Upward zero crossings of theta (linear interpolation) from a simulation sampled every
 /// `step` seconds over `[t0, t1]`.

@@ -4,10 +4,10 @@
 //! are known to leading order from the Hopf normal form.
 
 use nalgebra::DMatrix;
-use reflex_stance::analysis::cycles::continuation::{continue_from_hopf, hopf_orbit, ContinuationOptions, HopfStart};
-use reflex_stance::analysis::cycles::mesh::mesh_ratio;
-use reflex_stance::analysis::cycles::{correct, correct_adaptive, critical_eigenvector, MeshAdaptation, floquet_multipliers, CycleError, DelaySystem, Hutchinson, NewtonOptions, PeriodicOrbit};
-use reflex_stance::analysis::linear_dde::C64;
+use reflex_analysis::cycles::continuation::{continue_from_hopf, hopf_orbit, ContinuationOptions, HopfStart};
+use reflex_analysis::cycles::mesh::mesh_ratio;
+use reflex_analysis::cycles::{correct, correct_adaptive, critical_eigenvector, MeshAdaptation, floquet_multipliers, CycleError, DelaySystem, Hutchinson, NewtonOptions, PeriodicOrbit};
+use reflex_analysis::linear_dde::C64;
 use std::f64::consts::PI;
 
 /// `x' = omega J R(omega tau) x(t - tau) + (1 - |x|^2) x` in the plane: on the unit circle
@@ -235,7 +235,7 @@ fn hutchinson_orbit_from_the_first_order_guess_at_fixed_r() {
 
 #[test]
 fn hutchinson_first_lyapunov_coefficient_matches_its_normal_form() {
-    use reflex_stance::analysis::cycles::normal_form::first_lyapunov_coefficient;
+    use reflex_analysis::cycles::normal_form::first_lyapunov_coefficient;
     // The normal form z' = (i omega + Re(lambda') eps) z + c1 z |z|^2 with the orbit
     // 1 + 2|z| cos(...) (q = 1) gives A^2 = -4 Re(lambda') eps / Re(c1); with the known
     // A^2 = 40 eps / (3 pi - 2): Re(c1) = -Re(lambda') (3 pi - 2) / 10, where
@@ -277,7 +277,7 @@ impl DelaySystem for CubicDelay {
 
 #[test]
 fn cubic_delay_lyapunov_coefficient_predicts_the_collocated_amplitude() {
-    use reflex_stance::analysis::cycles::normal_form::first_lyapunov_coefficient;
+    use reflex_analysis::cycles::normal_form::first_lyapunov_coefficient;
     let nf = first_lyapunov_coefficient(&CubicDelay { r: PI / 2.0 }, &[0.0], PI / 2.0, 1e-3).expect("normal form");
     assert!(nf.supercritical(), "{nf:?}");
     // Second method: the collocated orbit at r = pi/2 + eps, whose amplitude should be

@@ -1,8 +1,8 @@
 //! The model and its analysis on parameters beyond the paper's (second beyond-paper probe),
 //! each against an independent computation.
 
-use reflex_stance::analysis::stability_report;
-use reflex_stance::model::{Params, StanceModel};
+use reflex_analysis::stability_report;
+use reflex_model::{Params, StanceModel};
 
 /// The CE length at which the linear tendon of the limit se_sh -> 0 (force
 /// F_max (1 - c1 - l) / se_xm, the limit of c7 (exp(c8 x) - 1) with c7 c8 = F_max / se_xm)

@@ -4,8 +4,8 @@
 //! of one fmi2DoStep that does almost no work.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reflex_stance::cli::importer::LoadedFmu;
-use reflex_stance::cli::pack::default_fmu_path;
+use reflex_cli::importer::LoadedFmu;
+use reflex_cli::pack::default_fmu_path;
 use std::time::Duration;
 
 /// Piecewise-constant pseudo-random torque in [-amplitude, amplitude] N.m, a new value every

@@ -9,9 +9,9 @@
 //! `Simulation` (the code the FMU runs) over 10 s at 1 ms communication steps, a 10 N.m
 //! push on [1, 1.1) s, and the same in one call (`advance(10)`: the solver's own steps).
 
-use reflex_stance::cli::importer::LoadedFmu;
-use reflex_stance::model::{Inputs, Params};
-use reflex_stance::simulation::{Simulation, SimulationError, SimulationSettings};
+use reflex_cli::importer::LoadedFmu;
+use reflex_model::{Inputs, Params};
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -22,7 +22,7 @@ fn fmu_path() -> PathBuf {
             return PathBuf::from(args.next().expect("--fmu PATH"));
         }
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/fmu/ReflexStance.fmu")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/ReflexStance.fmu")
 }
 
 /// Median and range of ns per call over 7 batches of `calls`.

@@ -13,11 +13,11 @@
 //! dlopen are excluded). Prints one JSON line: wall times of each repetition [s], their
 //! median, simulated time, fall time; `--out` writes `t theta` per communication point.
 
-use reflex_stance::cli::importer::{LoadedFmu, DISCARD};
-use reflex_stance::cli::pack::default_fmu_path;
-use reflex_stance::model::rhs::THETA;
-use reflex_stance::model::{Inputs, Params};
-use reflex_stance::simulation::{Simulation, SimulationError, SimulationSettings};
+use reflex_cli::importer::{LoadedFmu, DISCARD};
+use reflex_cli::pack::default_fmu_path;
+use reflex_model::rhs::THETA;
+use reflex_model::{Inputs, Params};
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -75,7 +75,7 @@ struct Run {
     fell_at: Option<f64>,
     seconds: f64,
     cpu_seconds: f64,
-    stats: Option<reflex_stance::dde::SolverStats>,
+    stats: Option<reflex_dde::SolverStats>,
 }
 
 fn through_fmu(fmu: &std::path::Path, args: &Args, torque: &[f64]) -> Result<Run, String> {
@@ -155,7 +155,7 @@ fn main() -> Result<(), String> {
         None => default_fmu_path()
             .ok()
             .filter(|p| p.is_file())
-            .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/fmu/ReflexStance.fmu")),
+            .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu/ReflexStance.fmu")),
     };
     if !args.direct && !fmu.is_file() {
         return Err(format!("{} missing: run `cargo run --release -- pack` first", fmu.display()));

@@ -2,10 +2,10 @@
 //! parsed by hand (`--name value` or `--name=value`); every value is checked before use
 //! and bad input is an error message, never a panic.
 
-use crate::analysis::figures::{gain_chart, GainChartRequest};
-use crate::analysis::roots::{rightmost_roots, RootOptions};
-use crate::analysis::ReflexLoop;
-use crate::model::Params;
+use reflex_analysis::figures::{gain_chart, GainChartRequest};
+use reflex_analysis::roots::{rightmost_roots, RootOptions};
+use reflex_analysis::ReflexLoop;
+use reflex_model::Params;
 use super::emit;
 use super::options::{non_default_parameters, parameter_map, show, Options, SET_USAGE};
 use std::fmt::Write as _;
@@ -90,13 +90,13 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
     let eq = reflex_loop.equilibrium;
     let pade = if options.flag("--pade") {
         let first = |order| {
-            crate::analysis::pade::pade_roots(&dde, order)
+            reflex_analysis::pade::pade_roots(&dde, order)
                 .map(|r| r.first().map(|l| serde_json::json!({"re": l.re, "im": l.im})))
                 .map_err(|e| e.to_string())
         };
         Some(serde_json::json!({
-            "2/3": first(crate::analysis::pade::PadeOrder::TwoThree)?,
-            "3/3": first(crate::analysis::pade::PadeOrder::ThreeThree)?,
+            "2/3": first(reflex_analysis::pade::PadeOrder::TwoThree)?,
+            "3/3": first(reflex_analysis::pade::PadeOrder::ThreeThree)?,
         }))
     } else {
         None
@@ -253,7 +253,7 @@ pub fn run_figures(args: &[String]) -> Result<(), String> {
     let dir = options.values.get("-o").ok_or_else(|| format!("figures needs -o DIR\n\n{FIGURES_USAGE}"))?;
     let dir = PathBuf::from(dir);
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let written = crate::analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
+    let written = reflex_analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
     let mut out = String::new();
     for f in written {
         let _ = writeln!(out, "wrote {}", f.display());

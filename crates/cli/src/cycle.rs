@@ -2,13 +2,13 @@
 //! command line. Options are parsed by hand; every value is checked and bad input is an
 //! error message, never a panic or a NaN.
 
-use crate::analysis::cycles::stance::{
+use reflex_analysis::cycles::stance::{
     analyse_orbit, find_hopf, rightmost_pair, settle, stance_continuation_options, summarise, CycleParameter, SettleOptions,
     StanceCycleSystem,
 };
-use crate::analysis::cycles::continuation::continue_from_hopf;
-use crate::analysis::cycles::{Floquet, PeriodicOrbit};
-use crate::model::{Params, StanceModel, N_STATES};
+use reflex_analysis::cycles::continuation::continue_from_hopf;
+use reflex_analysis::cycles::{Floquet, PeriodicOrbit};
+use reflex_model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
 use super::emit;
 use super::options::{non_default_parameters, parameter_map, parse_number, show, Options, SET_USAGE};
@@ -103,7 +103,7 @@ fn finite_or_error(name: &str, v: f64) -> Result<f64, String> {
 /// rightmost root, real or complex (the rightmost complex pair alone, which the Hopf
 /// analysis follows, calls a posture below the fold stable while a real root makes it fall).
 fn posture(params: &Params) -> String {
-    match crate::analysis::stability_report(params) {
+    match reflex_analysis::stability_report(params) {
         Ok(r) => {
             let (root, verdict) = super::rightmost_root_and_verdict(r.lambda_re, r.lambda_im);
             format!(" (the upright posture is {verdict}: rightmost root {root})")
@@ -135,8 +135,8 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     let settled = settle(&params, &settle_options, 2000).map_err(|e| format!("{e}{}", posture(&params)))?;
     let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, intervals, degree);
     let passes = options.count("--remesh", 8, 0, 20)?;
-    let adaptation = crate::analysis::cycles::MeshAdaptation { passes, ..Default::default() };
-    let orbit_options = crate::analysis::cycles::stance::OrbitOptions { intervals, degree, adaptation, ..Default::default() };
+    let adaptation = reflex_analysis::cycles::MeshAdaptation { passes, ..Default::default() };
+    let orbit_options = reflex_analysis::cycles::stance::OrbitOptions { intervals, degree, adaptation, ..Default::default() };
     let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| {
         // A simulation whose amplitude still changes a lot from period to period had not
         // settled on a cycle (a push that decays slowly above the 1e-9 rad "died out" bound
@@ -224,7 +224,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
     let from = match options.values.get(&format!("--{name}-from")).map(String::as_str) {
         None | Some("hopf") => match parameter {
             CycleParameter::Kp => {
-                let kp_min = crate::analysis::ReflexLoop::new(&params).and_then(|l| l.fold_kp()).map_err(|e| e.to_string())?;
+                let kp_min = reflex_analysis::ReflexLoop::new(&params).and_then(|l| l.fold_kp()).map_err(|e| e.to_string())?;
                 kp_min + 1e-6 * kp_min.abs().max(1.0)
             }
             _ => return Err(format!("--{name}-from needs a number (`hopf` is only for kp)")),
@@ -271,7 +271,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
         let re = rightmost_pair(&parameter.with(&params, probe)).map_err(|e| e.to_string())?.map_or(0.0, |r| r.0);
         if re > 0.0 { (to - hopf.param).signum() } else { -(to - hopf.param).signum() }
     };
-    let side_of = |p: &crate::analysis::cycles::BranchPoint| {
+    let side_of = |p: &reflex_analysis::cycles::BranchPoint| {
         let beyond = (p.param - hopf.param).signum() == hopf_unstable_side;
         let stable = p.floquet.as_ref().and_then(stability_verdict);
         match (beyond, stable) {
@@ -282,7 +282,7 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
     let local_criticality = branch.points.first().map(side_of);
     // The first Lyapunov coefficient at the Hopf point: the local answer from the cubic
     // normal form, independent of the branch (docs/cycles.md).
-    let normal_form = crate::analysis::cycles::stance::hopf_normal_form(&params, parameter, &hopf);
+    let normal_form = reflex_analysis::cycles::stance::hopf_normal_form(&params, parameter, &hopf);
     let lyapunov_json = match &normal_form {
         Ok(nf) => serde_json::json!({"l1": nf.l1, "c1": {"re": nf.c1_re, "im": nf.c1_im}, "verdict": if nf.l1 < 0.0 { "supercritical" } else { "subcritical" }}),
         Err(e) => serde_json::json!({"l1": null, "error": e.to_string()}),
@@ -389,10 +389,10 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
         return Err(format!("--kp-to {kp_to} must be positive (and below 1e5)"));
     }
     let kv_values: Vec<f64> = if kv_steps == 1 { vec![kv_from] } else { (0..kv_steps).map(|i| kv_from + (kv_to - kv_from) * i as f64 / (kv_steps - 1) as f64).collect() };
-    let orbit = crate::analysis::cycles::stance::OrbitOptions { intervals, ..Default::default() };
-    let map_options = crate::analysis::cycles::stance::MapOptions { kv_values, kp_to, kp_steps, orbit };
-    let points = crate::analysis::cycles::stance::cycle_map(&params, &map_options).map_err(|e| e.to_string())?;
-    let curve = crate::analysis::hopf::hopf_branch(&params, &crate::analysis::hopf::SweepOptions::default()).map_err(|e| e.to_string())?;
+    let orbit = reflex_analysis::cycles::stance::OrbitOptions { intervals, ..Default::default() };
+    let map_options = reflex_analysis::cycles::stance::MapOptions { kv_values, kp_to, kp_steps, orbit };
+    let points = reflex_analysis::cycles::stance::cycle_map(&params, &map_options).map_err(|e| e.to_string())?;
+    let curve = reflex_analysis::hopf::hopf_branch(&params, &reflex_analysis::hopf::SweepOptions::default()).map_err(|e| e.to_string())?;
     let hopf_curve: Vec<serde_json::Value> = curve
         .hopf
         .iter()

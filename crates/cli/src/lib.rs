@@ -43,7 +43,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
             Err(format!("model-description: unexpected arguments {rest:?}; usage: reflex-stance model-description"))
         }
         "model-description" => {
-            print!("{}", crate::model_description::generate());
+            print!("{}", reflex_sim::model_description::generate());
             Ok(())
         }
         "pulse" => pulse::run_pulse(rest),

@@ -1,7 +1,7 @@
 //! The `--name value` / `--name=value` option parsing shared by the subcommands.
 
-use crate::model::Params;
-use crate::variables::{by_name, Binding, VARIABLES};
+use reflex_model::Params;
+use reflex_sim::variables::{by_name, Binding, VARIABLES};
 use std::collections::BTreeMap;
 
 /// Parsed `--name value` options and flags.
@@ -185,7 +185,7 @@ pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_js
 /// A parameter value for text: as written when ordinary, in exponent form when very large
 /// or small (`{}` writes 1e-300 with 300 digits).
 pub(crate) fn show(value: f64) -> String {
-    crate::model::show_number(value)
+    reflex_model::show_number(value)
 }
 
 /// The parameters that differ from the defaults, as `name = value` (for text headers).

@@ -2,15 +2,15 @@
 //! executable, the generated modelDescription.xml, the repository's `resources/` and a
 //! generated `documentation/index.html`.
 
-use crate::model_description::{self, xml_escape, MODEL_IDENTIFIER};
-use crate::variables::{Binding, Causality, VARIABLES};
+use reflex_sim::model_description::{self, xml_escape, MODEL_IDENTIFIER};
+use reflex_sim::variables::{Binding, Causality, VARIABLES};
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use zip::write::SimpleFileOptions;
 
 /// Where the repository's `resources/` folder is (packed into the FMU).
-const RESOURCES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/resources");
+const RESOURCES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../resources");
 
 /// The cargo profile directory this executable runs from (e.g. `target/release`).
 fn profile_dir() -> Result<PathBuf, String> {
@@ -28,15 +28,20 @@ pub fn default_fmu_path() -> Result<PathBuf, String> {
 }
 
 fn shared_library() -> Result<PathBuf, String> {
-    let path = profile_dir()?.join("libreflex_stance.so");
-    if path.is_file() {
-        Ok(path)
-    } else {
-        Err(format!(
-            "{} not found: build the library first (`cargo run --release -- pack` does)",
-            path.display()
-        ))
-    }
+    // Built as this crate's dependency (`cargo run -- pack`), the cdylib stays in deps/; built
+    // as a workspace member (`cargo build --workspace`), cargo also copies it up. The newer
+    // one is this build's.
+    let profile = profile_dir()?;
+    let candidates = [profile.join("deps").join("libreflex_stance.so"), profile.join("libreflex_stance.so")];
+    let modified = |path: &Path| std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    candidates
+        .iter()
+        .filter(|path| path.is_file())
+        .max_by_key(|path| modified(path))
+        .cloned()
+        .ok_or_else(|| {
+            format!("{} not found: build the library first (`cargo run --release -- pack` does)", candidates[1].display())
+        })
 }
 
 /// Lists files under `dir` recursively, sorted, as paths relative to `dir`.
@@ -144,11 +149,11 @@ res = simulate_fmu('{id}.fmu', fmi_type='CoSimulation', stop_time=10, output_int
 /// Writes the FMU to `out` and returns its path.
 pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
     let xml = model_description::generate();
-    if model_description::generated_guid() != model_description::GUID {
+    if model_description::generated_guid() != reflex_stance::fmi2::GUID {
         return Err(format!(
             "modelDescription.xml at the repository root is stale (GUID {} compiled in, {} generated): \
              run `cargo run --release -- model-description > modelDescription.xml` and rebuild",
-            model_description::GUID,
+            reflex_stance::fmi2::GUID,
             model_description::generated_guid()
         ));
     }

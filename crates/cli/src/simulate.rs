@@ -3,12 +3,12 @@
 //! Same options as `pulse`, plus `--rtol`.
 
 use super::pulse::{parse, PulseExperiment, USAGE as PULSE_USAGE};
-use crate::model::Params;
-use crate::model::rhs::THETA;
-use crate::model::Inputs;
-use crate::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
-use crate::simulation::{LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
-use crate::variables::{by_name, Binding};
+use reflex_model::Params;
+use reflex_model::rhs::THETA;
+use reflex_model::Inputs;
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_RTOL};
+use reflex_sim::simulation::{LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
+use reflex_sim::variables::{by_name, Binding};
 
 fn params_of(e: &PulseExperiment) -> Result<Params, String> {
     let mut params = Params::default();
@@ -57,7 +57,7 @@ pub fn run_simulate(args: &[String]) -> Result<(), String> {
     let params = params_of(&e)?;
     // History for the delay whatever it is: the 1 s default is the FMU's allocation, and
     // `simulate --tau 1.5` was refused for exceeding it.
-    let max_delay = params.tau.max(crate::simulation::DEFAULT_MAX_DELAY);
+    let max_delay = params.tau.max(reflex_sim::simulation::DEFAULT_MAX_DELAY);
     let mut sim = Simulation::new(params, SimulationSettings { rtol, max_delay, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
     let times = e.communication_times();
     let started = std::time::Instant::now();

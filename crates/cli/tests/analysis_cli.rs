@@ -209,7 +209,7 @@ fn pulse_says_when_its_communication_step_is_too_coarse_to_read_the_sway() {
     // 0.0953 deg) and "settling time 0.100 s" (true 2.475 s) without a hint that both were
     // read at communication points 100 s apart; and `--duration 0` reported a push that
     // "did not settle" when there was no push at all.
-    use reflex_stance::cli::pulse::{parse, sampling_note};
+    use reflex_cli::pulse::{parse, sampling_note};
     let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let root = Some((-1.4559, 4.5393)); // period 1.384 s
     assert!(sampling_note(1e-3, root).is_none());

@@ -1,4 +1,4 @@
-//! The packed FMU, loaded with dlopen through `reflex_stance::cli::importer::LoadedFmu`
+//! The packed FMU, loaded with dlopen through `reflex_cli::importer::LoadedFmu`
 //! (the importer `reflex-stance pulse` uses), in 8 threads at once: every thread's run is
 //! bit-identical to the same run done sequentially. The FMU is packed by the binary into a
 //! temporary directory, so the test uses exactly what `reflex-stance pack` ships.
@@ -8,7 +8,7 @@
 //! the C driver of `tests/leaks/run.sh`, mode `threads`, and in-process by
 //! `tests/fmi_calls.rs`.)
 
-use reflex_stance::cli::importer::LoadedFmu;
+use reflex_cli::importer::LoadedFmu;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

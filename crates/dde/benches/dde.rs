@@ -5,8 +5,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::SMatrix;
-use reflex_stance::dde::test_problems::NegativeFeedback;
-use reflex_stance::dde::{DdeSystem, Solver, SolverOptions};
+use reflex_dde::test_problems::NegativeFeedback;
+use reflex_dde::{DdeSystem, Solver, SolverOptions};
 use std::hint::black_box;
 
 /// `x' = A x + B x(t - 0.05) + u(t)` with `A` upper bidiagonal (stiff diagonal) and a delayed

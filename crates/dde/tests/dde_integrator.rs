@@ -1,11 +1,11 @@
-//! Accuracy and behaviour of the DDE integrator (`reflex_stance::dde`), each number checked
+//! Accuracy and behaviour of the DDE integrator (`reflex_dde`), each number checked
 //! against an independent computation: exact piecewise solutions, a manufactured solution,
 //! characteristic roots from the Lambert W function or Newton on the characteristic equation.
 
 use nalgebra::{Complex, SMatrix};
-use reflex_stance::dde::test_problems::ClosureDde as Dde;
-use reflex_stance::dde::test_problems::NegativeFeedback;
-use reflex_stance::dde::{DdeSystem, Solver, SolverError, SolverOptions, StopReason};
+use reflex_dde::test_problems::ClosureDde as Dde;
+use reflex_dde::test_problems::NegativeFeedback;
+use reflex_dde::{DdeSystem, Solver, SolverError, SolverOptions, StopReason};
 
 const NOMINAL_ORDER: f64 = 3.0;
 

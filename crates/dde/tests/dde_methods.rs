@@ -4,8 +4,8 @@
 //! method alone at a tight tolerance, and a restored snapshot.
 
 use nalgebra::SMatrix;
-use reflex_stance::dde::test_problems::ClosureDde as Dde;
-use reflex_stance::dde::{DdeSystem, Method, Solver, SolverOptions, StopReason};
+use reflex_dde::test_problems::ClosureDde as Dde;
+use reflex_dde::{DdeSystem, Method, Solver, SolverOptions, StopReason};
 
 fn options(method: Method, rtol: f64) -> SolverOptions {
     SolverOptions { rtol, atol: rtol * 1e-3, method, ..SolverOptions::default() }

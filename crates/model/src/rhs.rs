@@ -92,7 +92,7 @@ pub struct Inputs {
     /// External moment about the ankle from a coupled model (an exoskeleton, a platform
     /// controller), [N.m], added to `m_p` in Eq. 1. Positive tilts forward. A separate
     /// input so that it can be continuous (interpolated with input derivatives) while
-    /// `m_p` stays a held, discrete input (see `crate::variables`).
+    /// `m_p` stays a held, discrete input (see the variable table of reflex-sim).
     #[serde(default)]
     pub m_ext: f64,
     /// Neural input fluctuation added to u of the tibialis anterior, [-].
@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn saturated_smooth_step_constants_are_the_logistic_at_the_clip() {
-        let exp = crate::model::elementary::exp;
+        let exp = crate::elementary::exp;
         assert_eq!(ODDS_AT_HIGH_CLIP.to_bits(), exp(-2.0 * SMOOTH_STEP_SATURATION).to_bits());
         assert_eq!(ODDS_AT_LOW_CLIP.to_bits(), exp(2.0 * SMOOTH_STEP_SATURATION).to_bits());
         // Clipped, the step is exactly 1 above and the logistic at the clip below.

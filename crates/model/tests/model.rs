@@ -1,8 +1,8 @@
 //! The stance model against the paper's printed numbers, its own defining equations and
 //! finite differences.
 
-use reflex_stance::model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use reflex_stance::model::{Inputs, Muscle, ParamError, Params, StanceModel, N_STATES};
+use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::{Inputs, Muscle, ParamError, Params, StanceModel, N_STATES};
 
 fn model_with(edit: impl FnOnce(&mut Params)) -> StanceModel {
     let mut p = Params::default();

@@ -12,9 +12,9 @@
 //! per wall second, and how many fell.
 
 use rayon::prelude::*;
-use reflex_stance::model::rhs::THETA;
-use reflex_stance::model::{Inputs, Params};
-use reflex_stance::simulation::{Simulation, SimulationError, SimulationSettings};
+use reflex_model::rhs::THETA;
+use reflex_model::{Inputs, Params};
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings};
 use std::time::Instant;
 
 struct Outcome {

@@ -2,18 +2,28 @@
 //!
 //! The GUID is a hash of the document itself (with the GUID left out), so it changes exactly
 //! when the interface changes. The committed `modelDescription.xml` at the repository root
-//! is this function's output (a test checks it); `build.rs` reads the GUID from that file
-//! into [`GUID`], which `fmi2Instantiate` checks.
+//! is this function's output (a test checks it); the FMU package's `build.rs` reads the GUID
+//! from that file into `reflex_stance::fmi2::GUID`, which `fmi2Instantiate` checks.
 
 use crate::variables::{Binding, Causality, Variability, Variable, UNITS, VARIABLES};
 use std::fmt::Write;
 
+/// The standard's log categories (FMI 2.0.4, section 2.2.4), for `<LogCategories>` in
+/// modelDescription.xml; the FMU's logger uses the same names.
+/// `logAll` switches all of them in fmi2SetDebugLogging.
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    ("logEvents", "State changes of the instance: initialization, parameter changes, steps"),
+    ("logStatusWarning", "Calls that returned fmi2Warning"),
+    ("logStatusDiscard", "Calls that returned fmi2Discard (the body fell, the integrator gave up)"),
+    ("logStatusError", "Calls that returned fmi2Error, with the reason"),
+    ("logStatusFatal", "Calls that returned fmi2Fatal"),
+    ("logStatusPending", "Calls that returned fmi2Pending (never: steps are synchronous)"),
+    ("logAll", "All of the above"),
+];
+
 /// Model identifier: name of the shared library inside the FMU and prefix of nothing
 /// (the functions are exported with their standard names).
 pub const MODEL_IDENTIFIER: &str = "ReflexStance";
-
-/// The GUID of the committed modelDescription.xml (read by build.rs).
-pub const GUID: &str = env!("REFLEXSTANCE_GUID");
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
 
@@ -142,7 +152,7 @@ fn document(guid: &str) -> String {
         out.push_str("    </Unit>\n");
     }
     out.push_str("  </UnitDefinitions>\n\n  <LogCategories>\n");
-    for (name, description) in crate::fmi2::LOG_CATEGORIES {
+    for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));
     }
     out.push_str("  </LogCategories>\n\n");

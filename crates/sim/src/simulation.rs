@@ -25,11 +25,11 @@
 mod derivatives;
 pub use derivatives::MAX_OUTPUT_DERIVATIVE_ORDER;
 
-use crate::analysis::{stability_report, AnalysisError, StabilityReport};
-use crate::dde::{DdeSystem, Method, Solver, SolverError, SolverOptions, SolverStats};
-use crate::model::linearization::Matrix6;
-use crate::model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use crate::model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES};
+use reflex_stability::{stability_report, AnalysisError, StabilityReport};
+use reflex_dde::{DdeSystem, Method, Solver, SolverError, SolverOptions, SolverStats};
+use reflex_model::linearization::Matrix6;
+use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES};
 use crate::variables::Reported;
 use serde::{Deserialize, Serialize};
 
@@ -60,7 +60,7 @@ pub enum SimulationError {
     Params(#[from] ParamError),
     #[error(transparent)]
     Equilibrium(#[from] EquilibriumError),
-    #[error("tau = {} s exceeds the history this instance allocated ({max_delay} s)", crate::model::show_number(*.tau))]
+    #[error("tau = {} s exceeds the history this instance allocated ({max_delay} s)", reflex_model::show_number(*.tau))]
     DelayTooLarge { tau: f64, max_delay: f64 },
     #[error("input {name} = {value} is not a finite number")]
     InputNotFinite { name: &'static str, value: f64 },
@@ -433,7 +433,7 @@ impl Simulation {
             }
             let t_before = self.solver.t();
             match self.solver.step(&system) {
-                Ok(crate::dde::StopReason::StopTime) if self.solver.x()[THETA].abs() < theta_fall => break,
+                Ok(reflex_dde::StopReason::StopTime) if self.solver.x()[THETA].abs() < theta_fall => break,
                 Ok(_) if self.solver.x()[THETA].abs() >= theta_fall => {
                     // The fall happened inside this step: go back to where |theta| reaches
                     // theta_fall on the dense output, so that the time reported is the

@@ -4,8 +4,8 @@
 //!
 //! All variables are `Real`. Value references are the index in [`VARIABLES`].
 
-use crate::model::params::Params;
-use crate::model::rhs::{Inputs, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::params::Params;
+use reflex_model::rhs::{Inputs, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 
 /// FMI causality of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -179,7 +179,7 @@ macro_rules! param {
 }
 
 /// An input: `Continuous` ones follow the Taylor polynomial of the derivatives a master
-/// sets (fmi2SetRealInputDerivatives, up to [`crate::model::MAX_INPUT_DERIVATIVE_ORDER`]);
+/// sets (fmi2SetRealInputDerivatives, up to [`reflex_model::MAX_INPUT_DERIVATIVE_ORDER`]);
 /// `Discrete` ones are held between communication points and take no derivatives.
 macro_rules! input {
     ($name:literal, $field:ident, $var:ident, $unit:literal, $desc:literal) => {
@@ -192,7 +192,7 @@ macro_rules! input {
             description: $desc,
             binding: Binding::Input(|i| &mut i.$field),
             derivative_order: match Variability::$var {
-                Variability::Continuous => crate::model::MAX_INPUT_DERIVATIVE_ORDER,
+                Variability::Continuous => reflex_model::MAX_INPUT_DERIVATIVE_ORDER,
                 _ => 0,
             },
             state_component: None,

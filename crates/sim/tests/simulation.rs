@@ -3,9 +3,9 @@
 //! its own invariants (rest stays rest, step-size independence, snapshots).
 
 use nalgebra::{Complex, SMatrix};
-use reflex_stance::model::rhs::THETA;
-use reflex_stance::model::{Inputs, Params, StanceModel};
-use reflex_stance::simulation::{Simulation, SimulationError, SimulationSettings};
+use reflex_model::rhs::THETA;
+use reflex_model::{Inputs, Params, StanceModel};
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings};
 
 fn params(edit: impl FnOnce(&mut Params)) -> Params {
     let mut p = Params::default();
@@ -101,7 +101,7 @@ fn free_oscillation_decays_at_the_rightmost_root() {
 
 /// Reads a reference CSV: header row, then numbers.
 fn read_reference(name: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
-    let path = format!("{}/resources/reference/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/../../resources/reference/{name}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(path).ok()?;
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header: Vec<String> = lines.next()?.split(',').map(|s| s.trim().to_string()).collect();

@@ -27,7 +27,7 @@ use super::linear_dde::C64;
 use super::roots::{generator_eigenvalues, RootOptions};
 use super::stance::ReflexLoop;
 use super::AnalysisError;
-use crate::model::Params;
+use reflex_model::Params;
 use serde::Serialize;
 
 /// A point of the Hopf curve: gains and the crossing frequency.
@@ -286,10 +286,10 @@ pub const CLASSIFY_NODES: usize = 8;
 /// Number of characteristic roots in the open right half plane: (real, complex pairs).
 pub fn unstable_root_counts(reflex_loop: &ReflexLoop, kp: f64, kv: f64) -> Result<(usize, usize), AnalysisError> {
     let dde = reflex_loop.dde(kp, kv)?;
-    if crate::analysis::roots::delay_is_short(&dde) {
+    if crate::roots::delay_is_short(&dde) {
         // The generator's eigenvalues are unreliable there; the right-half-plane roots are
         // the continuations of the undelayed eigenvalues (roots::SHORT_DELAY_SCALE).
-        let roots = crate::analysis::roots::roots_from_undelayed(&dde)?;
+        let roots = crate::roots::roots_from_undelayed(&dde)?;
         let unstable = roots.iter().filter(|r| r.lambda.re > 0.0);
         let real = unstable.clone().filter(|r| r.lambda.im == 0.0).count();
         return Ok((real, unstable.count() - real));

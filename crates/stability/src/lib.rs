@@ -1,5 +1,7 @@
-//! Stability and bifurcation analysis of the stance DDE: rightmost characteristic roots,
-//! fold and Hopf curves, charts. Uses the model, never the FMI layer.
+//! Stability of the upright stance, the linear part of the paper's analysis: rightmost
+//! characteristic roots, fold and Hopf curves, regions. Uses the model, never a solver or
+//! the FMI layer; the FMU reports [`stability_report`] as calculated parameters.
+//! Periodic orbits, figures and charts are in the `reflex-analysis` crate.
 //!
 //! * [`linear_dde`]: `x' = A0 x + A1 x(t - tau)`, its characteristic matrix, Newton refinement.
 //! * [`roots`]: rightmost roots by the pseudospectral (Chebyshev) discretisation of the
@@ -14,10 +16,7 @@
 //! MODEL-NOTES.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
-pub mod chart;
-pub mod cycles;
 pub mod eigen;
-pub mod figures;
 pub mod hopf;
 pub mod linear_dde;
 pub mod pade;
@@ -29,7 +28,7 @@ pub use linear_dde::{LinearDde, C64};
 pub use roots::{rightmost_roots, CharacteristicRoot, RootOptions};
 pub use stance::ReflexLoop;
 
-use crate::model::{show_number, Params};
+use reflex_model::{show_number, Params};
 
 /// What the FMU reports about the stability of its upright equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,9 +49,9 @@ pub struct StabilityReport {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AnalysisError {
     #[error(transparent)]
-    Params(#[from] crate::model::ParamError),
+    Params(#[from] reflex_model::ParamError),
     #[error(transparent)]
-    Equilibrium(#[from] crate::model::EquilibriumError),
+    Equilibrium(#[from] reflex_model::EquilibriumError),
     #[error("the reflexes have no effect at the equilibrium (u = {}, kf = {} 1/N: the excitation is clipped, activation {}); there is no fold gain", show_number(*.u), show_number(*.kf), show_number(*.activation))]
     ReflexSaturated { u: f64, kf: f64, activation: f64 },
     #[error("the excitation sits exactly on its clip at the equilibrium (u + kf F_se = {}): reflexes pushing it past the clip are cut and those pulling it back are not, so no linearisation describes the sway (at u = 1, kp = 50, kv = 10 a push decays at -0.78 1/s, not at the one-sided root -1.04); take u just off the clip, e.g. {}", show_number(*.bound), show_number(*.suggestion))]

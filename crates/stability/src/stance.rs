@@ -35,9 +35,9 @@
 
 use super::linear_dde::{LinearDde, C64};
 use super::AnalysisError;
-use crate::model::linearization::Matrix6;
-use crate::model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use crate::model::{Equilibrium, Inputs, Params, StanceModel, N_STATES};
+use reflex_model::linearization::Matrix6;
+use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::{Equilibrium, Inputs, Params, StanceModel, N_STATES};
 use nalgebra::{DMatrix, DVector, SVector};
 
 /// Relative size of a violation of the rank-one gain structure that we accept (rounding).
@@ -105,7 +105,7 @@ impl ReflexLoop {
         // and the linearisation does not depend on SC; but the solved equilibrium has
         // Fv - 1 ~ 1e-16 of rounding, which a huge SC turns into a switch off 1/2.
         let l = equilibrium.l_ce_normalised;
-        let fv = model_open.se_spring(crate::model::Muscle::Soleus, l, 0.0)
+        let fv = model_open.se_spring(reflex_model::Muscle::Soleus, l, 0.0)
             / (equilibrium.activation * model_open.force_length(l) * params.f_max);
         let rounding = (fv - 1.0).abs();
         // 1e-6 moves the roots by ~1e-7 of themselves (the drift is ~0.15 SC (Fv - 1)).

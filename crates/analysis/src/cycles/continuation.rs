@@ -30,7 +30,7 @@ use super::floquet::{floquet_multipliers, Floquet, Multiplier};
 use super::sparse::{split_dense_row, BorderedLu, SparseMatrix};
 use super::system::DelaySystem;
 use super::CycleError;
-use crate::analysis::linear_dde::C64;
+use crate::linear_dde::C64;
 use nalgebra::DVector;
 use serde::Serialize;
 

@@ -23,8 +23,8 @@ use super::collocation::{stencils, Collocation, PeriodicOrbit};
 use super::sparse::SparseMatrix;
 use super::system::DelaySystem;
 use super::CycleError;
-use crate::analysis::eigen::hessenberg_qr_eigenvalues;
-use crate::analysis::linear_dde::C64;
+use crate::eigen::hessenberg_qr_eigenvalues;
+use crate::linear_dde::C64;
 use nalgebra::DMatrix;
 use serde::Serialize;
 

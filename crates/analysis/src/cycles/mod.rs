@@ -33,7 +33,7 @@ pub use floquet::{floquet_multipliers, Floquet, Multiplier};
 pub use mesh::MeshAdaptation;
 pub use system::{DelaySystem, Hutchinson};
 
-use crate::analysis::linear_dde::C64;
+use crate::linear_dde::C64;
 use nalgebra::DMatrix;
 
 /// Why a periodic orbit could not be computed.
@@ -50,11 +50,11 @@ pub enum CycleError {
     #[error("no limit cycle: {0}")]
     NoCycle(String),
     #[error(transparent)]
-    Analysis(#[from] crate::analysis::AnalysisError),
+    Analysis(#[from] crate::AnalysisError),
     #[error(transparent)]
-    Params(#[from] crate::model::ParamError),
+    Params(#[from] reflex_model::ParamError),
     #[error(transparent)]
-    Equilibrium(#[from] crate::model::EquilibriumError),
+    Equilibrium(#[from] reflex_model::EquilibriumError),
     #[error("simulation: {0}")]
     Simulation(String),
 }

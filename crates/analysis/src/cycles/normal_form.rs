@@ -22,7 +22,7 @@
 
 use super::system::DelaySystem;
 use super::{critical_eigenvector, CycleError};
-use crate::analysis::linear_dde::C64;
+use crate::linear_dde::C64;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 

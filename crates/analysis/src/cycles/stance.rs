@@ -11,11 +11,11 @@ use super::continuation::{continue_from_hopf, Branch, ContinuationOptions, HopfS
 use super::floquet::{floquet_multipliers, Floquet};
 use super::system::DelaySystem;
 use super::{critical_eigenvector, CycleError};
-use crate::analysis::linear_dde::LinearDde;
-use crate::analysis::roots::{rightmost_roots, RootOptions};
-use crate::model::rhs::{Muscle, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use crate::model::{Inputs, Params, StanceModel, N_STATES};
-use crate::simulation::{Simulation, SimulationSettings};
+use crate::linear_dde::LinearDde;
+use crate::roots::{rightmost_roots, RootOptions};
+use reflex_model::rhs::{Muscle, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::{Inputs, Params, StanceModel, N_STATES};
+use reflex_sim::simulation::{Simulation, SimulationSettings};
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -303,7 +303,7 @@ pub fn settle(params: &Params, options: &SettleOptions, samples: usize) -> Resul
     p.theta_0 = options.theta_0;
     // History for the delay whatever it is (the default span, 1 s, is the FMU's: `cycle
     // --tau 2` was refused for exceeding "the history this instance allocated").
-    let max_delay = p.tau.max(crate::simulation::DEFAULT_MAX_DELAY);
+    let max_delay = p.tau.max(reflex_sim::simulation::DEFAULT_MAX_DELAY);
     let mut sim = Simulation::new(p, SimulationSettings { rtol: options.rtol, max_delay, ..SimulationSettings::default() })
         .map_err(|e| CycleError::Simulation(e.to_string()))?;
     let steps = (options.duration / options.sample_step).ceil() as usize;
@@ -545,7 +545,7 @@ pub fn cycle_map(params: &Params, options: &MapOptions) -> Result<Vec<MapPoint>,
     for &kv in &options.kv_values {
         let row = Params { kv, ..params.clone() };
         row.validate()?;
-        let reflex_loop = crate::analysis::ReflexLoop::new(&row)?;
+        let reflex_loop = crate::ReflexLoop::new(&row)?;
         let kp_min = reflex_loop.fold_kp()?;
         let Ok(hopf) = find_hopf(&row, CycleParameter::Kp, kp_min + 1e-6 * kp_min.abs().max(1.0), options.kp_to) else {
             continue;
@@ -554,7 +554,7 @@ pub fn cycle_map(params: &Params, options: &MapOptions) -> Result<Vec<MapPoint>,
         for j in (1..=options.kp_steps).rev() {
             let kp = hopf.param + (options.kp_to - hopf.param) * j as f64 / options.kp_steps as f64;
             let at = Params { kp, ..row.clone() };
-            if crate::analysis::hopf::classify(&reflex_loop, kp, kv)? != crate::analysis::hopf::Region::IV {
+            if crate::hopf::classify(&reflex_loop, kp, kv)? != crate::hopf::Region::IV {
                 continue;
             }
             let warm = neighbour.as_ref().map(|orbit| analyse_orbit(&at, orbit, &options.orbit));

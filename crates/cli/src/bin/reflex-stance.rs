@@ -7,5 +7,5 @@ fn main() -> std::process::ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    reflex_stance::cli::main(std::env::args().collect())
+    reflex_cli::main(std::env::args().collect())
 }

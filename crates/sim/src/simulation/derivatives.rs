@@ -4,12 +4,12 @@
 //! delayed state and its derivative (both from the solver's dense history, the function
 //! the integrator itself uses for `x(t - tau)`) and the inputs' polynomial; the outputs,
 //! functions of the state, are then differentiated along the state's Taylor curve on
-//! second-order dual numbers (chain rule, [`crate::model::time_derivatives::curve`]).
+//! second-order dual numbers (chain rule, [`reflex_model::time_derivatives::curve`]).
 
 use super::{Simulation, SimulationError};
-use crate::model::rhs::{Muscle, Scalar, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use crate::model::time_derivatives::curve;
-use crate::model::{StanceModel, N_STATES};
+use reflex_model::rhs::{Muscle, Scalar, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::time_derivatives::curve;
+use reflex_model::{StanceModel, N_STATES};
 use crate::variables::Reported;
 
 /// Highest order of output derivative provided.
@@ -51,7 +51,7 @@ impl Simulation {
             model.state_time_derivatives(&x, &x, &dx, &u, &u_dot)
         };
         if !derivatives.iter().flatten().all(|v| v.is_finite()) {
-            return Err(crate::dde::SolverError::NonFinite { time: t }.into());
+            return Err(reflex_dde::SolverError::NonFinite { time: t }.into());
         }
         Ok(derivatives)
     }

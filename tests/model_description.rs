@@ -1,9 +1,10 @@
 //! The committed modelDescription.xml is exactly what the variable table generates, and the
 //! table is consistent with itself and the model's defaults.
 
-use reflex_stance::model::Params;
-use reflex_stance::model_description::{generate, generated_guid, GUID};
-use reflex_stance::variables::{by_name, Causality, Variability, UNITS, VARIABLES};
+use reflex_model::Params;
+use reflex_sim::model_description::{generate, generated_guid};
+use reflex_stance::fmi2::GUID;
+use reflex_sim::variables::{by_name, Causality, Variability, UNITS, VARIABLES};
 
 #[test]
 fn committed_model_description_is_the_generated_one() {
@@ -58,7 +59,7 @@ fn the_issue_names_the_interface() {
 
 #[test]
 fn derivative_support_is_declared_from_the_table() {
-    use reflex_stance::variables::{can_interpolate_inputs, max_output_derivative_order};
+    use reflex_sim::variables::{can_interpolate_inputs, max_output_derivative_order};
     for v in VARIABLES {
         match v.causality {
             // A discrete variable is constant between communication points (FMI 2.0.4,

@@ -1,10 +1,10 @@
 //! Parameter families of Sect. 3.3-3.5 against the paper's printed numbers, and the
 //! `figures` command's output.
 
-use reflex_stance::analysis::figures::{fold_versus_u, u_for_constant_cocontraction, dominant_damping};
-use reflex_stance::analysis::hopf::{hopf_branch, SweepOptions};
-use reflex_stance::analysis::ReflexLoop;
-use reflex_stance::model::{Params, StanceModel};
+use reflex_analysis::figures::{fold_versus_u, u_for_constant_cocontraction, dominant_damping};
+use reflex_analysis::hopf::{hopf_branch, SweepOptions};
+use reflex_analysis::ReflexLoop;
+use reflex_model::{Params, StanceModel};
 
 fn fh_hz(params: Params) -> f64 {
     let b = hopf_branch(&params, &SweepOptions::default()).unwrap();

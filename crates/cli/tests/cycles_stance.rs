@@ -1,10 +1,10 @@
 //! Limit cycles of the stance model: collocation against an independent simulation (the
 //! DDE integrator), the branch at the Hopf point against the characteristic roots, the CLI.
 
-use reflex_stance::analysis::cycles::normal_form::first_lyapunov_coefficient;
-use reflex_stance::analysis::cycles::stance::{analyse_orbit, find_hopf, hopf_normal_form, StanceCycleSystem, settle, stance_continuation_options, stance_branch, summarise, CycleParameter, OrbitOptions, SettleOptions};
-use reflex_stance::analysis::cycles::{CycleBifurcation, PeriodicOrbit};
-use reflex_stance::model::{Params, StanceModel, N_STATES};
+use reflex_analysis::cycles::normal_form::first_lyapunov_coefficient;
+use reflex_analysis::cycles::stance::{analyse_orbit, find_hopf, hopf_normal_form, StanceCycleSystem, settle, stance_continuation_options, stance_branch, summarise, CycleParameter, OrbitOptions, SettleOptions};
+use reflex_analysis::cycles::{CycleBifurcation, PeriodicOrbit};
+use reflex_model::{Params, StanceModel, N_STATES};
 use std::process::Command;
 
 fn clonus_params(a_min: f64) -> Params {

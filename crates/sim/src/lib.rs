@@ -1,0 +1,11 @@
+//! The stance model stepped between communication points, as every door onto the core sees it
+//! (the FMI 2 FMU, the command line, the analysis' initial orbits):
+//! * [`simulation`]: model + DDE solver, inputs held or following Taylor polynomials, output
+//!   derivatives, snapshots;
+//! * [`variables`]: the one table of variables (name, causality, unit, start, description),
+//!   which knows no FMI version;
+//! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table.
+
+pub mod model_description;
+pub mod simulation;
+pub mod variables;
