@@ -114,7 +114,7 @@ pub fn deserialize_state(data: &[u8]) {
     let Some((&mode, rest)) = data.split_first() else { return };
     let blob = if mode % 2 == 0 { framed(rest) } else { rest.to_vec() };
     // The pure decoder first: it must not panic, and what it accepts must re-encode.
-    let decoded = reflex_stance::fmi2::state::decode(&blob);
+    let decoded = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&blob);
     let log = Log::default();
     let c = instance(&log, "fuzz");
     unsafe {

@@ -15,7 +15,7 @@
 use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::*;
 use super::instance::{self, Instance, LIVE_TAG};
-use super::state::FmuState;
+use super::instance::{InstanceData, Snapshot};
 use super::table::Function;
 use std::any::Any;
 use std::ffi::CStr;
@@ -204,8 +204,8 @@ pub unsafe fn strings(ptr: *const fmi2String, n: usize) -> Result<Vec<String>, F
 ///
 /// # Safety
 /// `state` is NULL or a state from fmi2GetFMUstate / fmi2DeSerializeFMUstate not yet freed.
-pub unsafe fn state_ref<'a>(state: fmi2FMUstate) -> Result<&'a mut FmuState, FmiError> {
-    let state = (state as *mut FmuState).as_mut().ok_or(FmiError::NullArgument { argument: "FMUstate" })?;
+pub unsafe fn state_ref<'a>(state: fmi2FMUstate) -> Result<&'a mut Snapshot, FmiError> {
+    let state = (state as *mut Snapshot).as_mut().ok_or(FmiError::NullArgument { argument: "FMUstate" })?;
     if !state.is_live() {
         return Err(FmiError::ForeignState("was not made by this FMU or was already freed"));
     }
@@ -217,7 +217,7 @@ pub unsafe fn state_ref<'a>(state: fmi2FMUstate) -> Result<&'a mut FmuState, Fmi
 ///
 /// # Safety
 /// `*slot` is NULL or a live state of this FMU.
-pub unsafe fn store_state(slot: &mut fmi2FMUstate, state: FmuState) -> Result<Status, FmiError> {
+pub unsafe fn store_state(slot: &mut fmi2FMUstate, state: Snapshot) -> Result<Status, FmiError> {
     if slot.is_null() {
         *slot = Box::into_raw(Box::new(state)) as fmi2FMUstate;
     } else {
@@ -233,7 +233,7 @@ pub unsafe fn store_state(slot: &mut fmi2FMUstate, state: FmuState) -> Result<St
 pub unsafe fn free_state(slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
     if !slot.is_null() {
         state_ref(*slot)?;
-        drop(Box::from_raw(*slot as *mut FmuState));
+        drop(Box::from_raw(*slot as *mut Snapshot));
         *slot = std::ptr::null_mut();
     }
     Ok(Status::Ok)
@@ -268,10 +268,10 @@ pub unsafe fn serialize(state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize)
 /// `bytes` points to `size` bytes; `*slot` is NULL or a live state of this FMU.
 pub unsafe fn deserialize(bytes: *const fmi2Byte, size: usize, slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
     let bytes = slice(bytes as *const u8, size, "serializedState[]")?;
-    let data = super::state::decode(bytes).map_err(FmiError::BadSerializedState)?;
+    let data = super::state::decode::<InstanceData>(bytes).map_err(FmiError::BadSerializedState)?;
     data.check_consistent()
         .map_err(|reason| FmiError::BadSerializedState(super::state::BlobError::Payload(reason)))?;
-    store_state(slot, FmuState::new(data))
+    store_state(slot, Snapshot::new(data))
 }
 
 #[cfg(test)]

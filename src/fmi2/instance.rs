@@ -25,6 +25,9 @@ use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
 use super::logger::Logger;
 use super::state::FmuState;
+
+/// The snapshot behind an `fmi2FMUstate` of this FMU.
+pub type Snapshot = FmuState<InstanceData>;
 use super::table::{Function, State};
 use reflex_stability::StabilityReport;
 use reflex_model::{InputSignal, Inputs, ParamError, Params};
@@ -725,7 +728,7 @@ impl Instance {
         }
     }
 
-    pub fn snapshot(&self) -> FmuState {
+    pub fn snapshot(&self) -> Snapshot {
         let mut data = self.data.clone();
         // A snapshot may be serialized, which keeps the state, not where to read it.
         if let Some(simulation) = data.simulation.as_mut() {
@@ -734,7 +737,7 @@ impl Instance {
         FmuState::new(data)
     }
 
-    pub fn restore(&mut self, state: &FmuState) -> Result<Status, FmiError> {
+    pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {
         self.data = state.data.clone();
         self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
         Ok(Status::Ok)

@@ -1,6 +1,6 @@
 //! FMU states: the snapshots behind fmi2GetFMUstate and their serialized form.
 //!
-//! A snapshot is a clone of the instance's [`InstanceData`]: state-machine state,
+//! A snapshot is a clone of the instance's data (`instance::InstanceData`): state-machine state,
 //! experiment settings, parameters, inputs and the whole [`reflex_sim::simulation::Simulation`]
 //! (solver state with its delay history), plus time, status flags and the cached stability
 //! report. The instance name, the importer's logger and the debug-logging settings belong
@@ -16,14 +16,19 @@
 //! | 4 | format version, `u32` |
 //! | 4 + n | GUID length `u32`, GUID (UTF-8): a state only restores into the same FMU |
 //! | 8 | payload length, `u64` |
-//! | payload | [`InstanceData`] encoded with `postcard` (serde; every `f64` as its 8 IEEE bytes, so a restored run continues bit-identically) |
+//! | payload | the instance data encoded with `postcard` (serde; every `f64` as its 8 IEEE bytes, so a restored run continues bit-identically) |
 //! | 4 | CRC-32 (IEEE 802.3) of everything before it |
 //!
 //! Truncated, bit-flipped, foreign-magic, foreign-version and foreign-GUID blobs are
 //! refused with a [`BlobError`] naming the reason.
 
-use super::instance::InstanceData;
+//! This module knows the frame, not the instance: [`FmuState`], [`encode`] and [`decode`] take
+//! any serde type, and `instance` instantiates them with its data (so that the dependency
+//! runs one way, instance -> state).
+
 use super::GUID;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
 
 /// First four bytes of every serialized state.
 pub const MAGIC: [u8; 4] = *b"RSTS";
@@ -36,17 +41,17 @@ pub const FORMAT_VERSION: u32 = 2;
 /// A best effort only: a pointer the FMU never handed out cannot be checked safely.
 const LIVE_TAG: u64 = 0x5253_5453_6c69_7665;
 
-/// What an `fmi2FMUstate` points to.
-pub struct FmuState {
+/// What an `fmi2FMUstate` points to: a snapshot `data` of an instance.
+pub struct FmuState<D> {
     tag: u64,
-    pub data: InstanceData,
+    pub data: D,
     /// The serialized form, computed once by fmi2SerializedFMUstateSize and reused by
     /// fmi2SerializeFMUstate.
     serialized: std::cell::OnceCell<Vec<u8>>,
 }
 
-impl FmuState {
-    pub fn new(data: InstanceData) -> FmuState {
+impl<D: Serialize> FmuState<D> {
+    pub fn new(data: D) -> FmuState<D> {
         FmuState { tag: LIVE_TAG, data, serialized: std::cell::OnceCell::new() }
     }
 
@@ -64,7 +69,7 @@ impl FmuState {
     }
 }
 
-impl Drop for FmuState {
+impl<D> Drop for FmuState<D> {
     fn drop(&mut self) {
         // A freed state must not look live if the importer passes its pointer again.
         self.tag = 0;
@@ -92,28 +97,13 @@ pub enum BlobError {
     Encode(String),
 }
 
-/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320), table-driven.
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of `bytes`, by crc32fast.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    const TABLE: [u32; 256] = {
-        let mut table = [0u32; 256];
-        let mut n = 0;
-        while n < 256 {
-            let mut c = n as u32;
-            let mut k = 0;
-            while k < 8 {
-                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-                k += 1;
-            }
-            table[n] = c;
-            n += 1;
-        }
-        table
-    };
-    !bytes.iter().fold(!0u32, |crc, &b| TABLE[((crc ^ b as u32) & 0xff) as usize] ^ (crc >> 8))
+    crc32fast::hash(bytes)
 }
 
-/// Serializes a snapshot in format version 1.
-pub fn encode(data: &InstanceData) -> Result<Vec<u8>, BlobError> {
+/// Serializes a snapshot in the current format version.
+pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
     let payload = postcard::to_allocvec(data).map_err(|e| BlobError::Encode(e.to_string()))?;
     let guid = GUID.as_bytes();
     let mut out = Vec::with_capacity(4 + 4 + 4 + guid.len() + 8 + payload.len() + 4);
@@ -129,7 +119,7 @@ pub fn encode(data: &InstanceData) -> Result<Vec<u8>, BlobError> {
 }
 
 /// Reads a blob written by [`encode`], checking every field before trusting it.
-pub fn decode(bytes: &[u8]) -> Result<InstanceData, BlobError> {
+pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
     let truncated = || BlobError::Truncated { len: bytes.len() };
     let take = |at: usize, n: usize| at.checked_add(n).and_then(|end| bytes.get(at..end)).ok_or_else(truncated);
     let u32_at = |at: usize| take(at, 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
@@ -162,7 +152,7 @@ pub fn decode(bytes: &[u8]) -> Result<InstanceData, BlobError> {
         return Err(BlobError::ForeignGuid { found: String::from_utf8_lossy(guid).into_owned() });
     }
     let payload = &body[payload_len_at + 8..];
-    let (data, rest) = postcard::take_from_bytes::<InstanceData>(payload).map_err(|e| BlobError::Payload(e.to_string()))?;
+    let (data, rest) = postcard::take_from_bytes::<D>(payload).map_err(|e| BlobError::Payload(e.to_string()))?;
     if !rest.is_empty() {
         return Err(BlobError::Payload(format!("{} bytes left over after the state", rest.len())));
     }

@@ -30,8 +30,26 @@ use reflex_dde::{DdeSystem, Method, Solver, SolverError, SolverOptions, SolverSt
 use reflex_model::linearization::Matrix6;
 use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 use reflex_model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES};
-use crate::variables::Reported;
 use serde::{Deserialize, Serialize};
+
+
+/// Values the simulation computes and the FMU reports (outputs and calculated parameters).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reported {
+    pub theta: f64,
+    pub omega: f64,
+    pub a_ta: f64,
+    pub a_sol: f64,
+    pub l_ce_ta: f64,
+    pub l_ce_sol: f64,
+    pub f_ta: f64,
+    pub f_sol: f64,
+    pub m_mus: f64,
+    pub lambda_re: f64,
+    pub lambda_im: f64,
+    pub kp_min: f64,
+    pub k_ankle: f64,
+}
 
 /// Delays shorter than this \[s\] are integrated with steps longer than the delay
 /// ([`SolverOptions::overlap_below`]).

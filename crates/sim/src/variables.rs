@@ -29,23 +29,7 @@ pub enum Variability {
     Continuous,
 }
 
-/// Values the simulation computes and the FMU reports (outputs and calculated parameters).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Reported {
-    pub theta: f64,
-    pub omega: f64,
-    pub a_ta: f64,
-    pub a_sol: f64,
-    pub l_ce_ta: f64,
-    pub l_ce_sol: f64,
-    pub f_ta: f64,
-    pub f_sol: f64,
-    pub m_mus: f64,
-    pub lambda_re: f64,
-    pub lambda_im: f64,
-    pub kp_min: f64,
-    pub k_ankle: f64,
-}
+pub use crate::simulation::Reported;
 
 /// Where a variable's value lives.
 #[derive(Clone, Copy)]

@@ -24,7 +24,8 @@
 //! unit circle is reported with the multiplier nearest the unit circle: real near +1 a fold
 //! of cycles, real near -1 a period doubling, a complex pair a torus (Neimark-Sacker).
 
-use super::collocation::{adapt_mesh, Collocation, Corrected, NewtonOptions, PeriodicOrbit};
+use super::collocation::{Collocation, Corrected, NewtonOptions, PeriodicOrbit};
+use super::mesh::adapt_mesh;
 use super::mesh::MeshAdaptation;
 use super::floquet::{floquet_multipliers, Floquet, Multiplier};
 use super::sparse::{split_dense_row, BorderedLu, SparseMatrix};

@@ -21,7 +21,7 @@
 //! spread uniformly, so that smooth stretches where the estimate underestimates the error are
 //! not starved; the cap bounds the ratio of interval widths. Applied after Newton has
 //! converged; the orbit is interpolated onto the new mesh and corrected again
-//! ([`super::collocation::correct_adaptive`]).
+//! ([`correct_adaptive`], which alternates it with the collocation's Newton).
 //!
 //! # Kinks
 //! Equidistribution alone leaves each kink of a piecewise smooth system (the stance model's
@@ -35,7 +35,7 @@
 //! integral of `rho`, equidistributed inside it. At a mesh point on a kink the jump of the
 //! `m`-th derivative is genuine and not counted in the estimate.
 
-use super::collocation::PeriodicOrbit;
+use super::collocation::{correct, Corrected, NewtonOptions, PeriodicOrbit};
 use super::system::DelaySystem;
 use super::CycleError;
 
@@ -293,4 +293,33 @@ pub fn kink_times<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit, samples_per
     kinks.sort_by(f64::total_cmp);
     kinks.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     kinks
+}
+
+/// Newton, then up to `adaptation.passes` times: a mesh with points on the kinks of the
+/// converged orbit that equidistributes its error estimate between them (`mesh.rs`), the
+/// orbit interpolated onto it and corrected again. Stops early once every kink of the
+/// corrected orbit lies on the mesh (within `1e-3` of its interval, or `1e-10`) after a first
+/// pass: the kinks move as the orbit is corrected, so fitting them is a fixed-point
+/// iteration. The number of intervals and the degree are those of `guess`.
+pub fn correct_adaptive<S: DelaySystem>(system: &S, guess: &PeriodicOrbit, options: &NewtonOptions, adaptation: &MeshAdaptation) -> Result<Corrected, CycleError> {
+    let corrected = correct(system, guess, options)?;
+    adapt_mesh(system, corrected, options, adaptation)
+}
+
+/// The mesh adaptation of [`correct_adaptive`] for an orbit `corrected` already on its mesh.
+pub fn adapt_mesh<S: DelaySystem>(system: &S, mut corrected: Corrected, options: &NewtonOptions, adaptation: &MeshAdaptation) -> Result<Corrected, CycleError> {
+    for pass in 0..adaptation.passes {
+        let kinks = kink_times(system, &corrected.orbit, 4);
+        if pass > 0 && (kinks.is_empty() || kinks_on_mesh(&corrected.orbit.mesh, &kinks)) {
+            break;
+        }
+        // More kinks than 60 % of the intervals would leave too little room to equidistribute:
+        // the mesh is then adapted without fitting them (the trivial multiplier shows it).
+        let fitted: &[f64] = if 5 * (kinks.len() + 1) <= 3 * corrected.orbit.intervals() { &kinks } else { &[] };
+        let mesh = adapted_mesh(&corrected.orbit, corrected.orbit.intervals(), adaptation.floor, fitted)?;
+        let remeshed = corrected.orbit.remeshed(mesh, corrected.orbit.degree);
+        let again = correct(system, &remeshed, options)?;
+        corrected = Corrected { iterations: corrected.iterations + again.iterations, ..again };
+    }
+    Ok(corrected)
 }

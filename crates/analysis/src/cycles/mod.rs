@@ -27,7 +27,8 @@ pub mod sparse;
 pub mod stance;
 pub mod system;
 
-pub use collocation::{correct, correct_adaptive, Corrected, NewtonOptions, PeriodicOrbit};
+pub use collocation::{correct, Corrected, NewtonOptions, PeriodicOrbit};
+pub use mesh::correct_adaptive;
 pub use continuation::{continue_from_hopf, Branch, BranchEvent, BranchPoint, ContinuationOptions, CycleBifurcation, HopfStart};
 pub use floquet::{floquet_multipliers, Floquet, Multiplier};
 pub use mesh::MeshAdaptation;

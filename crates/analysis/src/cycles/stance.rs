@@ -5,7 +5,8 @@
 //! Units: periods in s, frequencies in Hz, theta amplitudes in degrees (half the
 //! peak-to-peak swing), forces in N per muscle of one leg (as `StanceModel::se_force`).
 
-use super::collocation::{correct_adaptive, Corrected, NewtonOptions, PeriodicOrbit};
+use super::collocation::{Corrected, NewtonOptions, PeriodicOrbit};
+use super::mesh::correct_adaptive;
 use super::mesh::MeshAdaptation;
 use super::continuation::{continue_from_hopf, Branch, ContinuationOptions, HopfStart};
 use super::floquet::{floquet_multipliers, Floquet};

@@ -6,11 +6,10 @@
 //! functions of the state, are then differentiated along the state's Taylor curve on
 //! second-order dual numbers (chain rule, [`reflex_model::time_derivatives::curve`]).
 
-use super::{Simulation, SimulationError};
+use super::{Reported, Simulation, SimulationError};
 use reflex_model::rhs::{Muscle, Scalar, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 use reflex_model::time_derivatives::curve;
 use reflex_model::{StanceModel, N_STATES};
-use crate::variables::Reported;
 
 /// Highest order of output derivative provided.
 pub const MAX_OUTPUT_DERIVATIVE_ORDER: usize = 2;
