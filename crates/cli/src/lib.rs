@@ -16,6 +16,7 @@ const USAGE: &str = "reflex-stance <command> [options]
 commands:
   pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`)
   model-description    print modelDescription.xml generated from the variable table
+  parameters           print the model's parameters (name, symbol, unit, default, range) as Markdown
   pulse                pack the FMU, run the reference pulse experiment on it, write CSV and SVG
   simulate             the pulse experiment on the native simulation, with integrator statistics
   roots                rightmost characteristic roots of the upright equilibrium
@@ -46,6 +47,10 @@ pub fn main(args: Vec<String>) -> ExitCode {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
         }
+        "parameters" if !rest.is_empty() && !help_asked => {
+            Err(format!("parameters: unexpected arguments {rest:?}; usage: reflex-stance parameters"))
+        }
+        "parameters" => emit(&reflex_model::params::markdown_table()),
         "pulse" => pulse::run_pulse(rest),
         "simulate" => simulate::run_simulate(rest),
         "roots" => analysis::run_roots(rest),
@@ -62,7 +67,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(usage) if help_asked && command != "model-description" => {
+        Err(usage) if help_asked && command != "model-description" && command != "parameters" => {
             println!("{}", usage.trim_start_matches("usage: "));
             ExitCode::SUCCESS
         }

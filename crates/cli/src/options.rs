@@ -1,7 +1,7 @@
 //! The `--name value` / `--name=value` option parsing shared by the subcommands.
 
 use reflex_model::Params;
-use reflex_sim::variables::{by_name, Binding, VARIABLES};
+use reflex_model::{parameter, PARAMETERS};
 use std::collections::BTreeMap;
 
 /// Parsed `--name value` options and flags.
@@ -158,12 +158,12 @@ pub(crate) fn parse_assignment(text: &str) -> Result<(String, f64), String> {
     Ok((name, value))
 }
 
-/// The field of `params` behind the parameter `name` of the variable table.
+/// The field of `params` behind the parameter `name` ([`PARAMETERS`]).
 pub(crate) fn parameter_slot<'a>(params: &'a mut Params, name: &str) -> Result<&'a mut f64, String> {
-    match by_name(name).map(|v| v.binding) {
-        Some(Binding::Param(field)) => Ok(field(params)),
-        _ => {
-            let names: Vec<&str> = VARIABLES.iter().filter(|v| matches!(v.binding, Binding::Param(_))).map(|v| v.name).collect();
+    match parameter(name) {
+        Some(spec) => Ok((spec.field)(params)),
+        None => {
+            let names: Vec<&str> = PARAMETERS.iter().map(|spec| spec.name).collect();
             Err(format!("`{name}` is not a parameter of the model; parameters: {}", names.join(", ")))
         }
     }
@@ -172,14 +172,7 @@ pub(crate) fn parameter_slot<'a>(params: &'a mut Params, name: &str) -> Result<&
 /// Every model parameter by its modelDescription name, for JSON output that says exactly
 /// which model it describes.
 pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_json::Value> {
-    let mut copy = params.clone();
-    VARIABLES
-        .iter()
-        .filter_map(|v| match v.binding {
-            Binding::Param(field) => Some((v.name.to_string(), serde_json::json!(*field(&mut copy)))),
-            _ => None,
-        })
-        .collect()
+    PARAMETERS.iter().map(|spec| (spec.name.to_string(), serde_json::json!((spec.value)(params)))).collect()
 }
 
 /// A parameter value for text: as written when ordinary, in exponent form when very large
@@ -190,14 +183,10 @@ pub(crate) fn show(value: f64) -> String {
 
 /// The parameters that differ from the defaults, as `name = value` (for text headers).
 pub(crate) fn non_default_parameters(params: &Params, shown_already: &[&str]) -> String {
-    let (mut copy, mut defaults) = (params.clone(), Params::default());
-    let changed: Vec<String> = VARIABLES
+    let changed: Vec<String> = PARAMETERS
         .iter()
-        .filter(|v| !shown_already.contains(&v.name))
-        .filter_map(|v| match v.binding {
-            Binding::Param(field) if *field(&mut copy) != *field(&mut defaults) => Some(format!("{} = {}", v.name, show(*field(&mut copy)))),
-            _ => None,
-        })
+        .filter(|spec| !shown_already.contains(&spec.name) && (spec.value)(params) != spec.default)
+        .map(|spec| format!("{} = {}", spec.name, show((spec.value)(params))))
         .collect();
     changed.join(", ")
 }

@@ -13,5 +13,5 @@ pub mod time_derivatives;
 pub use equilibrium::{Equilibrium, EquilibriumError};
 pub use input_signal::{InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
 pub use linearization::Linearization;
-pub use params::{show_number, Constants, ParamError, Params};
+pub use params::{parameter, show_number, Constants, ParamError, ParamSpec, Params, Range, PARAMETERS};
 pub use rhs::{Inputs, Muscle, Scalar, StanceModel, N_STATES};

@@ -1,4 +1,7 @@
-//! Parameters of the stance model with their units, defaults and sources.
+//! Parameters of the stance model, declared once in [`PARAMETERS`]: name, symbol in the
+//! paper, SI unit, default, valid range, description, tunable or fixed. [`Params`], its
+//! `Default`, [`Params::validate`], the FMU's variable table, the command line's `--set` and
+//! docs/parameters.md are all derived from that one declaration.
 //!
 //! Body and muscle constants are those of Appendix A of Verdaasdonk et al.,
 //! "Bifurcation and stability analysis in musculoskeletal systems: a study in human stance".
@@ -8,118 +11,228 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Every parameter of the model. Field names are the FMI variable names.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    // --- neural drive and reflexes (Sect. 2.2; tunable) ---
-    /// Equal supraspinal neural input of both muscles (co-contraction level), [-], in [0, 1]. Default: 0.1.
-    pub u: f64,
-    /// Length (position) feedback gain, [1/m]. Default: 50.
-    pub kp: f64,
-    /// Velocity feedback gain, [s/m]. Default: 10.
-    pub kv: f64,
-    /// Force feedback gain (Golgi tendon organs, ipsilateral), [1/N]. Default: 0.
-    pub kf: f64,
-    /// Reflex time delay, \[s\]. Default: 0.05.
-    pub tau: f64,
-
-    // --- model variants and numerics ---
-    /// Steepness of the tanh smoothing of the step functions (Appendix B), [-]. Default: 1000.
-    pub sc: f64,
-    /// Number of legs whose muscles act on the pendulum (MODEL-NOTES 1), [-]. Default: 2.
-    pub n_legs: f64,
-    /// Floor of the activation and excitation that keeps the CE equation finite as a -> 0
-    /// (MODEL-NOTES 6), [-]. Default: 1e-5.
-    pub a_min: f64,
-
-    // --- initial state and limits (simulation) ---
-    /// Initial ankle angle, forward positive, \[rad\]. The muscles start at their upright
-    /// equilibrium; the constant initial function (MODEL-NOTES 8) uses this state. Default: 0.
-    pub theta_0: f64,
-    /// Initial angular velocity, [rad/s]. Default: 0.
-    pub omega_0: f64,
-    /// |theta| beyond which the body counts as fallen, \[rad\], in (0, pi/2]. Default: 0.5
-    /// (28.6 deg): a person has lost balance long before; the model is only integrated up to here.
-    pub theta_fall: f64,
-
-    // --- segment (Appendix A) ---
-    /// Body mass, \[kg\]. Default: 80.
-    pub mass: f64,
-    /// Mass moment of inertia about the ankles, [kg.m2]. Default: 121.6.
-    pub inertia: f64,
-    /// Distance from the ankles to the centre of mass, \[m\]. Default: 1.0.
-    pub l_com: f64,
-    /// Gravitational acceleration, [m/s2]. Default: 9.81.
-    pub g: f64,
-    /// Moment arm of both muscles about the ankle, \[m\]. Default: 0.04.
-    pub r: f64,
-
-    // --- muscle (Appendix A, per leg; both muscles parameterised as soleus) ---
-    /// Rest length of the muscle (CE + SE), \[m\]. Default: 0.305.
-    pub l_m0: f64,
-    /// Tendon (SE slack) length, \[m\]. Default: 0.27.
-    pub l_t: f64,
-    /// Optimum CE length normalised on l_m0, [-]. Default: 0.1.
-    pub l_ce0: f64,
-    /// Width of the CE force-length curve normalised on l_m0, [-]. Default: 0.03.
-    pub l_cesh: f64,
-    /// Maximum isometric force, \[N\]. Default: 8792.
-    pub f_max: f64,
-    /// Scaling of the maximum contraction velocity with activation, [-]. Default: 0.5.
-    pub mv_er: f64,
-    /// Maximum contraction velocity of the unloaded CE, [l_m0/s]. Default: 2.
-    pub mv_vm: f64,
-    /// Curvature of the force-velocity relation, [-]. Default: 0.2.
-    pub mv_sh: f64,
-    /// Shape of the lengthening part of the force-velocity relation, [-]. Default: 0.5.
-    pub mv_shl: f64,
-    /// Maximum force gain of a lengthening muscle, [-]. Default: 1.3.
-    pub mv_ml: f64,
-    /// Curvature of the exponential SE spring, [-]. Default: 4.4.
-    pub se_sh: f64,
-    /// SE extension at F_max normalised on l_m0, [-]. Default: 0.043.
-    pub se_xm: f64,
-    /// Activation time constant (rising activation), \[s\]. Default: 0.01133.
-    pub tau_ac: f64,
-    /// Deactivation time constant (falling activation), \[s\]. Default: 0.03158.
-    pub tau_da: f64,
+/// The values a parameter may take (besides being finite).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Range {
+    /// Any finite number.
+    Any,
+    /// `value >= min`.
+    AtLeast(f64),
+    /// `value > min`.
+    Above(f64),
+    /// `min < value <= max`, or `min <= value` where `min_inclusive`, and `< max` unless
+    /// `max_inclusive`.
+    Between { min: f64, min_inclusive: bool, max: f64, max_inclusive: bool },
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            u: 0.1,
-            kp: 50.0,
-            kv: 10.0,
-            kf: 0.0,
-            tau: 0.05,
-            sc: 1000.0,
-            n_legs: 2.0,
-            a_min: 1e-5,
-            theta_0: 0.0,
-            omega_0: 0.0,
-            theta_fall: 0.5,
-            mass: 80.0,
-            inertia: 121.6,
-            l_com: 1.0,
-            g: 9.81,
-            r: 0.04,
-            l_m0: 0.305,
-            l_t: 0.27,
-            l_ce0: 0.1,
-            l_cesh: 0.03,
-            f_max: 8792.0,
-            mv_er: 0.5,
-            mv_vm: 2.0,
-            mv_sh: 0.2,
-            mv_shl: 0.5,
-            mv_ml: 1.3,
-            se_sh: 4.4,
-            se_xm: 0.043,
-            tau_ac: 0.01133,
-            tau_da: 0.03158,
+impl Range {
+    pub const fn closed(min: f64, max: f64) -> Range {
+        Range::Between { min, min_inclusive: true, max, max_inclusive: true }
+    }
+
+    pub fn contains(&self, value: f64) -> bool {
+        match *self {
+            Range::Any => true,
+            Range::AtLeast(min) => value >= min,
+            Range::Above(min) => value > min,
+            Range::Between { min, min_inclusive, max, max_inclusive } => {
+                (if min_inclusive { value >= min } else { value > min }) && (if max_inclusive { value <= max } else { value < max })
+            }
         }
     }
+
+    /// The range as people write it, e.g. `0 <= u <= 1`, `tau >= 0 s`.
+    pub fn describe(&self, name: &str, unit: &str) -> String {
+        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        let bound = |value: f64| if value == std::f64::consts::FRAC_PI_2 { "pi/2".to_string() } else { show_number(value) };
+        match *self {
+            Range::Any => "any finite number".to_string(),
+            Range::AtLeast(min) => format!("{name} >= {}{unit}", bound(min)),
+            Range::Above(min) => format!("{name} > {}{unit}", bound(min)),
+            Range::Between { min, min_inclusive, max, max_inclusive } => format!(
+                "{} {} {name} {} {}{unit}",
+                bound(min),
+                if min_inclusive { "<=" } else { "<" },
+                if max_inclusive { "<=" } else { "<" },
+                bound(max)
+            ),
+        }
+    }
+}
+
+/// One parameter, as [`PARAMETERS`] declares it.
+#[derive(Clone, Copy)]
+pub struct ParamSpec {
+    /// The name everywhere a user meets it: FMI variable, `--set NAME=VALUE`, JSON key.
+    pub name: &'static str,
+    /// The symbol in the paper (Appendix A), or "" where the paper has none (model variants
+    /// and numerics of docs/model.md).
+    pub symbol: &'static str,
+    /// SI unit, as declared in modelDescription.xml's UnitDefinitions; "" if dimensionless.
+    pub unit: &'static str,
+    /// Display unit (FMI displayUnit), or "".
+    pub display_unit: &'static str,
+    pub default: f64,
+    pub range: Range,
+    /// Whether it may change during a simulation (FMI variability tunable) or only before
+    /// initialization (fixed).
+    pub tunable: bool,
+    /// One line, for modelDescription.xml, `--help` and docs/parameters.md.
+    pub description: &'static str,
+    /// The field of [`Params`] that holds it.
+    pub field: fn(&mut Params) -> &mut f64,
+    pub value: fn(&Params) -> f64,
+}
+
+macro_rules! parameters {
+    ($(
+        $(#[doc = $note:literal])*
+        $field:ident: $name:literal, symbol $symbol:literal, unit $unit:literal, display $display:literal,
+            default $default:expr, range $range:expr, $variability:ident, $description:literal;
+    )*) => {
+        /// Every parameter of the model (see [`PARAMETERS`]). Field names are the FMI variable
+        /// names in lower case; the field order is the serialized order of an FMU state.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        pub struct Params {
+            $(
+                #[doc = concat!($description, ", [", $unit, "]. Default: ", stringify!($default), ".")]
+                $(#[doc = $note])*
+                pub $field: f64,
+            )*
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Params { $($field: $default,)* }
+            }
+        }
+
+        /// The parameters, in the order of their value references in the FMU.
+        pub const PARAMETERS: &[ParamSpec] = &[$(
+            ParamSpec {
+                name: $name,
+                symbol: $symbol,
+                unit: $unit,
+                display_unit: $display,
+                default: $default,
+                range: $range,
+                tunable: parameters!(@tunable $variability),
+                description: $description,
+                field: |p| &mut p.$field,
+                value: |p| p.$field,
+            },
+        )*];
+    };
+    (@tunable tunable) => { true };
+    (@tunable fixed) => { false };
+}
+
+const POSITIVE: Range = Range::Above(0.0);
+
+parameters! {
+    // --- neural drive and reflexes (Sect. 2.2) ---
+    u: "u", symbol "u", unit "", display "", default 0.1, range Range::closed(0.0, 1.0), tunable,
+        "Neural input of both muscles (co-contraction level), 0..1";
+    /// Any sign: a negative gain is merely destabilising.
+    kp: "kp", symbol "k_p", unit "1/m", display "", default 50.0, range Range::Any, tunable,
+        "Reflex gain on muscle length (stretch reflex)";
+    kv: "kv", symbol "k_v", unit "s/m", display "", default 10.0, range Range::Any, tunable,
+        "Reflex gain on muscle velocity";
+    /// Negative force feedback (Golgi tendon organs, ipsilateral) is physiological.
+    kf: "kf", symbol "k_f", unit "1/N", display "", default 0.0, range Range::Any, tunable,
+        "Reflex gain on muscle (SE) force, positive = positive feedback";
+    tau: "tau", symbol "tau", unit "s", display "", default 0.05, range Range::AtLeast(0.0), fixed,
+        "Reflex time delay; history before the start time is the initial state";
+
+    // --- model variants and numerics (docs/model.md) ---
+    sc: "SC", symbol "SC", unit "", display "", default 1000.0, range POSITIVE, fixed,
+        "Steepness of the tanh smoothing of the activation and force-velocity switches (Appendix B)";
+    /// The paper's results need both legs (docs/model.md); 1 is Appendix A as printed.
+    n_legs: "n_legs", symbol "", unit "", display "", default 2.0, range POSITIVE, fixed,
+        "Number of legs whose muscle pair acts on the pendulum";
+    /// As a -> 0 the CE equation is singular; results converge as the floor shrinks.
+    a_min: "a_min", symbol "", unit "", display "", default 1e-5,
+        range Range::Between { min: 0.0, min_inclusive: false, max: 0.5, max_inclusive: false }, fixed,
+        "Floor of activation and excitation that keeps the CE equation finite";
+
+    // --- initial state and limits (simulation) ---
+    /// Must lie inside theta_fall. The constant initial function uses this state.
+    theta_0: "theta_0", symbol "", unit "rad", display "deg", default 0.0, range Range::Any, fixed,
+        "Initial ankle angle (forward positive), muscles at their upright equilibrium";
+    omega_0: "omega_0", symbol "", unit "rad/s", display "deg/s", default 0.0, range Range::Any, fixed,
+        "Initial angular velocity of the body about the ankle";
+    /// 0.5 rad is 28.6 deg: a person has lost balance long before; the model is only
+    /// integrated up to here. Beyond pi/2 the body would swing through the floor.
+    theta_fall: "theta_fall", symbol "", unit "rad", display "deg", default 0.5,
+        range Range::Between { min: 0.0, min_inclusive: false, max: std::f64::consts::FRAC_PI_2, max_inclusive: true }, fixed,
+        "Angle beyond which the body counts as fallen: the step ends with fmi2Discard";
+
+    // --- segment (Appendix A) ---
+    mass: "mass", symbol "m", unit "kg", display "", default 80.0, range POSITIVE, fixed, "Body mass";
+    inertia: "inertia", symbol "I", unit "kg.m2", display "", default 121.6, range POSITIVE, fixed,
+        "Mass moment of inertia of the body about the ankles";
+    l_com: "l_com", symbol "l_com", unit "m", display "", default 1.0, range Range::AtLeast(0.0), fixed,
+        "Distance from the ankles to the centre of mass";
+    g: "g", symbol "g", unit "m/s2", display "", default 9.81, range Range::AtLeast(0.0), fixed, "Gravitational acceleration";
+    r: "r", symbol "r", unit "m", display "", default 0.04, range POSITIVE, fixed, "Moment arm of both muscles about the ankle";
+
+    // --- muscle (Appendix A, per leg; both muscles parameterised as soleus) ---
+    l_m0: "l_m0", symbol "l_m0", unit "m", display "", default 0.305, range POSITIVE, fixed, "Rest length of the muscle (CE plus SE)";
+    /// Must be shorter than l_m0: the CE needs room.
+    l_t: "l_t", symbol "l_t", unit "m", display "", default 0.27, range POSITIVE, fixed, "Tendon (SE slack) length";
+    l_ce0: "l_ce0", symbol "l_ce0", unit "", display "", default 0.1, range POSITIVE, fixed, "Optimum CE length, normalised on l_m0";
+    l_cesh: "l_cesh", symbol "l_cesh", unit "", display "", default 0.03, range POSITIVE, fixed,
+        "Width of the CE force-length curve, normalised on l_m0";
+    f_max: "F_max", symbol "F_max", unit "N", display "", default 8792.0, range POSITIVE, fixed, "Maximum isometric force of one muscle";
+    mv_er: "mv_er", symbol "mv_er", unit "", display "", default 0.5,
+        range Range::Between { min: 0.0, min_inclusive: true, max: 1.0, max_inclusive: false }, fixed,
+        "Scaling of the maximum contraction velocity with activation";
+    mv_vm: "mv_vm", symbol "mv_vm", unit "1/s", display "", default 2.0, range POSITIVE, fixed,
+        "Maximum contraction velocity of the unloaded CE, in l_m0 per second";
+    mv_sh: "mv_sh", symbol "mv_sh", unit "", display "", default 0.2, range POSITIVE, fixed, "Curvature of the force-velocity relation";
+    mv_shl: "mv_shl", symbol "mv_shl", unit "", display "", default 0.5, range POSITIVE, fixed,
+        "Shape of the lengthening part of the force-velocity relation";
+    mv_ml: "mv_ml", symbol "mv_ml", unit "", display "", default 1.3, range Range::Above(1.0), fixed,
+        "Maximum force gain of a lengthening muscle";
+    /// The SE spring is F_max (e^(se_sh x / se_xm) - 1) / (e^se_sh - 1): beyond ~709 the
+    /// normalising e^se_sh overflows and every spring force is 0 * inf.
+    se_sh: "se_sh", symbol "se_sh", unit "", display "", default 4.4,
+        range Range::Between { min: 0.0, min_inclusive: false, max: 700.0, max_inclusive: true }, fixed,
+        "Curvature of the exponential SE spring";
+    se_xm: "se_xm", symbol "se_xm", unit "", display "", default 0.043, range POSITIVE, fixed, "SE extension at F_max, normalised on l_m0";
+    tau_ac: "tau_ac", symbol "tau_ac", unit "s", display "", default 0.01133, range POSITIVE, fixed, "Activation time constant (rising activation)";
+    tau_da: "tau_da", symbol "tau_da", unit "s", display "", default 0.03158, range POSITIVE, fixed,
+        "Deactivation time constant (falling activation)";
+}
+
+/// The declaration of the parameter named `name` (its FMI name, e.g. "F_max").
+pub fn parameter(name: &str) -> Option<&'static ParamSpec> {
+    PARAMETERS.iter().find(|spec| spec.name == name)
+}
+
+/// The parameters as a Markdown table (docs/parameters.md, `reflex-stance parameters`).
+pub fn markdown_table() -> String {
+    let mut out = String::from(
+        "# Parameters\n\nGenerated from `PARAMETERS` in crates/model/src/params.rs by `reflex-stance parameters`\n\
+         (a test keeps this file equal to it). SI units; gains in the paper's units. Tunable parameters\n\
+         may change between communication points; fixed ones only before initialization.\n\n\
+         | name | symbol | unit | default | valid range | variability | description |\n|---|---|---|---|---|---|---|\n",
+    );
+    for spec in PARAMETERS {
+        let cell = |text: &str| if text.is_empty() { "-".to_string() } else { text.to_string() };
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} | {} | {} | {} |\n",
+            spec.name,
+            cell(spec.symbol),
+            cell(spec.unit),
+            show_number(spec.default),
+            spec.range.describe(spec.name, spec.unit),
+            if spec.tunable { "tunable" } else { "fixed" },
+            spec.description
+        ));
+    }
+    out.push_str("\nBetween parameters: |theta_0| < theta_fall, l_t < l_m0.\n");
+    out
 }
 
 /// A number for messages and headers: as `{}` writes it when ordinary, in exponent form
@@ -134,102 +247,31 @@ pub enum ParamError {
     #[error("parameter {name} = {value} is not a finite number")]
     NotFinite { name: &'static str, value: f64 },
     #[error("parameter {name} = {} is out of range: {expected}", show_number(*.value))]
-    OutOfRange { name: &'static str, value: f64, expected: &'static str },
+    OutOfRange { name: &'static str, value: f64, expected: String },
 }
 
 impl Params {
-    /// Checks every parameter for finiteness and physical range. Gains may have any sign
-    /// (negative force feedback is physiological; negative kp or kv is merely destabilising).
+    /// Checks every parameter against its declaration ([`PARAMETERS`]: finite, in range),
+    /// then the relations between parameters.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, value) in self.named_values() {
+        for spec in PARAMETERS {
+            let value = (spec.value)(self);
             if !value.is_finite() {
-                return Err(ParamError::NotFinite { name, value });
+                return Err(ParamError::NotFinite { name: spec.name, value });
             }
         }
-        let check = |name: &'static str, value: f64, ok: bool, expected: &'static str| {
-            if ok { Ok(()) } else { Err(ParamError::OutOfRange { name, value, expected }) }
-        };
-        check("u", self.u, (0.0..=1.0).contains(&self.u), "0 <= u <= 1")?;
-        check("tau", self.tau, self.tau >= 0.0, "tau >= 0 s")?;
-        check("SC", self.sc, self.sc > 0.0, "SC > 0")?;
-        check("n_legs", self.n_legs, self.n_legs > 0.0, "n_legs > 0")?;
-        check("a_min", self.a_min, self.a_min > 0.0 && self.a_min < 0.5, "0 < a_min < 0.5")?;
-        for (name, value) in [
-            ("mass", self.mass),
-            ("inertia", self.inertia),
-            ("r", self.r),
-            ("l_m0", self.l_m0),
-            ("l_t", self.l_t),
-            ("l_ce0", self.l_ce0),
-            ("l_cesh", self.l_cesh),
-            ("F_max", self.f_max),
-            ("mv_vm", self.mv_vm),
-            ("mv_sh", self.mv_sh),
-            ("mv_shl", self.mv_shl),
-            ("se_sh", self.se_sh),
-            ("se_xm", self.se_xm),
-            ("tau_ac", self.tau_ac),
-            ("tau_da", self.tau_da),
-        ] {
-            check(name, value, value > 0.0, "must be > 0")?;
+        for spec in PARAMETERS {
+            let value = (spec.value)(self);
+            if !spec.range.contains(value) {
+                return Err(ParamError::OutOfRange { name: spec.name, value, expected: spec.range.describe(spec.name, spec.unit) });
+            }
         }
-        // Beyond pi/2 the body would swing through the floor (and the muscles wrap round).
-        check(
-            "theta_fall",
-            self.theta_fall,
-            self.theta_fall > 0.0 && self.theta_fall <= std::f64::consts::FRAC_PI_2,
-            "0 < theta_fall <= pi/2 rad (lying on the ground)",
-        )?;
-        check(
-            "theta_0",
-            self.theta_0,
-            self.theta_0.abs() < self.theta_fall,
-            "|theta_0| < theta_fall",
-        )?;
-        check("l_com", self.l_com, self.l_com >= 0.0, "l_com >= 0 m")?;
-        check("g", self.g, self.g >= 0.0, "g >= 0 m/s2")?;
-        check("l_t", self.l_t, self.l_t < self.l_m0, "l_t < l_m0 (the CE needs room)")?;
-        check("mv_er", self.mv_er, (0.0..1.0).contains(&self.mv_er), "0 <= mv_er < 1")?;
-        check("mv_ml", self.mv_ml, self.mv_ml > 1.0, "mv_ml > 1")?;
-        // The SE spring is F_max (e^(se_sh x / se_xm) - 1) / (e^se_sh - 1): beyond ~709 the
-        // normalising e^se_sh overflows and every spring force is 0 * inf.
-        check("se_sh", self.se_sh, self.se_sh <= 700.0, "se_sh <= 700 (e^se_sh must be a finite number)")?;
+        let relation = |name: &'static str, value: f64, holds: bool, expected: &str| {
+            if holds { Ok(()) } else { Err(ParamError::OutOfRange { name, value, expected: expected.to_string() }) }
+        };
+        relation("theta_0", self.theta_0, self.theta_0.abs() < self.theta_fall, "|theta_0| < theta_fall")?;
+        relation("l_t", self.l_t, self.l_t < self.l_m0, "l_t < l_m0 (the CE needs room)")?;
         Ok(())
-    }
-
-    fn named_values(&self) -> [(&'static str, f64); 30] {
-        [
-            ("theta_0", self.theta_0),
-            ("omega_0", self.omega_0),
-            ("theta_fall", self.theta_fall),
-            ("u", self.u),
-            ("kp", self.kp),
-            ("kv", self.kv),
-            ("kf", self.kf),
-            ("tau", self.tau),
-            ("SC", self.sc),
-            ("n_legs", self.n_legs),
-            ("a_min", self.a_min),
-            ("mass", self.mass),
-            ("inertia", self.inertia),
-            ("l_com", self.l_com),
-            ("g", self.g),
-            ("r", self.r),
-            ("l_m0", self.l_m0),
-            ("l_t", self.l_t),
-            ("l_ce0", self.l_ce0),
-            ("l_cesh", self.l_cesh),
-            ("F_max", self.f_max),
-            ("mv_er", self.mv_er),
-            ("mv_vm", self.mv_vm),
-            ("mv_sh", self.mv_sh),
-            ("mv_shl", self.mv_shl),
-            ("mv_ml", self.mv_ml),
-            ("se_sh", self.se_sh),
-            ("se_xm", self.se_xm),
-            ("tau_ac", self.tau_ac),
-            ("tau_da", self.tau_da),
-        ]
     }
 
     /// The constants c1..c17 of Appendix A, with the OCR readings of MODEL-NOTES 4.

@@ -29,7 +29,7 @@ use reflex_stability::{stability_report, AnalysisError, StabilityReport};
 use reflex_dde::{DdeSystem, Method, Solver, SolverError, SolverOptions, SolverStats};
 use reflex_model::linearization::Matrix6;
 use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
-use reflex_model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES};
+use reflex_model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES, PARAMETERS};
 use serde::{Deserialize, Serialize};
 
 
@@ -372,16 +372,17 @@ impl Simulation {
     /// On error nothing changes.
     pub fn set_params(&mut self, params: Params) -> Result<(), SimulationError> {
         params.validate()?;
+        let tunable = || PARAMETERS.iter().filter(|spec| spec.tunable);
         let mut fixed_part = params.clone();
-        fixed_part.u = self.params.u;
-        fixed_part.kp = self.params.kp;
-        fixed_part.kv = self.params.kv;
-        fixed_part.kf = self.params.kf;
+        for spec in tunable() {
+            *(spec.field)(&mut fixed_part) = (spec.value)(&self.params);
+        }
         if fixed_part != self.params {
+            let names: Vec<&str> = tunable().map(|spec| spec.name).collect();
             return Err(SimulationError::Params(ParamError::OutOfRange {
                 name: "fixed parameter",
                 value: f64::NAN,
-                expected: "only u, kp, kv, kf are tunable after initialization",
+                expected: format!("only {} are tunable after initialization", names.join(", ")),
             }));
         }
         if params != self.params {

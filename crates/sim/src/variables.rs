@@ -4,7 +4,7 @@
 //!
 //! All variables are `Real`. Value references are the index in [`VARIABLES`].
 
-use reflex_model::params::Params;
+use reflex_model::params::{ParamSpec, Params, PARAMETERS};
 use reflex_model::rhs::{Inputs, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 
 /// FMI causality of a variable.
@@ -146,22 +146,6 @@ pub const UNITS: &[UnitDef] = &[
     UnitDef { name: "1/s", kg: 0, m: 0, s: -1, rad: 0, display: &[] },
 ];
 
-macro_rules! param {
-    ($name:literal, $field:ident, $var:ident, $unit:literal, $desc:literal) => {
-        Variable {
-            name: $name,
-            causality: Causality::Parameter,
-            variability: Variability::$var,
-            unit: $unit,
-            display_unit: "",
-            description: $desc,
-            binding: Binding::Param(|p| &mut p.$field),
-            derivative_order: 0,
-            state_component: None,
-        }
-    };
-}
-
 /// An input: `Continuous` ones follow the Taylor polynomial of the derivatives a master
 /// sets (fmi2SetRealInputDerivatives, up to [`reflex_model::MAX_INPUT_DERIVATIVE_ORDER`]);
 /// `Discrete` ones are held between communication points and take no derivatives.
@@ -209,71 +193,23 @@ macro_rules! reported {
     };
 }
 
-/// The variables, in value-reference order. Append only: a reordering changes the GUID.
-pub const VARIABLES: &[Variable] = &[
-    // tunable neural drive and reflex gains
-    param!("u", u, Tunable, "", "Neural input of both muscles (co-contraction level), 0..1"),
-    param!("kp", kp, Tunable, "1/m", "Reflex gain on muscle length (stretch reflex)"),
-    param!("kv", kv, Tunable, "s/m", "Reflex gain on muscle velocity"),
-    param!("kf", kf, Tunable, "1/N", "Reflex gain on muscle (SE) force, positive = positive feedback"),
-    param!("tau", tau, Fixed, "s", "Reflex time delay; history before the start time is the initial state"),
-    param!("SC", sc, Fixed, "", "Steepness of the tanh smoothing of the activation and force-velocity switches (Appendix B)"),
-    param!("n_legs", n_legs, Fixed, "", "Number of legs whose muscle pair acts on the pendulum"),
-    param!("a_min", a_min, Fixed, "", "Floor of activation and excitation that keeps the CE equation finite"),
+/// A parameter's row, from its one declaration in [`reflex_model::PARAMETERS`].
+const fn parameter_row(spec: &ParamSpec) -> Variable {
     Variable {
-        name: "theta_0",
+        name: spec.name,
         causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        unit: "rad",
-        display_unit: "deg",
-        description: "Initial ankle angle (forward positive), muscles at their upright equilibrium",
-        binding: Binding::Param(|p| &mut p.theta_0),
+        variability: if spec.tunable { Variability::Tunable } else { Variability::Fixed },
+        unit: spec.unit,
+        display_unit: spec.display_unit,
+        description: spec.description,
+        binding: Binding::Param(spec.field),
         derivative_order: 0,
         state_component: None,
-    },
-    Variable {
-        name: "omega_0",
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        unit: "rad/s",
-        display_unit: "deg/s",
-        description: "Initial angular velocity of the body about the ankle",
-        binding: Binding::Param(|p| &mut p.omega_0),
-        derivative_order: 0,
-        state_component: None,
-    },
-    Variable {
-        name: "theta_fall",
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        unit: "rad",
-        display_unit: "deg",
-        description: "Angle beyond which the body counts as fallen: the step ends with fmi2Discard",
-        binding: Binding::Param(|p| &mut p.theta_fall),
-        derivative_order: 0,
-        state_component: None,
-    },
-    // segment
-    param!("mass", mass, Fixed, "kg", "Body mass"),
-    param!("inertia", inertia, Fixed, "kg.m2", "Mass moment of inertia of the body about the ankles"),
-    param!("l_com", l_com, Fixed, "m", "Distance from the ankles to the centre of mass"),
-    param!("g", g, Fixed, "m/s2", "Gravitational acceleration"),
-    param!("r", r, Fixed, "m", "Moment arm of both muscles about the ankle"),
-    // muscle (per leg)
-    param!("l_m0", l_m0, Fixed, "m", "Rest length of the muscle (CE plus SE)"),
-    param!("l_t", l_t, Fixed, "m", "Tendon (SE slack) length"),
-    param!("l_ce0", l_ce0, Fixed, "", "Optimum CE length, normalised on l_m0"),
-    param!("l_cesh", l_cesh, Fixed, "", "Width of the CE force-length curve, normalised on l_m0"),
-    param!("F_max", f_max, Fixed, "N", "Maximum isometric force of one muscle"),
-    param!("mv_er", mv_er, Fixed, "", "Scaling of the maximum contraction velocity with activation"),
-    param!("mv_vm", mv_vm, Fixed, "1/s", "Maximum contraction velocity of the unloaded CE, in l_m0 per second"),
-    param!("mv_sh", mv_sh, Fixed, "", "Curvature of the force-velocity relation"),
-    param!("mv_shl", mv_shl, Fixed, "", "Shape of the lengthening part of the force-velocity relation"),
-    param!("mv_ml", mv_ml, Fixed, "", "Maximum force gain of a lengthening muscle"),
-    param!("se_sh", se_sh, Fixed, "", "Curvature of the exponential SE spring"),
-    param!("se_xm", se_xm, Fixed, "", "SE extension at F_max, normalised on l_m0"),
-    param!("tau_ac", tau_ac, Fixed, "s", "Activation time constant (rising activation)"),
-    param!("tau_da", tau_da, Fixed, "s", "Deactivation time constant (falling activation)"),
+    }
+}
+
+/// The rows after the parameters: inputs, outputs, calculated parameters.
+const NON_PARAMETER_ROWS: &[Variable] = &[
     // inputs. M_p stays discrete (held between communication points): pushes are given as
     // tables of steps, and an importer interpolates a continuous input linearly between
     // the rows (fmpy does), which would turn issue 2's three-row push table into a ramp.
@@ -300,6 +236,27 @@ pub const VARIABLES: &[Variable] = &[
     // appended (value references are positions)
     input!("M_ext", m_ext, Continuous, "N.m", "External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: follows the input derivatives a master sets"),
 ];
+
+const N_VARIABLES: usize = PARAMETERS.len() + NON_PARAMETER_ROWS.len();
+
+const fn table() -> [Variable; N_VARIABLES] {
+    let mut rows = [NON_PARAMETER_ROWS[0]; N_VARIABLES];
+    let mut i = 0;
+    while i < PARAMETERS.len() {
+        rows[i] = parameter_row(&PARAMETERS[i]);
+        i += 1;
+    }
+    let mut j = 0;
+    while j < NON_PARAMETER_ROWS.len() {
+        rows[PARAMETERS.len() + j] = NON_PARAMETER_ROWS[j];
+        j += 1;
+    }
+    rows
+}
+
+/// The variables, in value-reference order: the parameters first, in the order of
+/// [`reflex_model::PARAMETERS`], then the others. Append only: a reordering changes the GUID.
+pub const VARIABLES: &[Variable] = &table();
 
 /// The row with the given value reference.
 pub fn by_value_reference(vr: u32) -> Option<&'static Variable> {
