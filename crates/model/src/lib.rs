@@ -14,4 +14,4 @@ pub use equilibrium::{Equilibrium, EquilibriumError};
 pub use input_signal::{InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
 pub use linearization::Linearization;
 pub use params::{parameter, show_number, Constants, ParamError, ParamSpec, Params, Range, PARAMETERS};
-pub use rhs::{Inputs, Muscle, Scalar, StanceModel, N_STATES};
+pub use rhs::{Inputs, Muscle, MuscleSwitches, Scalar, StanceModel, N_STATES};

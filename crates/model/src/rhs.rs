@@ -123,6 +123,44 @@ impl Muscle {
     }
 }
 
+/// The switching surfaces of one muscle's equations ([`StanceModel::switching_surfaces`]),
+/// each zero where its branch changes. The first six are kinks (the right-hand side is
+/// continuous, its derivative jumps); the last two are the centres of the steep `tanh`
+/// switches (smooth, with slope `SC`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MuscleSwitches {
+    /// Excitation before its clip, minus `a_min` (lower clip of `e`), [-].
+    pub excitation_minus_floor: f64,
+    /// Excitation before its clip, minus 1 (upper clip of `e`), [-].
+    pub excitation_minus_one: f64,
+    /// SE spring force minus the active-force cap `c10 a Fl` (`F_se = min(cap, spring)`), \[N\].
+    pub spring_minus_cap: f64,
+    /// SE spring force: negative where the tendon is slack (`F_se = max(0, ..)`), \[N\].
+    pub spring: f64,
+    /// `a Fl` minus its floor `a_min FL_FLOOR`, [-].
+    pub active_fraction_minus_floor: f64,
+    /// Normalised CE length: no further shortening at 0, [-].
+    pub ce_length: f64,
+    /// `Fv - 1`: the argument of the force-velocity switch `w(Fv - 1)`, [-].
+    pub force_velocity_switch: f64,
+    /// `e - a`: the argument of the activation switch `w(e - a)`, [-].
+    pub activation_switch: f64,
+}
+
+impl MuscleSwitches {
+    /// The kinks, in the order of the fields.
+    pub fn kinks(&self) -> [f64; 6] {
+        [
+            self.excitation_minus_floor,
+            self.excitation_minus_one,
+            self.spring_minus_cap,
+            self.spring,
+            self.active_fraction_minus_floor,
+            self.ce_length,
+        ]
+    }
+}
+
 /// The model: parameters plus their derived constants, evaluated many times.
 #[derive(Clone, Debug)]
 pub struct StanceModel {
@@ -251,7 +289,12 @@ impl StanceModel {
     /// `a Fl`, floored so that a switched-off muscle keeps a finite CE equation.
     fn active_fraction<T: Scalar>(&self, a: T, l: T) -> T {
         let afl = a * self.force_length(l);
-        max_re(afl, T::from(self.params.a_min * FL_FLOOR))
+        max_re(afl, T::from(self.active_fraction_floor()))
+    }
+
+    /// The floor of `a Fl`, [-].
+    fn active_fraction_floor(&self) -> f64 {
+        self.params.a_min * FL_FLOOR
     }
 
     /// Passive SE spring force for normalised CE length `l` and ankle angle `theta`, \[N\].
@@ -304,13 +347,46 @@ impl StanceModel {
         du: T,
     ) -> T {
         let p = &self.params;
+        min_re(max_re(self.excitation_unclipped(muscle, xd, du), T::from(p.a_min)), T::from(1.0))
+    }
+
+    /// The excitation before its clip to `[a_min, 1]`.
+    fn excitation_unclipped<T: Scalar>(&self, muscle: Muscle, xd: &[T; N_STATES], du: T) -> T {
+        let p = &self.params;
         let s = muscle.stretch_sign();
         let reflex = (xd[THETA] * p.kp + xd[OMEGA] * p.kv) * (s * self.c.c16);
         // With kf = 0 (the paper's default) the delayed force feedback vanishes: skipping
         // its evaluation (two exp) gives the same bits, since it is finite.
         let force_feedback = if p.kf == 0.0 { T::from(0.0) } else { self.se_force(muscle, xd) * p.kf };
-        let e = reflex + force_feedback + (du + p.u);
-        min_re(max_re(e, T::from(p.a_min)), T::from(1.0))
+        reflex + force_feedback + (du + p.u)
+    }
+
+    /// Where the right-hand side of `muscle` switches, from the same terms as
+    /// [`Self::rhs`]: each field is the signed argument of one `min`, `max`, guard or `tanh`
+    /// switch of the equations, zero on its switching surface. The periodic-orbit mesh puts
+    /// points there (reflex-analysis); a test ties each surface to a kink of `rhs`.
+    pub fn switching_surfaces(&self, muscle: Muscle, x: &[f64; N_STATES], xd: &[f64; N_STATES], inputs: &Inputs) -> MuscleSwitches {
+        let (ia, il) = muscle.indices();
+        let du = match muscle {
+            Muscle::TibialisAnterior => inputs.du_ta,
+            Muscle::Soleus => inputs.du_sol,
+        };
+        let raw = self.excitation_unclipped(muscle, xd, du);
+        let e = raw.clamp(self.params.a_min, 1.0);
+        let afl_unfloored = x[ia] * self.force_length(x[il]);
+        let afl = self.active_fraction(x[ia], x[il]);
+        let spring = self.se_spring(muscle, x[il], x[THETA]);
+        let f_se = self.se_force_with(muscle, x, afl);
+        MuscleSwitches {
+            excitation_minus_floor: raw - self.params.a_min,
+            excitation_minus_one: raw - 1.0,
+            spring_minus_cap: spring - self.c.c10 * afl,
+            spring,
+            active_fraction_minus_floor: afl_unfloored - self.active_fraction_floor(),
+            ce_length: x[il],
+            force_velocity_switch: f_se / (afl * self.c.c5) - 1.0,
+            activation_switch: e - x[ia],
+        }
     }
 
     /// `a' = (e - a) / tau_act` with `tau_act = w(e - a) tau_ac + (1 - w(e - a)) tau_da`,

@@ -14,7 +14,7 @@ use super::system::DelaySystem;
 use super::{critical_eigenvector, CycleError};
 use crate::linear_dde::LinearDde;
 use crate::roots::{rightmost_roots, RootOptions};
-use reflex_model::rhs::{Muscle, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::rhs::{Muscle, THETA};
 use reflex_model::{Inputs, Params, StanceModel, N_STATES};
 use reflex_sim::simulation::{Simulation, SimulationSettings};
 use nalgebra::DMatrix;
@@ -54,31 +54,20 @@ impl DelaySystem for StanceCycleSystem {
         a.copy_from(&ja);
         b.copy_from(&jb);
     }
-    /// Where the stance right-hand side is not smooth (src/model/rhs.rs), per muscle: the
+    /// Where the stance right-hand side is not smooth (`StanceModel::switching_surfaces`), per muscle: the
     /// excitation clip at `a_min` and 1 (a function of the delayed state), the active-force cap
     /// `c10 a Fl` against the SE spring and the slack tendon (`F_se = max(0, min(..))`), the
     /// `a Fl` floor, the steep `tanh` switches of the activation time constant (`e = a`) and of
     /// the force-velocity branch (`Fv = 1`), and the `l = 0` guard.
     fn switching_functions(&self, x: &[f64], xd: &[f64], out: &mut Vec<f64>) {
         let model = &self.model;
-        let (p, c) = (&model.params, &model.c);
         let (x, xd) = (as_state(x), as_state(xd));
-        for (muscle, ia, il) in [(Muscle::TibialisAnterior, A_TA, L_TA), (Muscle::Soleus, A_SOL, L_SOL)] {
-            let s = muscle.stretch_sign();
-            let force_feedback = if p.kf == 0.0 { 0.0 } else { p.kf * model.se_force(muscle, &xd) };
-            let raw = (xd[THETA] * p.kp + xd[OMEGA] * p.kv) * (s * c.c16) + force_feedback + p.u;
-            let e = raw.clamp(p.a_min, 1.0);
-            let afl_raw = x[ia] * model.force_length(x[il]);
-            // The floor of src/model/rhs.rs (FL_FLOOR = 1e-6 relative to a_min).
-            let floor = p.a_min * 1e-6;
-            let afl = afl_raw.max(floor);
-            let spring = model.se_spring(muscle, x[il], x[THETA]);
-            let f_se = spring.min(c.c10 * afl).max(0.0);
-            out.extend_from_slice(&[raw - p.a_min, raw - 1.0, spring - c.c10 * afl, spring, afl_raw - floor, x[il]]);
-            let fv = f_se / (afl * c.c5) - 1.0;
+        for muscle in [Muscle::TibialisAnterior, Muscle::Soleus] {
+            let switches = model.switching_surfaces(muscle, &x, &xd, &Inputs::default());
+            out.extend_from_slice(&switches.kinks());
             for level in TANH_LEVELS {
-                out.push(fv - level / p.sc);
-                out.push(e - x[ia] - level / p.sc);
+                out.push(switches.force_velocity_switch - level / model.params.sc);
+                out.push(switches.activation_switch - level / model.params.sc);
             }
         }
     }
