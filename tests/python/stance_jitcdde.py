@@ -1,7 +1,7 @@
 """Independent Python implementation of the stance model, integrated with jitcdde.
 
 This is the *second method* the Rust FMU is checked against. It was written from
-Appendix A of Verdaasdonk et al. (seed paper) and the readings in MODEL-NOTES.md, not
+Appendix A of Verdaasdonk et al. (seed paper) and the readings in docs/model.md, not
 translated from the Rust code; only the state order and the FMI variable names are shared:
 
     x = [a_ta, a_sol, l_ce_ta, l_ce_sol, theta, omega]   (CE lengths normalised on l_m0)
@@ -10,20 +10,20 @@ Equations (per muscle m; stretch sign s_ta = -1, s_sol = +1 since dl_ta = -r the
 dl_sol = +r theta; subscript d = value at t - tau):
 
     Fl     = exp(-(c2 l - c3)^2)                               force-length
-    spring = c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)        SE spring (MODEL-NOTES 2)
-    F      = max(0, min(c10 a Fl, spring))                     SE force per leg (MODEL-NOTES 6)
+    spring = c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)        SE spring (docs/model.md §3)
+    F      = max(0, min(c10 a Fl, spring))                     SE force per leg (docs/model.md §7)
     Fv     = F / (c5 a Fl)
     vmax   = c14 (1 - c15 (1 - a Fl))
     l'     = (1 - w(Fv - 1)) c4 vmax (Fv - 1)/(Fv + c4)        contracting
-           +      w(Fv - 1) (-c6) vmax (Fv - 1)/(Fv - c17)     lengthening (MODEL-NOTES 5)
+           +      w(Fv - 1) (-c6) vmax (Fv - 1)/(Fv - c17)     lengthening (docs/model.md §6)
              (and l' >= 0 when l <= 0: no shortening below zero length)
     e      = clip(u + du + s (kp r theta_d + kv r omega_d) + kf F_d, a_min, 1)
     a'     = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)  (blended time constant)
     theta' = omega
-    omega' = c11 M_p + n_legs c12 (F_ta - F_sol) + c13 sin(theta)  (MODEL-NOTES 1)
+    omega' = c11 M_p + n_legs c12 (F_ta - F_sol) + c13 sin(theta)  (docs/model.md §2)
 
 with w(x) = (1 + tanh(SC x))/2 (Appendix B, SC = 1000) and the constants c1..c17 of
-Appendix A with the OCR readings of MODEL-NOTES 4 (c6 = mv_sh mv_shl, c10 = F_max mv_ml).
+Appendix A with the OCR readings of docs/model.md §5 (c6 = mv_sh mv_shl, c10 = F_max mv_ml).
 
 Hard min/max/clip are written with symengine Max/Min (jitcdde emits C fmax/fmin), not
 jitcxde_common.conditional (a tanh sigmoid), so the reference has exactly the kinks the
@@ -38,7 +38,7 @@ stored derivative of the last anchor (jitcdde's FSAL k1) belongs to the old inpu
 `adjust_diff()` recomputes it (a zero-amplitude backward jump of width 1e-4 of the last
 step, i.e. ~1e-8 s; its effect on the delayed feedback is far below the tolerances).
 
-History (MODEL-NOTES 8): constant initial function equal to the upright equilibrium.
+History (docs/model.md §9): constant initial function equal to the upright equilibrium.
 Since the equilibrium is an exact solution until the pulse starts, integration starts at
 the pulse onset with the constant past anchored there and outputs before it are the
 equilibrium itself.
@@ -52,7 +52,7 @@ import numpy as np
 import symengine as se
 from scipy.optimize import brentq
 
-# FMI variable names -> defaults (Appendix A; MODEL-NOTES for SC, n_legs, a_min).
+# FMI variable names -> defaults (Appendix A; docs/model.md for SC, n_legs, a_min).
 DEFAULTS = dict(
     u=0.1, kp=50.0, kv=10.0, kf=0.0, tau=0.05,
     SC=1000.0, n_legs=2.0, a_min=1e-5,
@@ -117,7 +117,7 @@ class _SymMath:
 
     @staticmethod
     def nonnegative_if_empty(v, l):
-        # MODEL-NOTES 6: no further CE shortening at l_ce = 0.
+        # docs/model.md §7: no further CE shortening at l_ce = 0.
         return se.Piecewise((se.Max(v, 0.0), l <= 0.0), (v, True))
 
 

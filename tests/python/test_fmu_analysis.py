@@ -33,7 +33,7 @@ def test_rightmost_root_matches_the_independent_linearisation(slave_factory, nam
 
 
 def test_paper_roots(slave_factory):
-    """Sect. 2.3 / Appendix C values (MODEL-NOTES): -1.456 +- 4.539j at kp=50, kv=10."""
+    """Sect. 2.3 / Appendix C values (docs/model.md): -1.456 +- 4.539j at kp=50, kv=10."""
     got = calculated(slave_factory)
     assert got["lambda_re"] == pytest.approx(-1.4559, abs=1e-4)
     assert got["lambda_im"] == pytest.approx(4.5393, abs=1e-4)

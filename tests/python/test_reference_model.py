@@ -10,7 +10,7 @@ from reference_cases import CASES
 
 def test_equilibrium_matches_the_paper():
     eq = model.equilibrium(model.params())
-    assert eq.l_ce_normalised == pytest.approx(0.09362, abs=5e-6)  # MODEL-NOTES 3
+    assert eq.l_ce_normalised == pytest.approx(0.09362, abs=5e-6)  # docs/model.md §4
     assert eq.l_ce == pytest.approx(0.02856, abs=5e-6)
     assert eq.f_se == pytest.approx(840.4, abs=0.05)
     assert eq.activation == 0.1

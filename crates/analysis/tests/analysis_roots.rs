@@ -171,7 +171,7 @@ fn high_gain_rightmost_pair_is_the_papers() {
 #[test]
 fn pade_models_agree_with_the_dde_roots() {
     // A second, independent method: eigenvalues of the ODE with the delay replaced by the
-    // [2/3] (Appendix C) or [3/3] Padé approximant. MODEL-NOTES 7: within ~1e-4.
+    // [2/3] (Appendix C) or [3/3] Padé approximant. docs/model.md §8: within ~1e-4.
     for (kp, kv) in [(50.0, 10.0), (1000.0, 10.0), (150.0, 20.0)] {
         let (dde, roots) = stance_roots(kp, kv, 1);
         for order in [PadeOrder::TwoThree, PadeOrder::ThreeThree] {

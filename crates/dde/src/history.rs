@@ -19,7 +19,7 @@
 //! and is rebuilt from the stored points when a history is loaded.
 //!
 //! Before the start time the history is the constant initial function `x(t) = x0`
-//! (MODEL-NOTES.md item 8), held separately so that pruning never loses it.
+//! (docs/model.md §9), held separately so that pruning never loses it.
 //!
 //! Lookup is a binary search (`partition_point`) on the time stamps; old points are dropped
 //! once they are older than `span` behind the newest one, so memory stays bounded however long

@@ -3,7 +3,7 @@
 //! # Problem
 //! `x'(t) = f(t, x(t), x(t - tau))` for `t > t0`, one constant delay `tau >= 0` \[s\] (from
 //! [`DdeSystem::delay`]), and the **constant initial function** `x(t) = x0` for `t <= t0`
-//! (the paper states no initial function; MODEL-NOTES.md item 8: a model started at an
+//! (the paper states no initial function; docs/model.md §9: a model started at an
 //! equilibrium then stays there exactly until it is perturbed).
 //!
 //! # Method: ROS34PW2, a linearly implicit Rosenbrock-W method

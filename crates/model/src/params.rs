@@ -3,7 +3,7 @@
 //! Body and muscle constants are those of Appendix A of Verdaasdonk et al.,
 //! "Bifurcation and stability analysis in musculoskeletal systems: a study in human stance".
 //! Lengths of the contractile element (CE) and the series elastic element (SE) are
-//! normalised on the muscle rest length `l_m0` inside the equations (MODEL-NOTES 3);
+//! normalised on the muscle rest length `l_m0` inside the equations (docs/model.md §4);
 //! everything a user sees is SI.
 
 use serde::{Deserialize, Serialize};
@@ -26,15 +26,15 @@ pub struct Params {
     // --- model variants and numerics ---
     /// Steepness of the tanh smoothing of the step functions (Appendix B), [-]. Default: 1000.
     pub sc: f64,
-    /// Number of legs whose muscles act on the pendulum (MODEL-NOTES 1), [-]. Default: 2.
+    /// Number of legs whose muscles act on the pendulum (docs/model.md §2), [-]. Default: 2.
     pub n_legs: f64,
     /// Floor of the activation and excitation that keeps the CE equation finite as a -> 0
-    /// (MODEL-NOTES 6), [-]. Default: 1e-5.
+    /// (docs/model.md §7), [-]. Default: 1e-5.
     pub a_min: f64,
 
     // --- initial state and limits (simulation) ---
     /// Initial ankle angle, forward positive, \[rad\]. The muscles start at their upright
-    /// equilibrium; the constant initial function (MODEL-NOTES 8) uses this state. Default: 0.
+    /// equilibrium; the constant initial function (docs/model.md §9) uses this state. Default: 0.
     pub theta_0: f64,
     /// Initial angular velocity, [rad/s]. Default: 0.
     pub omega_0: f64,
@@ -232,7 +232,7 @@ impl Params {
         ]
     }
 
-    /// The constants c1..c17 of Appendix A, with the OCR readings of MODEL-NOTES 4.
+    /// The constants c1..c17 of Appendix A, with the OCR readings of docs/model.md §5.
     pub fn constants(&self) -> Constants {
         Constants {
             c1: self.l_t / self.l_m0,

@@ -1,6 +1,6 @@
 //! The right-hand side of the stance DDE, x'(t) = f(x(t), x(t - tau), inputs, params).
 //!
-//! # Equations (Appendix A, read as MODEL-NOTES.md says)
+//! # Equations (Appendix A, read as docs/model.md says)
 //!
 //! State `x = [a_ta, a_sol, l_ta, l_sol, theta, omega]` (the paper's order), CE lengths
 //! normalised on `l_m0`. For each muscle `m` with stretch sign `s_ta = -1`, `s_sol = +1`
@@ -8,15 +8,15 @@
 //!
 //! ```text
 //! Fl   = exp(-(c2 l - c3)^2)                                      force-length
-//! F_se = max(0, min(c10 a Fl, c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)))   SE spring (MN 2, 6)
+//! F_se = max(0, min(c10 a Fl, c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)))   SE spring (docs/model.md §3, §7)
 //! Fv   = F_se / (c5 a Fl)                                         force-velocity value
 //! vmax = c14 (1 - c15 (1 - a Fl))
 //! v_con = c4 vmax (Fv - 1)/(Fv + c4),  v_len = -c6 vmax (Fv - 1)/(Fv - c17)
-//! l'   = (1 - w(Fv - 1)) v_con + w(Fv - 1) v_len                  (MN 5)
+//! l'   = (1 - w(Fv - 1)) v_con + w(Fv - 1) v_len                  (docs/model.md §6)
 //! e    = clamp(u + du + s (kp r theta_d + kv r omega_d) + kf F_se,d, a_min, 1)   excitation
-//! a'   = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)      (MN 5)
+//! a'   = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)      (docs/model.md §6)
 //! theta' = omega
-//! omega' = c11 (M_p + M_ext) + n_legs c12 (F_se,ta - F_se,sol) + c13 sin theta   (MN 1)
+//! omega' = c11 (M_p + M_ext) + n_legs c12 (F_se,ta - F_se,sol) + c13 sin theta   (docs/model.md §2)
 //! ```
 //! with `w(x) = (1 + tanh(SC x))/2` (Appendix B) and `_d` marking values at `t - tau`.
 //!
@@ -25,7 +25,7 @@
 //!   by it. The product is floored at `a_min * FL_FLOOR` and the active-force cap
 //!   `c10 a Fl` uses the same floored value, so `0 <= Fv <= mv_ml < c17` always holds and
 //!   `v_len`'s pole at `Fv = c17` is never reached.
-//! * `l = 0`: no further CE shortening (MN 6): `l' = max(l', 0)` there.
+//! * `l = 0`: no further CE shortening (docs/model.md §7): `l' = max(l', 0)` there.
 //! * The excitation is clipped to `[a_min, 1]`, so `a` stays in that interval.
 
 use super::params::{Constants, Params};
@@ -188,7 +188,7 @@ mod tests {
                 let paper = (1.0 - w) * v_con + w * v_len;
                 let v = model.ce_velocity(0.5, afl, f_se);
                 assert!((v - paper).abs() <= 1e-14 * (1.0 + paper.abs()), "afl {afl}, Fv {fv}: {v} vs {paper}");
-                // At l = 0 the CE does not shorten further (MN 6).
+                // At l = 0 the CE does not shorten further (docs/model.md §7).
                 assert_eq!(model.ce_velocity(0.0, afl, f_se), v.max(0.0));
             }
         }

@@ -14,7 +14,7 @@ fn model_with(edit: impl FnOnce(&mut Params)) -> StanceModel {
 fn reference_equilibrium_matches_the_paper() {
     let model = StanceModel::new(Params::default());
     let eq = model.equilibrium().unwrap();
-    // Paper Sect. 3: a = 0.1 and l_ce / l_ce0 = 0.936; MODEL-NOTES 3: 0.09362 l_m0, 840.4 N.
+    // Paper Sect. 3: a = 0.1 and l_ce / l_ce0 = 0.936; docs/model.md §4: 0.09362 l_m0, 840.4 N.
     assert_eq!(eq.activation, 0.1);
     assert!((eq.l_ce_normalised / 0.1 - 0.936).abs() < 5e-4, "{eq:?}");
     assert!((eq.l_ce_normalised - 0.09362).abs() < 5e-6, "{eq:?}");

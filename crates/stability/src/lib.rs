@@ -13,7 +13,7 @@
 //!
 //! Paper: Verdaasdonk et al., "Bifurcation and stability analysis in musculoskeletal systems:
 //! a study in human stance", Sect. 2.3, 3 and Appendix C; the model readings are those of
-//! MODEL-NOTES.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
+//! docs/model.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
 pub mod eigen;

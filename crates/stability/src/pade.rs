@@ -3,7 +3,7 @@
 //! second method, independent of the pseudospectral discretisation (the tests use it), and
 //! what the paper's "linearized model" did.
 //!
-//! Appendix C prints the **[2/3]** approximant (MODEL-NOTES 7)
+//! Appendix C prints the **[2/3]** approximant (docs/model.md §8)
 //! `H(s) = (3 tau^2 s^2 - 24 tau s + 60) / (tau^3 s^3 + 9 tau^2 s^2 + 36 tau s + 60)`;
 //! the diagonal **[3/3]** is
 //! `(-tau^3 s^3 + 12 tau^2 s^2 - 60 tau s + 120) / (tau^3 s^3 + 12 tau^2 s^2 + 60 tau s + 120)`.
