@@ -36,7 +36,8 @@ fn panic_message(payload: &(dyn Any + Send)) -> String {
 /// # Safety
 /// `c` is NULL or a component returned by fmi2Instantiate and not yet freed.
 // Inlined into each exported function (whose body is this call): left to the heuristics,
-// the choice changed from build to build and with it ~1.3M instructions of the benchmark.
+// the choice changed from build to build and with it the benchmark's instruction count
+// (see BENCHMARKS.md, 'Figures formerly quoted in code comments').
 #[inline(always)]
 pub unsafe fn guard(
     c: fmi2Component,
@@ -53,7 +54,8 @@ pub unsafe fn guard(
     }
     // The error leaves catch_unwind boxed: its result passes through memory, and copying a
     // whole Result<Status, FmiError> out of it after the work had written only its tag
-    // and status stalled the CPU on the stores (three quarters of an empty call's ~17 ns).
+    // and status stalled the CPU on the stores (most of an empty call's time: see
+    // BENCHMARKS.md, 'Third round', 'Where the time went (before)').
     let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Status, Box<FmiError>> {
         let state = instance.data.state;
         if !function.legal_states().contains(state) {

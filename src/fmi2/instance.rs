@@ -461,10 +461,10 @@ impl Instance {
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
-    // Inlined (measured, alternating builds): out of line it cost 0.24M fewer instructions
-    // on the 60 s benchmark but 0.5 ms more time, and fmi2GetReal(F_ta) 34 instead of 30 ns.
-    // set_real_general stays out of line: inlined, the benchmark took 12.2-12.8 ms against
-    // 11.1-11.3 ms.
+    // Inlined (measured, alternating builds): out of line it cost fewer instructions on the
+    // 60 s benchmark but more time, and fmi2GetReal(F_ta) was slower (BENCHMARKS.md, 'Fifth
+    // round', b5d5105). set_real_general stays out of line: inlined, the benchmark was slower
+    // (same round, 'Tried and not kept').
     #[inline]
     fn get_real_general(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<Status, FmiError> {
         // Copied on first use: a master reading outputs every step needs no parameters.
@@ -519,7 +519,7 @@ impl Instance {
             if let Some(held) = self.data.simulation.as_ref().and_then(|s| s.held_inputs()) {
                 let mut current = held;
                 // Each value compared where it is read (writing it into a copy and comparing
-                // the copies made the CPU wait for the store: a quarter of the call's time).
+                // the copies made the CPU wait for the store: BENCHMARKS.md, 'Third round').
                 let unchanged = vrs.iter().zip(values).all(|(&vr, &value)| match by_value_reference(vr) {
                     Some(Variable { binding: Binding::Input(field), .. }) => *field(&mut current) == value,
                     _ => false,
@@ -701,7 +701,8 @@ impl Instance {
                 return Err(FmiError::BeyondStopTime { target, stop });
             }
         }
-        // ok_or_else: an error built eagerly was dropped on every call (8 instructions).
+        // ok_or_else: an error built eagerly was dropped on every call (see
+        // BENCHMARKS.md, 'Figures formerly quoted in code comments').
         let simulation = self.data.simulation.as_mut().ok_or_else(|| FmiError::IllegalCall {
             state: self.data.state,
             hint: " (no simulation: fmi2ExitInitializationMode did not succeed)",

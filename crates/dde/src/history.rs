@@ -162,7 +162,8 @@ pub(crate) struct History<const N: usize> {
 /// Index of the point just after the segment of the last lookup. The delayed times of one
 /// step (`t_n + c_i h - tau`, `h <= tau`) and of consecutive steps lie in the same or the
 /// next segment, so most lookups check one or two segments instead of a binary search over
-/// the whole span (profiling: the search was ~15% of a step with the default 1 s span).
+/// the whole span (the search was a large share of a step with the default 1 s span:
+/// BENCHMARKS.md, 'First round', the profile table).
 /// An atomic (relaxed: plain loads and stores) so that the history stays `Sync` while
 /// `value` takes `&self`; any value is safe, a wrong one only costs the binary search.
 #[derive(Debug, Default)]

@@ -66,7 +66,8 @@ pub(crate) struct Factorization<const N: usize> {
     /// Row `i` of the factorised matrix is row `perm[i]` of the original.
     perm: [usize; N],
     /// `1 / U_ii`: the back substitution multiplies (a chain of six dependent divisions
-    /// was a quarter of the integrator's own time in the profile).
+    /// was a large share of the integrator's own time: BENCHMARKS.md, 'Figures formerly
+    /// quoted in code comments').
     inv_diag: [f64; N],
 }
 

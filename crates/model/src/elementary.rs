@@ -6,9 +6,10 @@
 //!
 //! The model evaluates eight exponentials per right-hand side (force-length, SE springs,
 //! the four smoothed switches); through libm's `exp` (a call, its errno wrapper and the
-//! FMA kernel: ~51 instructions each under callgrind) they were a sixth of the
-//! instructions of the 60 s benchmark (BENCHMARKS.md). Inlined, one costs ~20 and the
-//! eight interleave.
+//! FMA kernel) they were a large share of the instructions of the 60 s benchmark
+//! (BENCHMARKS.md, 'Fourth round', 'Where the time went (before)'). Inlined, one costs
+//! much less and the eight interleave (BENCHMARKS.md, 'Figures formerly
+//! quoted in code comments').
 //!
 //! # Algorithm
 //! `exp(x) = 2^(k/N) exp(r)`, `N = 128`, `k = round(x N / ln 2)`, `r = x - k ln2 / N`

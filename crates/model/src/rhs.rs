@@ -38,7 +38,8 @@ impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
 /// `fast(x)` for `f64`, `dual(x)` for dual numbers: the inlined functions of
 /// [`super::elementary`] where the right-hand side is evaluated in `f64` (its eight
-/// exponentials through libm were a sixth of a simulation's instructions), the dual numbers'
+/// exponentials through libm were a large share of a simulation's instructions: BENCHMARKS.md,
+/// 'Fourth round'), the dual numbers'
 /// own where derivatives are carried. The type test is resolved at compile time.
 #[inline(always)]
 fn elementary<T: Scalar>(x: T, fast: fn(f64) -> f64, dual: fn(&T) -> T) -> T {
@@ -143,9 +144,9 @@ fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
 
 /// `E = exp(-2 SC x)`, the odds against the smoothed step `w(x) = (1 + tanh(SC x)) / 2`
 /// (Appendix B): `w = 1 / (1 + E)` (equal to the tanh form to rounding, a few ulps, with one
-/// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches were ~20%
-/// of the time of a simulation) and `1 - w = E / (1 + E)`, so that a weighted mean
-/// `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
+/// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches' share of a
+/// simulation's time is in BENCHMARKS.md, 'First round', c7fa116) and `1 - w = E / (1 + E)`,
+/// so that a weighted mean `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
 ///
 /// The argument is clipped at +-40 first: past it the slope of `w` is below 1e-34, and the
 /// clip keeps `exp` (and dual-number derivatives, which once went through cosh and
@@ -261,8 +262,9 @@ impl StanceModel {
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
         // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
         // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
-        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 cost 5 % of a
-        // simulation; the inlined one costs what exp does.)
+        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 was a visible
+        // cost, the inlined one costs what exp does: BENCHMARKS.md, 'Figures formerly
+        // quoted in code comments'.)
         exp_m1(stretch) * c.c7
     }
 

@@ -115,8 +115,8 @@ impl DdeSystem<N_STATES> for StanceSystem<'_> {
         self.model.params.tau
     }
     fn rhs(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> [f64; N_STATES] {
-        // Held inputs by reference: copying the Option<Inputs> out was ~13 instructions of
-        // every evaluation.
+        // Held inputs by reference: copying the Option<Inputs> out cost instructions in
+        // every evaluation (BENCHMARKS.md, 'Figures formerly quoted in code comments').
         match &self.held {
             Some(inputs) => self.model.rhs(x, xd, inputs),
             None => self.model.rhs(x, xd, &self.inputs.at(t)),
@@ -190,8 +190,8 @@ fn solver_options(rtol: f64) -> SolverOptions {
     // eigenvalues down to ~-47 1/s at kp=50, h*lambda ~ 0.5 at the steps accuracy asks for),
     // where the explicit order-5 DOPRI5 needs a third of the steps and no linear algebra;
     // in clonus and falls a muscle switches off and the problem becomes stiff, where the
-    // L-stable Rosenbrock-W method takes over (BENCHMARKS.md: 60 s at kp=50 37 -> 13 ms,
-    // clonus 104 -> 50 ms in-process, at comparable error).
+    // L-stable Rosenbrock-W method takes over (faster at kp=50 and in clonus, in-process,
+    // at comparable error: BENCHMARKS.md, 'Second round', bfaa026).
     //
     // Delays below 1 ms (far below the 30-150 ms of the reflex loop) do not cap the step:
     // with h <= tau a delay of 1e-7 s took 1e7 steps per simulated second; the overlapping

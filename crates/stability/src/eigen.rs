@@ -4,9 +4,10 @@
 //! Sect. 11.5-11.6).
 //!
 //! Why not nalgebra's `Schur`: for the 30-50 square generator matrices of `roots.rs` it
-//! takes 0.3-1 ms, this 4-8x less, which is what makes a stability report fit in a
-//! fraction of a millisecond (benches/analysis.rs). faer was tried and not faster at this
-//! size. Tests compare the two on random matrices.
+//! is several times slower than this, which is what makes a stability report fit in a
+//! fraction of a millisecond (benches/analysis.rs; the figures: BENCHMARKS.md, 'Figures
+//! formerly quoted in code comments', and '7. Analysis: roots, Hopf curves, figures').
+//! faer was tried and not faster at this size. Tests compare the two on random matrices.
 
 use super::linear_dde::C64;
 use super::AnalysisError;

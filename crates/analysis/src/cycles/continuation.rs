@@ -374,7 +374,8 @@ where
     let mut pending: Option<(DVector<f64>, f64)> = None;
     for iteration in 1..=newton.max_iterations {
         // While the simplified (chord) corrections contract fast, reuse the factorisation:
-        // the LU is most of the cost (55 % of a branch in the profile) and the tanh switches
+        // the LU is most of the cost (its share of a branch: BENCHMARKS.md, 'Figures
+        // formerly quoted in code comments') and the tanh switches
         // keep Newton near linear convergence anyway.
         let step = match pending.take() {
             Some((simplified, contraction)) if contraction < CHORD_CONTRACTION && lu.is_some() => simplified,

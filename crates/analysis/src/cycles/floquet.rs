@@ -133,7 +133,8 @@ pub fn variational_solutions<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) 
 /// holds the fewest mesh points. The multipliers do not depend on the phase, but the size of
 /// the monodromy matrix is the number of nodes in that window, and an adapted mesh crowds
 /// points at the kinks: on the stance clonus orbits a window on a kink cluster made the
-/// dense eigenvalue problem 6x larger (40 s instead of 1 s at 300 intervals).
+/// dense eigenvalue problem 6x larger (and its cost with it: BENCHMARKS.md, 'Figures
+/// formerly quoted in code comments').
 pub fn sparse_history_start<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) -> PeriodicOrbit {
     let delay_s = system.delay() / orbit.period;
     let intervals = orbit.intervals();

@@ -75,9 +75,9 @@ impl SparseLu {
 /// `M = S + sum_r e_r d_r^T`, by the Sherman-Morrison-Woodbury formula
 /// `x = y - Z (I + D^T Z)^-1 D^T y` with `S y = b`, `S Z = [e_r]`. The collocation systems
 /// have dense rows (the integral phase condition, the arclength condition); left in the
-/// sparse factorisation they make the pivoting fill the LU (20 s instead of 0.1 s a step at
-/// 150 intervals), so `S` holds a sparse stand-in for each (one entry of it) and the rest is
-/// put back here.
+/// sparse factorisation they make the pivoting fill the LU (a step far slower:
+/// BENCHMARKS.md, 'Figures formerly quoted in code comments'), so `S` holds a sparse stand-in
+/// for each (one entry of it) and the rest is put back here.
 pub struct BorderedLu {
     lu: SparseLu,
     rows: Vec<usize>,
