@@ -3,7 +3,7 @@
 //! # Problem
 //! `x'(t) = f(t, x(t), x(t - tau))` for `t > t0`, one constant delay `tau >= 0` \[s\] (from
 //! [`DdeSystem::delay`]), and the **constant initial function** `x(t) = x0` for `t <= t0`
-//! (the paper states no initial function; MODEL-NOTES.md item 8: a model started at an
+//! (the paper states no initial function; docs/model.md §9: a model started at an
 //! equilibrium then stays there exactly until it is perturbed).
 //!
 //! # Method: ROS34PW2, a linearly implicit Rosenbrock-W method
@@ -340,7 +340,8 @@ fn as_array<const N: usize>(v: &SVector<f64, N>) -> &[f64; N] {
 
 /// Whether every component is finite, without a branch per component: `|v| < inf` is
 /// false for infinities and NaN, and the comparisons fold into one test (the checks of
-/// each stage and each right-hand side were ~30 instructions each with early exits).
+/// each stage and each right-hand side had an early exit per component: BENCHMARKS.md,
+/// 'Figures formerly quoted in code comments').
 #[inline(always)]
 pub(crate) fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
     v.iter().fold(true, |ok, c| ok & (c.abs() < f64::INFINITY))

@@ -6,7 +6,7 @@
 //! Body and muscle constants are those of Appendix A of Verdaasdonk et al.,
 //! "Bifurcation and stability analysis in musculoskeletal systems: a study in human stance".
 //! Lengths of the contractile element (CE) and the series elastic element (SE) are
-//! normalised on the muscle rest length `l_m0` inside the equations (MODEL-NOTES 3);
+//! normalised on the muscle rest length `l_m0` inside the equations (docs/model.md §4);
 //! everything a user sees is SI.
 
 use serde::{Deserialize, Serialize};
@@ -147,16 +147,16 @@ parameters! {
     // --- model variants and numerics (docs/model.md) ---
     sc: "SC", symbol "SC", unit "", display "", default 1000.0, range POSITIVE, fixed,
         "Steepness of the tanh smoothing of the activation and force-velocity switches (Appendix B)";
-    /// The paper's results need both legs (docs/model.md); 1 is Appendix A as printed.
+    /// The paper's results need both legs (docs/model.md §2); 1 is Appendix A as printed.
     n_legs: "n_legs", symbol "", unit "", display "", default 2.0, range POSITIVE, fixed,
         "Number of legs whose muscle pair acts on the pendulum";
-    /// As a -> 0 the CE equation is singular; results converge as the floor shrinks.
+    /// As a -> 0 the CE equation is singular (docs/model.md §7); results converge as the floor shrinks.
     a_min: "a_min", symbol "", unit "", display "", default 1e-5,
         range Range::Between { min: 0.0, min_inclusive: false, max: 0.5, max_inclusive: false }, fixed,
         "Floor of activation and excitation that keeps the CE equation finite";
 
     // --- initial state and limits (simulation) ---
-    /// Must lie inside theta_fall. The constant initial function uses this state.
+    /// Must lie inside theta_fall. The constant initial function (docs/model.md §9) uses this state.
     theta_0: "theta_0", symbol "", unit "rad", display "deg", default 0.0, range Range::Any, fixed,
         "Initial ankle angle (forward positive), muscles at their upright equilibrium";
     omega_0: "omega_0", symbol "", unit "rad/s", display "deg/s", default 0.0, range Range::Any, fixed,
@@ -274,7 +274,7 @@ impl Params {
         Ok(())
     }
 
-    /// The constants c1..c17 of Appendix A, with the OCR readings of MODEL-NOTES 4.
+    /// The constants c1..c17 of Appendix A, with the OCR readings of docs/model.md §5.
     pub fn constants(&self) -> Constants {
         Constants {
             c1: self.l_t / self.l_m0,

@@ -1,6 +1,6 @@
 //! The right-hand side of the stance DDE, x'(t) = f(x(t), x(t - tau), inputs, params).
 //!
-//! # Equations (Appendix A, read as MODEL-NOTES.md says)
+//! # Equations (Appendix A, read as docs/model.md says)
 //!
 //! State `x = [a_ta, a_sol, l_ta, l_sol, theta, omega]` (the paper's order), CE lengths
 //! normalised on `l_m0`. For each muscle `m` with stretch sign `s_ta = -1`, `s_sol = +1`
@@ -8,15 +8,15 @@
 //!
 //! ```text
 //! Fl   = exp(-(c2 l - c3)^2)                                      force-length
-//! F_se = max(0, min(c10 a Fl, c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)))   SE spring (MN 2, 6)
+//! F_se = max(0, min(c10 a Fl, c7 (exp(c8 (1 - c1 - l) + s c9 theta) - 1)))   SE spring (docs/model.md §3, §7)
 //! Fv   = F_se / (c5 a Fl)                                         force-velocity value
 //! vmax = c14 (1 - c15 (1 - a Fl))
 //! v_con = c4 vmax (Fv - 1)/(Fv + c4),  v_len = -c6 vmax (Fv - 1)/(Fv - c17)
-//! l'   = (1 - w(Fv - 1)) v_con + w(Fv - 1) v_len                  (MN 5)
+//! l'   = (1 - w(Fv - 1)) v_con + w(Fv - 1) v_len                  (docs/model.md §6)
 //! e    = clamp(u + du + s (kp r theta_d + kv r omega_d) + kf F_se,d, a_min, 1)   excitation
-//! a'   = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)      (MN 5)
+//! a'   = (e - a) / (w(e - a) tau_ac + (1 - w(e - a)) tau_da)      (docs/model.md §6)
 //! theta' = omega
-//! omega' = c11 (M_p + M_ext) + n_legs c12 (F_se,ta - F_se,sol) + c13 sin theta   (MN 1)
+//! omega' = c11 (M_p + M_ext) + n_legs c12 (F_se,ta - F_se,sol) + c13 sin theta   (docs/model.md §2)
 //! ```
 //! with `w(x) = (1 + tanh(SC x))/2` (Appendix B) and `_d` marking values at `t - tau`.
 //!
@@ -25,7 +25,7 @@
 //!   by it. The product is floored at `a_min * FL_FLOOR` and the active-force cap
 //!   `c10 a Fl` uses the same floored value, so `0 <= Fv <= mv_ml < c17` always holds and
 //!   `v_len`'s pole at `Fv = c17` is never reached.
-//! * `l = 0`: no further CE shortening (MN 6): `l' = max(l', 0)` there.
+//! * `l = 0`: no further CE shortening (docs/model.md §7): `l' = max(l', 0)` there.
 //! * The excitation is clipped to `[a_min, 1]`, so `a` stays in that interval.
 
 use super::params::{Constants, Params};
@@ -38,7 +38,8 @@ impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 
 /// `fast(x)` for `f64`, `dual(x)` for dual numbers: the inlined functions of
 /// [`super::elementary`] where the right-hand side is evaluated in `f64` (its eight
-/// exponentials through libm were a sixth of a simulation's instructions), the dual numbers'
+/// exponentials through libm were a large share of a simulation's instructions: BENCHMARKS.md,
+/// 'Fourth round'), the dual numbers'
 /// own where derivatives are carried. The type test is resolved at compile time.
 #[inline(always)]
 fn elementary<T: Scalar>(x: T, fast: fn(f64) -> f64, dual: fn(&T) -> T) -> T {
@@ -181,9 +182,9 @@ fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
 
 /// `E = exp(-2 SC x)`, the odds against the smoothed step `w(x) = (1 + tanh(SC x)) / 2`
 /// (Appendix B): `w = 1 / (1 + E)` (equal to the tanh form to rounding, a few ulps, with one
-/// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches were ~20%
-/// of the time of a simulation) and `1 - w = E / (1 + E)`, so that a weighted mean
-/// `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
+/// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches' share of a
+/// simulation's time is in BENCHMARKS.md, 'First round', c7fa116) and `1 - w = E / (1 + E)`,
+/// so that a weighted mean `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
 ///
 /// The argument is clipped at +-40 first: past it the slope of `w` is below 1e-34, and the
 /// clip keeps `exp` (and dual-number derivatives, which once went through cosh and
@@ -226,7 +227,7 @@ mod tests {
                 let paper = (1.0 - w) * v_con + w * v_len;
                 let v = model.ce_velocity(0.5, afl, f_se);
                 assert!((v - paper).abs() <= 1e-14 * (1.0 + paper.abs()), "afl {afl}, Fv {fv}: {v} vs {paper}");
-                // At l = 0 the CE does not shorten further (MN 6).
+                // At l = 0 the CE does not shorten further (docs/model.md §7).
                 assert_eq!(model.ce_velocity(0.0, afl, f_se), v.max(0.0));
             }
         }
@@ -304,8 +305,9 @@ impl StanceModel {
         let stretch = (-l + (1.0 - c.c1)) * c.c8 + theta * (muscle.stretch_sign() * c.c9);
         // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
         // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
-        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 cost 5 % of a
-        // simulation; the inlined one costs what exp does.)
+        // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 was a visible
+        // cost, the inlined one costs what exp does: BENCHMARKS.md, 'Figures formerly
+        // quoted in code comments'.)
         exp_m1(stretch) * c.c7
     }
 

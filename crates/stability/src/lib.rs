@@ -13,7 +13,7 @@
 //!
 //! Paper: Verdaasdonk et al., "Bifurcation and stability analysis in musculoskeletal systems:
 //! a study in human stance", Sect. 2.3, 3 and Appendix C; the model readings are those of
-//! MODEL-NOTES.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
+//! docs/model.md. Units: SI, `lambda` in 1/s, imaginary parts and `omega` in rad/s,
 //! kp in 1/m, kv in s/m, kf in 1/N, stiffness in N.m/rad.
 
 pub mod eigen;
@@ -67,8 +67,8 @@ pub enum AnalysisError {
 }
 
 /// Stability of the upright equilibrium for `params`: the rightmost characteristic root,
-/// the fold gain (if the reflexes can act) and the static ankle stiffness. About 0.1 ms
-/// (see benches/analysis.rs).
+/// the fold gain (if the reflexes can act) and the static ankle stiffness. Its cost:
+/// benches/analysis.rs, BENCHMARKS.md, '7. Analysis: roots, Hopf curves, figures'.
 pub fn stability_report(params: &Params) -> Result<StabilityReport, AnalysisError> {
     let reflex_loop = ReflexLoop::new(params)?;
     let dde = reflex_loop.dde_at_params()?;
