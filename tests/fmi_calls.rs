@@ -248,10 +248,10 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
                 assert!((fmu.get("lambda_im") - im).abs() < 1e-3, "kp = {kp}");
             }
             (status, value) => {
-                // The analysis is not available: an error with the reason, never a NaN
-                // handed back as a value, and everything else still readable.
-                assert_eq!(status, fmi2Status::fmi2Error, "got {value}");
-                assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2GetReal: lambda_re is unavailable: the stability analysis failed");
+                // The analysis has no answer: NaN with a warning and the reason, and
+                // everything else still readable.
+                assert!(status == fmi2Status::fmi2Warning && value.is_nan(), "got {value} with {status:?}");
+                assert_logged(&fmu, fmi2Status::fmi2Warning, "returned as NaN: the stability analysis has no answer");
                 assert_eq!(fmu.get("kp"), kp);
                 assert!(fmu.get("F_sol") > 0.0);
             }
@@ -260,7 +260,7 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
 }
 
 #[test]
-fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavailable() {
+fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_nan() {
     // Probe: at u = 0 the excitation sits at its floor and the reflexes cannot act, so there
     // is no fold gain; but the body is an inverted pendulum on passive muscles whose
     // rightmost root is real and positive, sqrt((m g l - K_muscles) / I) (the CLI prints
@@ -278,10 +278,10 @@ fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavaila
     assert!((lambda_re - expected).abs() < 1e-3, "lambda_re = {lambda_re}, expected {expected}");
     assert_eq!(fmu.get("lambda_im"), 0.0);
     fmu.clear_log();
-    let (status, _) = fmu.try_get("kp_min");
-    assert_eq!(status, fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "kp_min is unavailable");
-    assert_logged(&fmu, fmi2Status::fmi2Error, "no effect");
+    let (status, kp_min) = fmu.try_get("kp_min");
+    assert!(status == fmi2Status::fmi2Warning && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
+    assert_logged(&fmu, fmi2Status::fmi2Warning, "fmi2GetReal: kp_min is returned as NaN");
+    assert_logged(&fmu, fmi2Status::fmi2Warning, "no effect");
     // Still readable afterwards, and a gain change recomputes.
     assert_eq!(fmu.get("lambda_re"), lambda_re);
 }

@@ -49,10 +49,13 @@ fn no_root_is_reported_where_the_excitation_sits_on_its_clip() {
     // -0.53 at 7.49 rad/s), measured from a 1e-5 rad start, while at u = 0.999 it decays at
     // the reported root to 1e-4. Now the analysis refuses with the reason there, and
     // keeps answering next to the clip.
-    for (u, kf) in [(1.0, 0.0), (1e-5, 0.0)] {
+    // Each message names its own clip and its own way off it (the one for u = a_min once
+    // quoted the numbers of u = 1).
+    for (u, kf, clip, way_off) in [(1.0, 0.0, "upper clip 1 ", "u = 0.999"), (1e-5, 0.0, "lower clip a_min = 1e-5 ", "u = 2e-5")] {
         let p = Params { u, kf, ..Params::default() };
         let error = stability_report(&p).expect_err("one-sided linearisation").to_string();
-        assert!(error.contains("exactly on its clip"), "u = {u}: {error}");
+        assert!(error.contains(&format!("exactly on its {clip}")) && error.ends_with(way_off), "u = {u}: {error}");
+        assert!(!error.contains("-0.78") && !error.contains("kp = 50"), "u = {u}: a canned example: {error}");
     }
     // Next to the clip the linearisation holds (for perturbations below the distance).
     let report = stability_report(&Params { u: 0.999, ..Params::default() }).unwrap();

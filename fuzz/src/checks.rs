@@ -80,7 +80,8 @@ fn is_calculated(vr: u32) -> bool {
         .is_some_and(|v| v.causality == reflex_stance::variables::Causality::CalculatedParameter)
 }
 
-/// Reads every variable; whatever is handed back with fmi2OK must be finite.
+/// Reads every variable; whatever is handed back with fmi2OK must be finite, and a NaN
+/// only comes with fmi2Warning for a calculated parameter the analysis has no value for.
 unsafe fn read_all(c: fmi2Component) {
     for variable in VARIABLES {
         if !READ_CALCULATED_PARAMETERS && is_calculated(variable.value_reference()) {
@@ -89,7 +90,8 @@ unsafe fn read_all(c: fmi2Component) {
         let vr = variable.value_reference();
         let mut value = f64::NAN;
         let status = fmi2GetReal(c, &vr, 1, &mut value);
-        if status <= fmi2Status::fmi2Warning {
+        let unavailable = status == fmi2Status::fmi2Warning && value.is_nan() && is_calculated(vr);
+        if status <= fmi2Status::fmi2Warning && !unavailable {
             assert!(value.is_finite(), "fmi2GetReal({}) gave {value} with {status:?}", variable.name);
         }
     }
@@ -209,8 +211,10 @@ pub fn instantiate_and_set(data: &[u8]) {
                     continue; // the known issue above
                 }
                 let mut back = vec![f64::NAN; vrs.len()];
-                if fmi2GetReal(c, vrs.as_ptr(), vrs.len(), back.as_mut_ptr()) <= fmi2Status::fmi2Warning {
-                    assert!(back.iter().all(|v| v.is_finite()), "fmi2GetReal gave {back:?}");
+                let status = fmi2GetReal(c, vrs.as_ptr(), vrs.len(), back.as_mut_ptr());
+                if status <= fmi2Status::fmi2Warning {
+                    let unavailable = |(&vr, v): (&u32, &f64)| status == fmi2Status::fmi2Warning && v.is_nan() && is_calculated(vr);
+                    assert!(vrs.iter().zip(&back).all(|pair| pair.1.is_finite() || unavailable(pair)), "fmi2GetReal gave {back:?}");
                 }
             }
         };

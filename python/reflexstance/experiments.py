@@ -110,7 +110,7 @@ def _push(name: str, amplitude: float, duration: float, onset: float, t_end: flo
         tail = t >= t_end - 0.5
         summary.update(final_lean_rad=float(np.mean(theta[tail])), expected_final_lean_rad=final,
                        overshoot=pk / final - 1.0)
-    limit = identify.linear_sway_limit(kp, kv, calc["lambda_im"] or 0.0)
+    limit = identify.linear_sway_limit(kp, kv, calc["lambda_im"] if math.isfinite(calc["lambda_im"]) else 0.0)
     summary["linear_sway_limit_rad"] = limit
     fit = None
     if res.fell_at is None and calc["lambda_re"] < 0 and calc["lambda_im"] > 0:

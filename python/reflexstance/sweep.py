@@ -169,7 +169,8 @@ def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
             ax.plot(*zip(*slow), "o", mfc="none", color="tab:gray", ms=9, mew=1.5, ls="",
                     label="decaying, not settled within the run")
         kp_min = sub[0]["kp_min"]
-        ax.axvline(kp_min, color="tab:orange", lw=1.5, label=f"fold kp_min = {kp_min:.2f} (FMU)")
+        if math.isfinite(kp_min):  # NaN where the FMU has no fold gain (reflexes saturated)
+            ax.axvline(kp_min, color="tab:orange", lw=1.5, label=f"fold kp_min = {kp_min:.2f} (FMU)")
         if chart is not None:
             for b in chart["branches"]:
                 if abs(b["tau"] - tau) < 1e-12 and b["hopf"]:

@@ -55,8 +55,8 @@ pub enum AnalysisError {
     Equilibrium(#[from] crate::model::EquilibriumError),
     #[error("the reflexes have no effect at the equilibrium (u = {}, kf = {} 1/N: the excitation is clipped, activation {}); there is no fold gain", show_number(*.u), show_number(*.kf), show_number(*.activation))]
     ReflexSaturated { u: f64, kf: f64, activation: f64 },
-    #[error("the excitation sits exactly on its clip at the equilibrium (u + kf F_se = {}): reflexes pushing it past the clip are cut and those pulling it back are not, so no linearisation describes the sway (at u = 1, kp = 50, kv = 10 a push decays at -0.78 1/s, not at the one-sided root -1.04); take u just off the clip, e.g. {}", show_number(*.bound), show_number(*.suggestion))]
-    ExcitationOnClip { bound: f64, suggestion: f64 },
+    #[error("the excitation u + kf F_se sits exactly on its {} at the equilibrium (u = {}, kf = {} 1/N): reflexes pushing it past the clip are cut and those pulling it back are not, so no linearisation describes the sway; take u just off the clip, e.g. u = {}", if *.lower { format!("lower clip a_min = {}", show_number(*.bound)) } else { format!("upper clip {}", show_number(*.bound)) }, show_number(*.u), show_number(*.kf), show_number(*.suggestion))]
+    ExcitationOnClip { u: f64, kf: f64, bound: f64, lower: bool, suggestion: f64 },
     #[error("SC = {} amplifies the rounding of the equilibrium's force-velocity ratio (Fv - 1 = {:.1e} instead of 0) to SC (Fv - 1) = {:.1e} in the smoothed switch, and the roots drift with it (1e-6 at SC = 1e10, 3 % at 1e15); they are meaningful up to SC (Fv - 1) = 1e-6, here SC <= {:.1e}", show_number(*.sc), .rounding, .sc * .rounding, 1e-6 / .rounding)]
     SwitchBeyondRounding { sc: f64, rounding: f64 },
     #[error("invalid input: {0}")]

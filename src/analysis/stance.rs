@@ -96,9 +96,10 @@ impl ReflexLoop {
         // those of the active side only (the simulation at u = 1 decays at -0.78 1/s where
         // that side's root says -1.04).
         let drive = params.u + params.kf * equilibrium.force;
-        for (bound, suggestion) in [(1.0, 0.999), (params.a_min, 2.0 * params.a_min)] {
+        for (bound, lower, off_the_clip) in [(1.0, false, -1e-3), (params.a_min, true, params.a_min)] {
             if (drive - bound).abs() <= 4.0 * f64::EPSILON * bound {
-                return Err(AnalysisError::ExcitationOnClip { bound, suggestion });
+                let suggestion = params.u + off_the_clip;
+                return Err(AnalysisError::ExcitationOnClip { u: params.u, kf: params.kf, bound, lower, suggestion });
             }
         }
         // At rest Fv = 1 exactly, where the smoothed force-velocity switch w(Fv - 1) is 1/2

@@ -96,10 +96,8 @@ pub enum FmiError {
     Unsupported { what: &'static str },
     #[error("{0}")]
     StatusNotAvailable(String),
-    #[error("{name} is unavailable: the stability analysis failed: {reason}")]
+    #[error("{name} cannot be computed for parameters this FMU would refuse: {reason}")]
     Analysis { name: &'static str, reason: String },
-    #[error("kp_min is unavailable: {reason} (lambda_re, lambda_im and K_ankle are available)")]
-    NoFoldGain { reason: String },
     #[error("{name} could not be computed: {reason}")]
     OutputUnavailable { name: &'static str, reason: String },
     #[error("{name} = {value} is not finite; a NaN is never handed back")]

@@ -18,12 +18,15 @@
 //!   through [`Simulation::set_params`];
 //! * the calculated parameters (lambda_re, lambda_im, kp_min, K_ankle) come from the
 //!   stability analysis, cached for the parameter set it was computed for (so it is
-//!   recomputed after a tunable gain changes). If the analysis fails, reading them is an
-//!   fmi2Error with the reason; the other variables still work. A NaN is never returned.
+//!   recomputed after a tunable gain changes). Where a value does not exist for a valid
+//!   parameter set (no fold gain at u = 0, an excitation on its clip at u = a_min or u = 1,
+//!   ...), fmi2GetReal answers NaN with fmi2Warning and the reason in the log: strict
+//!   importers read every variable at every output point and stop at fmi2Error, which is
+//!   kept for calls that are wrong. Outputs of the simulation state are never NaN.
 
 use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
-use super::logger::Logger;
+use super::logger::{Category, Logger};
 use super::state::FmuState;
 use super::table::{Function, State};
 use crate::analysis::StabilityReport;
@@ -149,6 +152,10 @@ pub struct Instance {
     /// The directory fmuResourceLocation names (the model needs no resources).
     pub resource_dir: Option<PathBuf>,
     pub data: InstanceData,
+    /// Whether an unavailable calculated parameter of the cached report was explained in
+    /// the log: the first explanation is sent whatever the logging settings (a NaN is never
+    /// handed back without a word), later ones only where logStatusWarning is on.
+    unavailable_explained: bool,
 }
 
 impl Drop for Instance {
@@ -221,7 +228,7 @@ pub fn instantiate(
             return Err((logger, InstantiateError::BadResourceLocation { location, reason }));
         }
     };
-    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new() });
+    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
     instance.logger.event(|| format!("fmi2Instantiate: instance {:?} of GUID {guid} created", instance.name));
     Ok(instance)
 }
@@ -387,6 +394,7 @@ impl Instance {
 
     pub fn reset(&mut self) -> Result<Status, FmiError> {
         self.data = InstanceData::new();
+        self.unavailable_explained = false;
         self.logger.event(|| "fmi2Reset: back to instantiated, parameters at their start values".into());
         Ok(Status::Ok)
     }
@@ -402,23 +410,54 @@ impl Instance {
         }
     }
 
-    /// The calculated parameters for the parameters in force (cached per parameter set).
-    fn calculated_parameters(&mut self, name: &'static str) -> Result<Reported, FmiError> {
+    /// The calculated parameters for the parameters in force (cached per parameter set), or
+    /// why the analysis has none for them (`Err` inside). Only a parameter set the FMU
+    /// would refuse is an error of the call.
+    fn calculated_parameters(&mut self, name: &'static str) -> Result<Result<Reported, String>, FmiError> {
         let params = self.params().clone();
         let cached = self.data.report.as_ref().filter(|r| r.params == params);
         let result = match cached {
             Some(report) => report.result.clone(),
             None => {
+                params.validate().map_err(|e| FmiError::Analysis { name, reason: e.to_string() })?;
                 let computed = match &self.data.simulation {
                     Some(simulation) => simulation.stability(),
                     None => crate::analysis::stability_report(&params),
                 };
                 let result = computed.map(ReportValues::from).map_err(|e| e.to_string());
                 self.data.report = Some(CachedReport { params, result: result.clone() });
+                self.unavailable_explained = false;
                 result
             }
         };
-        result.map(report_as_reported).map_err(|reason| FmiError::Analysis { name, reason })
+        Ok(result.map(report_as_reported))
+    }
+
+    /// Why the calculated parameters in `names` are NaN: the analysis's reason, or for
+    /// kp_min alone, why there is no fold gain.
+    fn explain_unavailable(&mut self, names: &[&'static str], analysis_failure: Option<&str>) {
+        if self.unavailable_explained && !self.logger.is_enabled(Category::StatusWarning) {
+            return;
+        }
+        self.unavailable_explained = true;
+        let listed = match names {
+            [one] => format!("{one} is"),
+            [init @ .., last] => format!("{} and {last} are", init.join(", ")),
+            [] => return,
+        };
+        let message = match analysis_failure {
+            Some(reason) => format!(
+                "fmi2GetReal: {listed} returned as NaN: the stability analysis has no answer for this parameter set, because {reason}."
+            ),
+            None => {
+                let reason = crate::analysis::ReflexLoop::new(self.params())
+                    .and_then(|l| l.fold_kp())
+                    .err()
+                    .map_or_else(|| "the fold gain is not a finite number".to_string(), |e| e.to_string());
+                format!("fmi2GetReal: {listed} returned as NaN: {reason}; lambda_re, lambda_im and K_ankle are available.")
+            }
+        };
+        self.logger.log_always(Status::Warning, &message);
     }
 
     #[inline]
@@ -445,16 +484,8 @@ impl Instance {
         self.get_real_general(vrs, values)
     }
 
-    /// The error for a value that is not a finite number: for kp_min where the reflexes
-    /// cannot act (NaN) the analysis's reason, else the output's name and value.
+    /// The error for an output that is not a finite number.
     fn not_finite(&self, variable: &Variable, value: f64) -> FmiError {
-        if variable.causality == Causality::CalculatedParameter && value.is_nan() {
-            let reason = crate::analysis::ReflexLoop::new(self.params())
-                .and_then(|l| l.fold_kp())
-                .err()
-                .map_or_else(String::new, |e| e.to_string());
-            return FmiError::NoFoldGain { reason };
-        }
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
@@ -470,35 +501,54 @@ impl Instance {
         let mut outputs: Option<Reported> = None;
         // Whether `outputs` holds the forces too (see [`Self::outputs`]).
         let mut outputs_with_forces = false;
-        let mut calculated: Option<Reported> = None;
+        let mut calculated: Option<Result<Reported, String>> = None;
+        // Calculated parameters answered NaN (at most four: no allocation on the way).
+        let mut unavailable: [&'static str; 4] = [""; 4];
+        let mut n_unavailable = 0;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let variable = lookup(vr)?;
             let value = match variable.binding {
                 Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
+                Binding::Reported(field) if variable.causality == Causality::CalculatedParameter => {
+                    if calculated.is_none() {
+                        calculated = Some(self.calculated_parameters(variable.name)?);
+                    }
+                    match calculated.as_ref().expect("just computed") {
+                        Ok(report) => field(report),
+                        Err(_) => f64::NAN,
+                    }
+                }
                 Binding::Reported(field) => {
-                    let calculated_parameter = variable.causality == Causality::CalculatedParameter;
-                    if !calculated_parameter && !outputs_with_forces && is_force_output(variable) {
+                    if !outputs_with_forces && is_force_output(variable) {
                         outputs = None;
                         outputs_with_forces = true;
                     }
-                    let source = if calculated_parameter { &mut calculated } else { &mut outputs };
-                    if source.is_none() {
-                        *source = Some(if variable.causality == Causality::CalculatedParameter {
-                            self.calculated_parameters(variable.name)?
-                        } else {
-                            self.outputs(variable.name, outputs_with_forces)?
-                        });
+                    if outputs.is_none() {
+                        outputs = Some(self.outputs(variable.name, outputs_with_forces)?);
                     }
-                    field(source.as_ref().expect("just computed"))
+                    field(outputs.as_ref().expect("just computed"))
                 }
             };
-            if !value.is_finite() {
+            if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                if !unavailable[..n_unavailable].contains(&variable.name) && n_unavailable < unavailable.len() {
+                    unavailable[n_unavailable] = variable.name;
+                    n_unavailable += 1;
+                }
+            } else if !value.is_finite() {
                 return Err(self.not_finite(variable, value));
             }
             *slot = value;
         }
-        Ok(Status::Ok)
+        if n_unavailable == 0 {
+            return Ok(Status::Ok);
+        }
+        let analysis_failure = match &calculated {
+            Some(Err(reason)) => Some(reason.as_str()),
+            _ => None,
+        };
+        self.explain_unavailable(&unavailable[..n_unavailable], analysis_failure);
+        Ok(Status::Warning)
     }
 
     /// Sets all values or none: every value is checked, then the parameter set as a whole
@@ -736,6 +786,7 @@ impl Instance {
 
     pub fn restore(&mut self, state: &FmuState) -> Result<Status, FmiError> {
         self.data = state.data.clone();
+        self.unavailable_explained = false;
         self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
         Ok(Status::Ok)
     }

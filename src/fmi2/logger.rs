@@ -156,6 +156,12 @@ impl Logger {
         }
     }
 
+    /// Logs `message` with the category of `status` whatever the logging settings: for the
+    /// one explanation of a value the importer could not otherwise understand (a NaN).
+    pub fn log_always(&self, status: Status, message: &str) {
+        self.send(status, Category::of_status(status), message);
+    }
+
     /// Logs an event (category logEvents) if debug logging asked for it. The message is
     /// only formatted when it will be sent.
     // Inlined: the check is the whole call on the hot path (fmi2SetReal every step).

@@ -77,7 +77,8 @@ def test_fold_gain_and_static_stiffness(slave_factory, params):
 
 def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave_factory):
     """Probe: at u = 0 the reflexes cannot act (no fold gain), and the FMU refused
-    lambda_re with the kp_min error, so simulate_fmu asking for it failed. The root is the
+    lambda_re with the kp_min error, so simulate_fmu asking for it failed (kp_min is now NaN
+    with a warning, the others are numbers). The root is the
     passive pendulum's: the independent linearisation has A1 = 0 there (nothing is fed
     back), so the roots are the eigenvalues of A0. The simulation from a lean small enough
     that the reflex stays below the clip (kp r |theta| + kv r |omega| < a_min = 1e-5: theta
@@ -98,9 +99,8 @@ def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave
     slave = slave_factory("saturated")
     slave.initialize(u=0.0)
     n = len(slave.messages)
-    with pytest.raises(Exception):
-        slave.get("kp_min")
-    assert any("no fold gain" in m for _, _, m in slave.messages[n:]), slave.messages[n:]
+    assert np.isnan(slave.get("kp_min")[0])  # fmi2Warning: fmpy raises only for errors
+    assert any(status == 1 and "no fold gain" in m for status, _, m in slave.messages[n:]), slave.messages[n:]
 
 
 def test_short_delays_run_through_fmpy_and_approach_the_undelayed_model(fmu_path):

@@ -3,7 +3,6 @@ independent jitcdde model of stance_jitcdde.py.
 """
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
 
 import stance_jitcdde as independent
 
@@ -17,16 +16,15 @@ def envelope_rate(times, theta, t_start):
 
 def test_no_root_where_the_excitation_sits_on_its_clip(slave_factory):
     """Probe: at u = 1 the FMU reported lambda_re = -1.0394 (the root of the reflexes acting
-    both ways), but at the clip a reflex can lower the excitation and not raise it: the
+    both ways; now NaN with a warning), but at the clip a reflex can lower the excitation and not raise it: the
     independent simulation decays at about -0.78 1/s. Next to the clip (u = 0.999, a push
     small enough to stay off it) the reported root is the decay."""
     push, t_end, dt = independent.Pulse(1.0, 0.2, 0.3), 6.0, 1e-3
     slave = slave_factory("clip")
     slave.initialize(u=1.0)
     n = len(slave.messages)
-    with pytest.raises(FMICallException):
-        slave.get("lambda_re")
-    assert any("exactly on its clip" in m for m in slave.errors_after(n)), slave.messages[n:]
+    assert np.isnan(slave.get("lambda_re")[0])  # fmi2Warning: fmpy raises only for errors
+    assert any(status == 1 and "exactly on its upper clip 1" in m for status, _, m in slave.messages[n:]), slave.messages[n:]
     # The independent linearisation refuses the kink as well.
     with pytest.raises(ValueError, match="kink"):
         independent.characteristic_roots(independent.params(u=1.0))

@@ -1,0 +1,122 @@
+"""The packed FMU read the way strict importers read it (fmusim, the FMU Compliance
+Checker): every Real variable of modelDescription.xml, after initialization and after a
+step, for parameter sets the FMU accepts but whose calculated parameters may not exist.
+No read may answer fmi2Error (those importers stop there); a value that does not exist is
+NaN with fmi2Warning and a logged reason. fmusim itself is not on PyPI (it ships in the
+Reference-FMUs release archives, which this machine cannot fetch), so its reading pattern
+is reproduced through the C API, and fmpy's simulate_fmu is run asking for every variable.
+"""
+import ctypes
+import math
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmu_helpers import Slave
+
+FMI2_OK, FMI2_WARNING = 0, 1
+CALCULATED = {"lambda_re", "lambda_im", "kp_min", "K_ankle"}
+A_MIN = 1e-5  # the start value of a_min in modelDescription.xml (checked below)
+
+EDGE_CASES = {
+    "u = 0": dict(u=0.0),
+    "u = a_min": dict(u=A_MIN),
+    "u = 1": dict(u=1.0),
+    "SC = 1e10": dict(SC=1e10),
+    "kp = kv = 0": dict(kp=0.0, kv=0.0),
+    "u = 0, kf = 2e-4": dict(u=0.0, kf=2e-4),
+}
+
+
+def real_variables(model_description):
+    return [(v.name, v.valueReference) for v in model_description.modelVariables if v.type == "Real"]
+
+
+def raw_get_real(slave, vrs):
+    """fmi2GetReal through the C function itself: fmpy's getReal hides the status."""
+    function = slave.fmu.dll.fmi2GetReal
+    function.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)]
+    function.restype = ctypes.c_int
+    refs = (ctypes.c_uint * len(vrs))(*vrs)
+    values = (ctypes.c_double * len(vrs))()
+    status = function(slave.fmu.component, refs, len(vrs), values)
+    return status, list(values)
+
+
+def read_everything(slave, variables, where):
+    """Every variable alone and all in one call; returns the names read as NaN."""
+    unavailable = []
+    singles = []
+    for name, vr in variables:
+        n = len(slave.messages)
+        status, (value,) = raw_get_real(slave, [vr])
+        assert status in (FMI2_OK, FMI2_WARNING), (where, name, status, slave.messages[n:])
+        if math.isnan(value):
+            assert status == FMI2_WARNING, (where, name)
+            reasons = [m for s, c, m in slave.messages[n:] if s == FMI2_WARNING and c == "logStatusWarning"
+                       and name in m and "NaN" in m]
+            assert reasons, (where, name, slave.messages[n:])
+            unavailable.append(name)
+        else:
+            assert math.isfinite(value) and status == FMI2_OK, (where, name, value, status)
+        singles.append(value)
+    status, values = raw_get_real(slave, [vr for _, vr in variables])
+    assert status == (FMI2_WARNING if unavailable else FMI2_OK), where
+    np.testing.assert_array_equal(values, singles, err_msg=where)  # NaN equals NaN here
+    return unavailable
+
+
+def test_the_start_value_of_a_min_is_the_one_tested(model_description):
+    start = {v.name: v.start for v in model_description.modelVariables}
+    assert float(start["a_min"]) == A_MIN
+
+
+@pytest.mark.parametrize("case", EDGE_CASES)
+def test_every_real_variable_reads_without_error(slave_factory, model_description, case):
+    variables = real_variables(model_description)
+    assert len(variables) > 40
+    slave = slave_factory(case, logging_on=True)
+    slave.set(**EDGE_CASES[case])
+    slave.fmu.setupExperiment(tolerance=1e-6, startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    in_initialization = read_everything(slave, variables, f"{case}, in initialization mode")
+    slave.fmu.exitInitializationMode()
+    after_initialization = read_everything(slave, variables, f"{case}, after initialization")
+    slave.step(0.0, 0.01)
+    after_step = read_everything(slave, variables, f"{case}, after a step")
+    assert in_initialization == after_initialization == after_step
+    assert set(after_step) <= CALCULATED, after_step
+    # The cases of the issue whose values do not exist do show it.
+    if case in ("u = 0", "u = a_min", "u = 1", "SC = 1e10"):
+        assert after_step, f"{case}: every calculated parameter exists?"
+
+
+def test_the_reasons_describe_the_case_at_hand(slave_factory):
+    messages = {}
+    for case in ("u = a_min", "u = 1", "u = 0"):
+        slave = slave_factory(case, logging_on=True)
+        slave.initialize(tolerance=1e-6, **EDGE_CASES[case])
+        n = len(slave.messages)
+        assert all(math.isnan(v) for v in slave.get("kp_min"))
+        messages[case] = " ".join(m for s, _, m in slave.messages[n:] if s == FMI2_WARNING)
+    assert "lower clip a_min = 1e-5" in messages["u = a_min"] and "upper" not in messages["u = a_min"], messages
+    assert "upper clip 1" in messages["u = 1"] and "a_min" not in messages["u = 1"], messages
+    assert "no fold gain" in messages["u = 0"], messages
+
+
+@pytest.mark.parametrize("case", EDGE_CASES)
+def test_simulate_fmu_asking_for_every_variable_completes(fmu_path, model_description, case):
+    """fmpy's simulate_fmu reads the requested variables at every output point and raises
+    on fmi2Error; asked for all of them it runs to the end, NaN where a value does not
+    exist, numbers everywhere else."""
+    names = [name for name, _ in real_variables(model_description)]
+    result = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=0.05, output_interval=0.01,
+                          relative_tolerance=1e-6, start_values=EDGE_CASES[case], output=names)
+    assert result["time"][-1] == pytest.approx(0.05)
+    for name in names:
+        column = result[name]
+        if np.isnan(column).any():
+            assert name in CALCULATED and np.isnan(column).all(), (case, name)
+        else:
+            assert np.isfinite(column).all(), (case, name)
