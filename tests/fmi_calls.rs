@@ -49,26 +49,66 @@ fn assert_logged(fmu: &Fmu, status: fmi2Status, needle: &str) {
 // ---------------------------------------------------------------------------------------
 
 #[test]
-fn instantiate_accepts_the_resource_location_forms_of_the_standard() {
-    for location in [Some("file:///tmp/x/resources"), Some("file:/tmp/x/resources"), Some("file://localhost/tmp/x/resources"), Some("file:///tmp/with%20space"), Some(""), None] {
+fn instantiate_accepts_the_resource_location_forms_importers_write() {
+    let directory = |path: &str| Some(std::path::PathBuf::from(path));
+    let cases: [(Option<&str>, Option<std::path::PathBuf>); 13] = [
+        (Some("file:///tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("file:/tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("file://localhost/tmp/x/resources"), directory("/tmp/x/resources")),
+        // URI schemes and host names are case-insensitive (RFC 3986, 3.1 and 3.2.2).
+        (Some("FILE:///tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("File://LocalHost/tmp/x/resources/"), directory("/tmp/x/resources/")),
+        (Some("file:///tmp/with%20space/r%C3%A9sum%C3%A9"), directory("/tmp/with space/résumé")),
+        (Some("file:///"), directory("/")),
+        // Older importers pass the directory itself, taken literally.
+        (Some("/tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("/tmp/100%/resources"), directory("/tmp/100%/resources")),
+        // Locations this FMU could not read from: accepted, since it reads no resources.
+        (Some("http://example.org/resources"), None),
+        (Some("file://otherhost/share/resources"), None),
+        (Some(""), None),
+        (None, None),
+    ];
+    for (location, expected) in cases {
         let log = Log::default();
-        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, false);
+        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, true);
         assert!(!c.is_null(), "{location:?} refused: {:?}", log.entries());
+        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).resource_dir.clone() };
+        assert_eq!(resource_dir, expected, "{location:?}");
+        if location.is_some_and(|l| !l.is_empty()) && expected.is_none() {
+            assert!(log.entries().iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("names no local directory")), "{location:?}: {:?}", log.entries());
+        }
         unsafe { fmi2FreeInstance(c) };
+    }
+}
+
+#[test]
+fn instantiate_refuses_only_what_cannot_be_a_resource_location() {
+    for (location, reason) in [
+        ("relative/resources", "neither a URI (such as file:///abs/path) nor an absolute path"),
+        ("resources", "a relative path has no defined base"),
+        ("file:relative/resources", "after file: comes a relative one"),
+        ("file:///tmp/%zz", "is not two hexadecimal digits"),
+        ("file:///tmp/cut%2", "is cut short"),
+    ] {
+        let log = Log::default();
+        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some(location), false);
+        assert!(c.is_null(), "{location} accepted");
+        let message = log.entries().first().map(|e| e.text()).unwrap_or_default();
+        assert!(message.starts_with(&format!("fmi2Instantiate: fmuResourceLocation '{location}' cannot be a location: ")), "{message}");
+        assert!(message.contains(reason), "{location}: {message}");
     }
 }
 
 #[test]
 fn instantiate_refuses_bad_arguments_with_a_logged_reason() {
     type Case<'a> = (Option<&'a str>, fmi2Type, Option<&'a str>, Option<&'a str>, &'a str);
-    let cases: [Case; 7] = [
+    let cases: [Case; 5] = [
         (Some("inst"), fmi2Type::fmi2CoSimulation, Some("{00000000-0000-0000-0000-000000000000}"), None, "does not match the GUID of this FMU"),
         (Some("inst"), fmi2Type::fmi2CoSimulation, None, None, "fmuGUID is NULL"),
         (Some("inst"), fmi2Type::fmi2ModelExchange, Some(GUID), None, "Co-Simulation (fmi2CoSimulation = 1) only"),
         (None, fmi2Type::fmi2CoSimulation, Some(GUID), None, "instanceName is NULL or empty"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("http://example.org/resources"), "fmuResourceLocation"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("relative/resources"), "expected a file URI"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("file://otherhost/resources"), "host other than localhost"),
+        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("relative/resources"), "fmuResourceLocation 'relative/resources' cannot be a location"),
     ];
     for (name, fmu_type, guid, resource, reason) in cases {
         let log = Log::default();

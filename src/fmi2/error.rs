@@ -145,7 +145,7 @@ pub enum InstantiateError {
     GuidMismatch { given: String, expected: &'static str },
     #[error("fmuType = {0} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only")]
     UnsupportedFmuType(i32),
-    #[error("fmuResourceLocation {location:?} is not usable: {reason}")]
+    #[error("fmuResourceLocation '{}' cannot be a location: {reason}", super::logger::printable(.location))]
     BadResourceLocation { location: String, reason: &'static str },
     #[error("internal error (a panic, caught): {0}")]
     Panic(String),

@@ -26,7 +26,7 @@
 
 use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
-use super::logger::{Category, Logger};
+use super::logger::{printable, Category, Logger};
 use super::state::FmuState;
 use super::table::{Function, State};
 use crate::analysis::StabilityReport;
@@ -164,39 +164,88 @@ impl Drop for Instance {
     }
 }
 
-/// Reads `fmuResourceLocation`: `file:///abs`, `file:/abs` and `file://localhost/abs`
-/// (percent-escapes decoded); NULL or "" mean no resources.
-pub fn parse_resource_location(location: &str) -> Result<Option<PathBuf>, &'static str> {
+/// What `fmuResourceLocation` names. The model reads no resources, so a location is only
+/// refused where it cannot be one; where it names no local directory, it is noted.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResourceLocation {
+    /// NULL or "": the importer gives none (fine, nothing is read).
+    NotGiven,
+    /// A local directory.
+    Directory(PathBuf),
+    /// A location this FMU could not read from (another scheme, another host).
+    NotLocal,
+}
+
+/// Reads `fmuResourceLocation` as importers write it: a file URI in any of its forms
+/// (`file:///abs`, `file:/abs`, `file://localhost/abs`, the scheme and host in any case,
+/// percent-escapes decoded), a plain absolute path (older importers pass one), or NULL / ""
+/// when the importer gives none. Refused only what cannot be a location: a relative path
+/// (relative to nothing the standard defines), a broken percent-escape.
+pub fn parse_resource_location(location: &str) -> Result<ResourceLocation, &'static str> {
     if location.is_empty() {
-        return Ok(None);
+        return Ok(ResourceLocation::NotGiven);
     }
-    let path = if let Some(rest) = location.strip_prefix("file://localhost/") {
-        format!("/{rest}")
-    } else if let Some(rest) = location.strip_prefix("file:///") {
-        format!("/{rest}")
-    } else if let Some(rest) = location.strip_prefix("file://") {
-        let _ = rest;
-        return Err("a file URI naming a host other than localhost is not supported");
-    } else if let Some(rest) = location.strip_prefix("file:/") {
-        format!("/{rest}")
-    } else {
-        return Err("expected a file URI with an absolute path: file:///abs/path, file:/abs/path or file://localhost/abs/path");
+    let Some((scheme, rest)) = uri_scheme(location) else {
+        // A plain path, taken literally (no percent-decoding: '%' may be in a file name).
+        return if std::path::Path::new(location).is_absolute() {
+            Ok(ResourceLocation::Directory(PathBuf::from(location)))
+        } else {
+            Err("it is neither a URI (such as file:///abs/path) nor an absolute path, and a relative path has no defined base")
+        };
+    };
+    if !scheme.eq_ignore_ascii_case("file") {
+        return Ok(ResourceLocation::NotLocal);
+    }
+    let path = match rest.strip_prefix("//") {
+        Some(authority_and_path) => {
+            let (host, path) = authority_and_path.split_at(authority_and_path.find('/').unwrap_or(authority_and_path.len()));
+            if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+                return Ok(ResourceLocation::NotLocal);
+            }
+            if path.is_empty() { "/" } else { path }
+        }
+        None if rest.starts_with('/') => rest,
+        None => return Err("a file URI names an absolute path, but after file: comes a relative one"),
     };
     let mut bytes = Vec::with_capacity(path.len());
-    let mut rest = path.as_bytes();
-    while let Some((&b, tail)) = rest.split_first() {
+    let mut remaining = path.as_bytes();
+    while let Some((&b, tail)) = remaining.split_first() {
         if b == b'%' {
-            let hex = tail.get(..2).ok_or("a % escape is cut short")?;
-            let text = std::str::from_utf8(hex).map_err(|_| "a % escape is not two hex digits")?;
-            bytes.push(u8::from_str_radix(text, 16).map_err(|_| "a % escape is not two hex digits")?);
-            rest = &tail[2..];
+            let hex = tail.get(..2).and_then(|h| std::str::from_utf8(h).ok()).ok_or("a percent-escape (%XX) is cut short")?;
+            bytes.push(u8::from_str_radix(hex, 16).map_err(|_| "a percent-escape (%XX) is not two hexadecimal digits")?);
+            remaining = &tail[2..];
         } else {
             bytes.push(b);
-            rest = tail;
+            remaining = tail;
         }
     }
-    let decoded = String::from_utf8(bytes).map_err(|_| "the decoded path is not UTF-8")?;
-    Ok(Some(PathBuf::from(decoded)))
+    Ok(ResourceLocation::Directory(local_path(bytes)))
+}
+
+/// The scheme of a URI and what follows its colon, or None for a plain path. A single
+/// letter before the colon is a Windows drive (C:\...), not a scheme.
+fn uri_scheme(location: &str) -> Option<(&str, &str)> {
+    let (scheme, rest) = location.split_once(':')?;
+    let mut chars = scheme.chars();
+    let starts_with_letter = chars.next().is_some_and(|c| c.is_ascii_alphabetic());
+    let valid = starts_with_letter && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'));
+    (valid && scheme.len() > 1).then_some((scheme, rest))
+}
+
+/// A decoded file-URI path as a path of this platform: bytes as they are on Unix; on
+/// Windows /C:/dir is C:/dir.
+fn local_path(bytes: Vec<u8>) -> PathBuf {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStringExt;
+        PathBuf::from(std::ffi::OsString::from_vec(bytes))
+    }
+    #[cfg(not(unix))]
+    {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let is_drive = |t: &str| t.len() >= 3 && t.as_bytes()[0] == b'/' && t.as_bytes()[1].is_ascii_alphabetic() && t.as_bytes()[2] == b':';
+        PathBuf::from(if is_drive(&text) { text[1..].to_string() } else { text })
+    }
 }
 
 /// The checks of fmi2Instantiate and the new instance.
@@ -221,12 +270,18 @@ pub fn instantiate(
     if guid != crate::model_description::GUID {
         return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: crate::model_description::GUID }));
     }
-    let resource_dir = match resource_location.as_deref().map(parse_resource_location).transpose() {
-        Ok(dir) => dir.flatten(),
-        Err(reason) => {
-            let location = resource_location.unwrap_or_default();
-            return Err((logger, InstantiateError::BadResourceLocation { location, reason }));
+    let location = resource_location.unwrap_or_default();
+    let resource_dir = match parse_resource_location(&location) {
+        Ok(ResourceLocation::Directory(dir)) => Some(dir),
+        Ok(ResourceLocation::NotGiven) => None,
+        Ok(ResourceLocation::NotLocal) => {
+            logger.log(
+                Status::Warning,
+                &format!("fmi2Instantiate: fmuResourceLocation '{}' names no local directory; this FMU reads no resources, so it is accepted", printable(&location)),
+            );
+            None
         }
+        Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
     let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
     instance.logger.event(|| format!("fmi2Instantiate: instance {:?} of GUID {guid} created", instance.name));

@@ -97,6 +97,12 @@ pub fn escape_for_printf(text: &str) -> CString {
     CString::new(escaped).expect("NUL bytes were replaced")
 }
 
+/// Text from the importer (a name, a location) as it may be quoted in a message: control
+/// characters, which would break the log's lines, shown as escapes.
+pub fn printable(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
+}
+
 impl Logger {
     pub fn new(
         callback: fmi2CallbackLogger,

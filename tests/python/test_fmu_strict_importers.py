@@ -120,3 +120,35 @@ def test_simulate_fmu_asking_for_every_variable_completes(fmu_path, model_descri
             assert name in CALCULATED and np.isnan(column).all(), (case, name)
         else:
             assert np.isfinite(column).all(), (case, name)
+
+
+def test_resource_locations_as_importers_write_them(model_description, unzip_dir):
+    """fmi2Instantiate of the packed library with the fmuResourceLocation forms importers
+    pass (fmpy writes file:///...; others FILE:///..., file:/..., file://localhost/...,
+    a plain path, nothing): all accepted; a relative path is refused with the reason."""
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CoSimulation
+
+    resources = (unzip_dir / "resources").resolve()
+    uri = resources.as_uri()  # file:///...
+    path = uri[len("file://"):]
+    messages = []
+    logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: messages.append(message.decode()))
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = logger
+    slave = FMU2Slave(guid=model_description.guid, unzipDirectory=str(unzip_dir),
+                      modelIdentifier=model_description.coSimulation.modelIdentifier, instanceName="locations")
+    try:
+        def instantiate(location):
+            encoded = None if location is None else location.encode()
+            return slave.fmi2Instantiate(b"locations", fmi2CoSimulation, model_description.guid.encode(), encoded,
+                                         ctypes.byref(callbacks), 0, 0)
+        for location in (uri, "FILE://" + path, "file:" + path, "file://LOCALHOST" + path, str(resources),
+                         uri.replace("resources", "re%73ources"), "", None):
+            component = instantiate(location)
+            assert component, (location, messages)
+            slave.fmi2FreeInstance(component)
+        messages.clear()
+        assert not instantiate("fmu/resources")
+        assert any("'fmu/resources' cannot be a location" in m and "relative path" in m for m in messages), messages
+    finally:
+        slave.freeLibrary()
