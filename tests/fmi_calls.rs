@@ -240,7 +240,7 @@ fn an_inconsistent_parameter_set_fails_initialization_and_reset_recovers() {
     assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
     fmu.clear_log();
     assert_eq!(fmu.exit(), fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2ExitInitializationMode: initialization failed: parameter l_t = 0.27 is out of range: l_t < l_m0");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2ExitInitializationMode: initialization failed: parameter l_t = 0.27 m is out of range: l_t < l_m0");
     // In the error state values can be read, stepping is illegal.
     assert_eq!(fmu.get("l_m0"), 0.25);
     assert_eq!(fmu.step(0.0, 0.01), fmi2Status::fmi2Error);
@@ -467,7 +467,7 @@ fn debug_logging_switches_event_messages_while_errors_are_always_logged() {
     let unknown = [cstr("logNonsense")];
     let pointers: Vec<fmi2String> = unknown.iter().map(|c| c.as_ptr()).collect();
     assert_eq!(unsafe { fmi2SetDebugLogging(fmu.c, fmi2True, 1, pointers.as_ptr()) }, fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "unknown log category \"logNonsense\"");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "unknown log category 'logNonsense'");
     assert_eq!(unsafe { fmi2SetDebugLogging(fmu.c, fmi2True, 1, null()) }, fmi2Status::fmi2Error);
 
     // loggingOn at fmi2Instantiate turns all categories on.
@@ -624,7 +624,7 @@ fn do_step_accepts_jitter_and_refuses_real_mismatches() {
     }
     assert_logged(&fmu, fmi2Status::fmi2Error, "communication step size -0.1 s is not a positive finite number");
     assert_eq!(fmu.step(0.19999999999999998, 0.9), fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "past the stop time 1.0 s");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "past the stop time 1 s");
     // None of the refusals moved the FMU.
     assert_eq!(fmu.step(0.2, 0.8), fmi2Status::fmi2OK, "{:?}", fmu.entries());
 }

@@ -213,7 +213,7 @@ fn a_communication_step_of_a_million_seconds_returns_with_a_clear_status() {
         fmi2Status::fmi2OK => assert_eq!(time, 1e6),
         fmi2Status::fmi2Discard => {
             assert!(time > 0.0 && time < 1e6);
-            fmu.assert_logged(fmi2Status::fmi2Discard, &["fmi2DoStep: step to t = 1000000.0 s discarded at t = ", "steps without reaching"]);
+            fmu.assert_logged(fmi2Status::fmi2Discard, &["fmi2DoStep: step to t = 1000000 s discarded at t = ", "steps without reaching"]);
             let mut terminated = fmi2True;
             unsafe { fmi2GetBooleanStatus(fmu.c, fmi2StatusKind::fmi2Terminated, &mut terminated) };
             assert_eq!(terminated, fmi2False, "not a fall: the master may roll back and take smaller steps");

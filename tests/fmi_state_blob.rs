@@ -207,7 +207,7 @@ fn foreign_versions_and_guids_are_refused_even_with_a_valid_checksum() {
     blob.extend_from_slice(&(other.len() as u32).to_le_bytes());
     blob.extend_from_slice(other.as_bytes());
     blob.extend_from_slice(&small[guid_end..]);
-    target.assert_refused(&reseal(blob), &format!("saved by a different FMU (GUID {other:?}"), "GUID of another length");
+    target.assert_refused(&reseal(blob), &format!("saved by a different FMU (GUID '{other}'"), "GUID of another length");
     // Not a state at all, and a magic of another format.
     target.assert_refused(b"PK\x03\x04 definitely a zip file, not a state", "magic", "zip");
     let mut magic = small.clone();

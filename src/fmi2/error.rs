@@ -19,7 +19,7 @@
 
 use super::ffi::fmi2Status;
 use super::table::State;
-use crate::model::ParamError;
+use crate::model::{show_number, ParamError};
 use crate::simulation::SimulationError;
 use crate::dde::SolverError;
 
@@ -70,27 +70,27 @@ pub enum FmiError {
     DerivativeOrder { name: &'static str, order: i32, max: usize },
     #[error("{name} is {what} and cannot be set")]
     NotSettable { name: &'static str, what: &'static str },
-    #[error("{0}; the value is unchanged")]
+    #[error("{}; the value is unchanged", with_unit(.0))]
     InvalidParameter(ParamError),
     #[error("tau = {} s exceeds the history this instance allocates ({max_delay} s); the value is unchanged", crate::model::show_number(*.tau))]
     DelayTooLarge { tau: f64, max_delay: f64 },
     #[error("{0}")]
     InvalidExperiment(String),
-    #[error("initialization failed: {0}")]
+    #[error("initialization failed: {}", match .0 { SimulationError::Params(p) => with_unit(p), other => other.to_string() })]
     Initialization(SimulationError),
-    #[error("communication step size {step} s is not a positive finite number")]
+    #[error("communication step size {} s is not a positive finite number", show_number(*.step))]
     InvalidStepSize { step: f64 },
     #[error("communication step size {step:e} s is below the resolution of the time {time:e} s (t + h rounds to t); the FMU stays at t")]
     StepBelowTimeResolution { step: f64, time: f64 },
-    #[error("currentCommunicationPoint = {given:?} s does not match the time of the FMU, {expected:?} s")]
+    #[error("currentCommunicationPoint = {} s does not match the time of the FMU, {} s", show_number(*.given), show_number(*.expected))]
     CommunicationPointMismatch { given: f64, expected: f64 },
-    #[error("the step to t = {target:?} s ends past the stop time {stop:?} s given to fmi2SetupExperiment")]
+    #[error("the step to t = {} s ends past the stop time {} s given to fmi2SetupExperiment", show_number(*.target), show_number(*.stop))]
     BeyondStopTime { target: f64, stop: f64 },
-    #[error("step to t = {target:?} s discarded: the body fell (|theta| reached theta_fall = {theta_fall} rad) at t = {time:?} s; fmi2GetBooleanStatus(fmi2Terminated) is true")]
+    #[error("step to t = {} s discarded: the body fell (|theta| reached theta_fall = {} rad) at t = {} s; fmi2GetBooleanStatus(fmi2Terminated) is true", show_number(*.target), show_number(*.theta_fall), show_number(*.time))]
     Fell { time: f64, theta_fall: f64, target: f64 },
-    #[error("step to t = {target:?} s discarded at t = {time:?} s: {reason}")]
+    #[error("step to t = {} s discarded at t = {} s: {reason}", show_number(*.target), show_number(*.time))]
     StepDiscarded { time: f64, target: f64, reason: SolverError },
-    #[error("step to t = {target:?} s failed at t = {time:?} s: {reason}")]
+    #[error("step to t = {} s failed at t = {} s: {reason}", show_number(*.target), show_number(*.time))]
     StepFailed { time: f64, target: f64, reason: SimulationError },
     #[error("{what}")]
     Unsupported { what: &'static str },
@@ -102,7 +102,7 @@ pub enum FmiError {
     OutputUnavailable { name: &'static str, reason: String },
     #[error("{name} = {value} is not finite; a NaN is never handed back")]
     OutputNotFinite { name: &'static str, value: f64 },
-    #[error("unknown log category {category:?}; known: {known}")]
+    #[error("unknown log category '{}'; known: {known}", super::logger::printable(.category))]
     UnknownLogCategory { category: String, known: &'static str },
     #[error("the FMU state {0}")]
     ForeignState(&'static str),
@@ -112,6 +112,19 @@ pub enum FmiError {
     BufferTooSmall { given: usize, needed: usize },
     #[error("internal error (a panic, caught): {0}")]
     Panic(String),
+}
+
+/// A parameter error as the model words it, with the parameter's unit from the variable
+/// table after the value (the model itself knows no units).
+fn with_unit(error: &ParamError) -> String {
+    let (ParamError::NotFinite { name, .. } | ParamError::OutOfRange { name, .. }) = error;
+    let unit = crate::variables::by_name(name).map_or("", |v| v.unit);
+    match error {
+        ParamError::OutOfRange { value, expected, .. } if !unit.is_empty() => {
+            format!("parameter {name} = {} {unit} is out of range: {expected}", show_number(*value))
+        }
+        other => other.to_string(),
+    }
 }
 
 impl FmiError {
@@ -141,7 +154,7 @@ pub enum InstantiateError {
     MissingInstanceName,
     #[error("argument fmuGUID is NULL")]
     MissingGuid,
-    #[error("fmuGUID {given:?} does not match the GUID of this FMU {expected:?} (modelDescription.xml and binary from different builds?)")]
+    #[error("fmuGUID '{}' does not match the GUID of this FMU, {expected} (modelDescription.xml and binary from different builds?)", super::logger::printable(.given))]
     GuidMismatch { given: String, expected: &'static str },
     #[error("fmuType = {0} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only")]
     UnsupportedFmuType(i32),

@@ -30,7 +30,7 @@ use super::logger::{printable, Category, Logger};
 use super::state::FmuState;
 use super::table::{Function, State};
 use crate::analysis::StabilityReport;
-use crate::model::{InputSignal, Inputs, ParamError, Params};
+use crate::model::{show_number, InputSignal, Inputs, ParamError, Params};
 use crate::simulation::{
     initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE,
 };
@@ -284,7 +284,7 @@ pub fn instantiate(
         Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
     let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
-    instance.logger.event(|| format!("fmi2Instantiate: instance {:?} of GUID {guid} created", instance.name));
+    instance.logger.event(|| format!("fmi2Instantiate: instance '{}' of GUID {guid} created", printable(&instance.name)));
     Ok(instance)
 }
 
@@ -311,6 +311,39 @@ fn report_as_reported(values: ReportValues) -> Reported {
         kp_min: values.kp_min,
         k_ankle: values.k_ankle,
         ..Reported::default()
+    }
+}
+
+/// fmi2SetupExperiment's arguments as a sentence.
+fn describe_experiment(experiment: &Experiment) -> String {
+    let stop = experiment.stop_time.map_or_else(|| "no stop time".to_string(), |t| format!("stop time {} s", show_number(t)));
+    let tolerance = experiment
+        .tolerance
+        .map_or_else(|| format!("default tolerance ({})", show_number(DEFAULT_RTOL)), |t| format!("relative tolerance {}", show_number(t)));
+    format!("fmi2SetupExperiment: start time {} s, {stop}, {tolerance}", show_number(experiment.start_time))
+}
+
+/// "kp = 50 1/m, kv = 10 s/m" for the values of a fmi2SetReal call.
+fn assignments(vrs: &[u32], values: &[f64]) -> String {
+    let assigned: Vec<String> = vrs
+        .iter()
+        .zip(values)
+        .filter_map(|(&vr, &value)| {
+            let variable = by_value_reference(vr)?;
+            let unit = if variable.unit.is_empty() { String::new() } else { format!(" {}", variable.unit) };
+            Some(format!("{} = {}{unit}", variable.name, show_number(value)))
+        })
+        .collect();
+    if assigned.is_empty() { "nothing set".to_string() } else { assigned.join(", ") }
+}
+
+/// The unit of the `order`-th time derivative of a quantity in `unit`: N.m/s, (rad/s)/s2.
+fn per_second_to_the(unit: &str, order: usize) -> String {
+    let per = if order == 1 { "s".to_string() } else { format!("s{order}") };
+    match unit {
+        "" => format!("1/{per}"),
+        u if u.contains('/') => format!("({u})/{per}"),
+        u => format!("{u}/{per}"),
     }
 }
 
@@ -362,7 +395,10 @@ impl Instance {
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<Status, FmiError> {
         self.logger.set_debug_logging(on, categories)?;
-        self.logger.event(|| format!("fmi2SetDebugLogging: logging {} for {categories:?}", if on { "on" } else { "off" }));
+        self.logger.event(|| {
+            let which = if categories.is_empty() { "all categories".to_string() } else { categories.iter().map(|c| printable(c)).collect::<Vec<_>>().join(", ") };
+            format!("fmi2SetDebugLogging: debug logging switched {} for {which}", if on { "on" } else { "off" })
+        });
         Ok(Status::Ok)
     }
 
@@ -412,7 +448,7 @@ impl Instance {
         self.data.experiment = Experiment { start_time, stop_time, tolerance };
         self.data.time = start_time;
         self.data.last_successful_time = start_time;
-        self.logger.event(|| format!("fmi2SetupExperiment: {:?}", self.data.experiment));
+        self.logger.event(|| describe_experiment(&self.data.experiment));
         Ok(status)
     }
 
@@ -627,8 +663,7 @@ impl Instance {
                     _ => false,
                 });
                 if unchanged {
-                    let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
-                    self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
+                    self.logger.event(|| format!("fmi2SetReal: {} (unchanged)", assignments(vrs, values)));
                     return Ok(Status::Ok);
                 }
             }
@@ -697,7 +732,7 @@ impl Instance {
         if inputs_changed {
             self.replace_inputs(inputs, after_init)?;
         }
-        self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
+        self.logger.event(|| format!("fmi2SetReal: {}", assignments(vrs, values)));
         Ok(Status::Ok)
     }
 
@@ -733,8 +768,17 @@ impl Instance {
         }
         self.replace_inputs(inputs, after_init)?;
         self.logger.event(|| {
-            let names: Vec<_> = vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name)).collect();
-            format!("fmi2SetRealInputDerivatives: {names:?} of orders {:?} = {values:?} at t = {now} s", orders)
+            let set: Vec<String> = vrs
+                .iter()
+                .zip(orders)
+                .zip(values)
+                .filter_map(|((&vr, &order), &value)| {
+                    let variable = by_value_reference(vr)?;
+                    let unit = per_second_to_the(variable.unit, order as usize);
+                    Some(format!("derivative of order {order} of {} = {} {unit}", variable.name, show_number(value)))
+                })
+                .collect();
+            format!("fmi2SetRealInputDerivatives: {} at t = {} s", set.join(", "), show_number(now))
         });
         Ok(Status::Ok)
     }

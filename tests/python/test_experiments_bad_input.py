@@ -6,7 +6,7 @@ from reflexstance import fmu, signals, sweep
 
 
 def test_refused_parameter_names_the_reason(fmu_path):
-    with pytest.raises(fmu.FmuError, match=r"tau = -0.05 is out of range"):
+    with pytest.raises(fmu.FmuError, match=r"tau = -0.05 s is out of range"):
         fmu.run(1.0, 1e-3, params=dict(tau=-0.05), fmu=fmu_path)
 
 
