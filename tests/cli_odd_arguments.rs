@@ -125,8 +125,8 @@ fn a_chart_with_a_combination_on_the_clip_draws_the_others() {
     assert_eq!(chart["branches"][0]["u"], 0.1);
     let skipped = &chart["without_curves"][0];
     assert_eq!(skipped["u"], 1.0);
-    assert!(skipped["reason"].as_str().unwrap().contains("exactly on its clip"), "{skipped}");
-    refused(&["chart", "--u", "1"], "exactly on its clip");
+    assert!(skipped["reason"].as_str().unwrap().contains("exactly on its upper clip 1"), "{skipped}");
+    refused(&["chart", "--u", "1"], "exactly on its upper clip 1");
 }
 
 #[test]
