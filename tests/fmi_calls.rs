@@ -49,26 +49,66 @@ fn assert_logged(fmu: &Fmu, status: fmi2Status, needle: &str) {
 // ---------------------------------------------------------------------------------------
 
 #[test]
-fn instantiate_accepts_the_resource_location_forms_of_the_standard() {
-    for location in [Some("file:///tmp/x/resources"), Some("file:/tmp/x/resources"), Some("file://localhost/tmp/x/resources"), Some("file:///tmp/with%20space"), Some(""), None] {
+fn instantiate_accepts_the_resource_location_forms_importers_write() {
+    let directory = |path: &str| Some(std::path::PathBuf::from(path));
+    let cases: [(Option<&str>, Option<std::path::PathBuf>); 13] = [
+        (Some("file:///tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("file:/tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("file://localhost/tmp/x/resources"), directory("/tmp/x/resources")),
+        // URI schemes and host names are case-insensitive (RFC 3986, 3.1 and 3.2.2).
+        (Some("FILE:///tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("File://LocalHost/tmp/x/resources/"), directory("/tmp/x/resources/")),
+        (Some("file:///tmp/with%20space/r%C3%A9sum%C3%A9"), directory("/tmp/with space/résumé")),
+        (Some("file:///"), directory("/")),
+        // Older importers pass the directory itself, taken literally.
+        (Some("/tmp/x/resources"), directory("/tmp/x/resources")),
+        (Some("/tmp/100%/resources"), directory("/tmp/100%/resources")),
+        // Locations this FMU could not read from: accepted, since it reads no resources.
+        (Some("http://example.org/resources"), None),
+        (Some("file://otherhost/share/resources"), None),
+        (Some(""), None),
+        (None, None),
+    ];
+    for (location, expected) in cases {
         let log = Log::default();
-        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, false);
+        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, true);
         assert!(!c.is_null(), "{location:?} refused: {:?}", log.entries());
+        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).resource_dir.clone() };
+        assert_eq!(resource_dir, expected, "{location:?}");
+        if location.is_some_and(|l| !l.is_empty()) && expected.is_none() {
+            assert!(log.entries().iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("names no local directory")), "{location:?}: {:?}", log.entries());
+        }
         unsafe { fmi2FreeInstance(c) };
+    }
+}
+
+#[test]
+fn instantiate_refuses_only_what_cannot_be_a_resource_location() {
+    for (location, reason) in [
+        ("relative/resources", "neither a URI (such as file:///abs/path) nor an absolute path"),
+        ("resources", "a relative path has no defined base"),
+        ("file:relative/resources", "after file: comes a relative one"),
+        ("file:///tmp/%zz", "is not two hexadecimal digits"),
+        ("file:///tmp/cut%2", "is cut short"),
+    ] {
+        let log = Log::default();
+        let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some(location), false);
+        assert!(c.is_null(), "{location} accepted");
+        let message = log.entries().first().map(|e| e.text()).unwrap_or_default();
+        assert!(message.starts_with(&format!("fmi2Instantiate: fmuResourceLocation '{location}' cannot be a location: ")), "{message}");
+        assert!(message.contains(reason), "{location}: {message}");
     }
 }
 
 #[test]
 fn instantiate_refuses_bad_arguments_with_a_logged_reason() {
     type Case<'a> = (Option<&'a str>, fmi2Type, Option<&'a str>, Option<&'a str>, &'a str);
-    let cases: [Case; 7] = [
+    let cases: [Case; 5] = [
         (Some("inst"), fmi2Type::fmi2CoSimulation, Some("{00000000-0000-0000-0000-000000000000}"), None, "does not match the GUID of this FMU"),
         (Some("inst"), fmi2Type::fmi2CoSimulation, None, None, "fmuGUID is NULL"),
         (Some("inst"), fmi2Type::fmi2ModelExchange, Some(GUID), None, "Co-Simulation (fmi2CoSimulation = 1) only"),
         (None, fmi2Type::fmi2CoSimulation, Some(GUID), None, "instanceName is NULL or empty"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("http://example.org/resources"), "fmuResourceLocation"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("relative/resources"), "expected a file URI"),
-        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("file://otherhost/resources"), "host other than localhost"),
+        (Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), Some("relative/resources"), "fmuResourceLocation 'relative/resources' cannot be a location"),
     ];
     for (name, fmu_type, guid, resource, reason) in cases {
         let log = Log::default();
@@ -200,7 +240,7 @@ fn an_inconsistent_parameter_set_fails_initialization_and_reset_recovers() {
     assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
     fmu.clear_log();
     assert_eq!(fmu.exit(), fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2ExitInitializationMode: initialization failed: parameter l_t = 0.27 is out of range: l_t < l_m0");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2ExitInitializationMode: initialization failed: parameter l_t = 0.27 m is out of range: l_t < l_m0");
     // In the error state values can be read, stepping is illegal.
     assert_eq!(fmu.get("l_m0"), 0.25);
     assert_eq!(fmu.step(0.0, 0.01), fmi2Status::fmi2Error);
@@ -248,10 +288,10 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
                 assert!((fmu.get("lambda_im") - im).abs() < 1e-3, "kp = {kp}");
             }
             (status, value) => {
-                // The analysis is not available: an error with the reason, never a NaN
-                // handed back as a value, and everything else still readable.
-                assert_eq!(status, fmi2Status::fmi2Error, "got {value}");
-                assert_logged(&fmu, fmi2Status::fmi2Error, "fmi2GetReal: lambda_re is unavailable: the stability analysis failed");
+                // The analysis has no answer: NaN with a warning and the reason, and
+                // everything else still readable.
+                assert!(status == fmi2Status::fmi2Warning && value.is_nan(), "got {value} with {status:?}");
+                assert_logged(&fmu, fmi2Status::fmi2Warning, "returned as NaN: the stability analysis has no answer");
                 assert_eq!(fmu.get("kp"), kp);
                 assert!(fmu.get("F_sol") > 0.0);
             }
@@ -260,7 +300,7 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
 }
 
 #[test]
-fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavailable() {
+fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_nan() {
     // Probe: at u = 0 the excitation sits at its floor and the reflexes cannot act, so there
     // is no fold gain; but the body is an inverted pendulum on passive muscles whose
     // rightmost root is real and positive, sqrt((m g l - K_muscles) / I) (the CLI prints
@@ -278,10 +318,10 @@ fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_unavaila
     assert!((lambda_re - expected).abs() < 1e-3, "lambda_re = {lambda_re}, expected {expected}");
     assert_eq!(fmu.get("lambda_im"), 0.0);
     fmu.clear_log();
-    let (status, _) = fmu.try_get("kp_min");
-    assert_eq!(status, fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "kp_min is unavailable");
-    assert_logged(&fmu, fmi2Status::fmi2Error, "no effect");
+    let (status, kp_min) = fmu.try_get("kp_min");
+    assert!(status == fmi2Status::fmi2Warning && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
+    assert_logged(&fmu, fmi2Status::fmi2Warning, "fmi2GetReal: kp_min is returned as NaN");
+    assert_logged(&fmu, fmi2Status::fmi2Warning, "no effect");
     // Still readable afterwards, and a gain change recomputes.
     assert_eq!(fmu.get("lambda_re"), lambda_re);
 }
@@ -427,7 +467,7 @@ fn debug_logging_switches_event_messages_while_errors_are_always_logged() {
     let unknown = [cstr("logNonsense")];
     let pointers: Vec<fmi2String> = unknown.iter().map(|c| c.as_ptr()).collect();
     assert_eq!(unsafe { fmi2SetDebugLogging(fmu.c, fmi2True, 1, pointers.as_ptr()) }, fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "unknown log category \"logNonsense\"");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "unknown log category 'logNonsense'");
     assert_eq!(unsafe { fmi2SetDebugLogging(fmu.c, fmi2True, 1, null()) }, fmi2Status::fmi2Error);
 
     // loggingOn at fmi2Instantiate turns all categories on.
@@ -584,7 +624,7 @@ fn do_step_accepts_jitter_and_refuses_real_mismatches() {
     }
     assert_logged(&fmu, fmi2Status::fmi2Error, "communication step size -0.1 s is not a positive finite number");
     assert_eq!(fmu.step(0.19999999999999998, 0.9), fmi2Status::fmi2Error);
-    assert_logged(&fmu, fmi2Status::fmi2Error, "past the stop time 1.0 s");
+    assert_logged(&fmu, fmi2Status::fmi2Error, "past the stop time 1 s");
     // None of the refusals moved the FMU.
     assert_eq!(fmu.step(0.2, 0.8), fmi2Status::fmi2OK, "{:?}", fmu.entries());
 }

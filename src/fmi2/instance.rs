@@ -18,19 +18,22 @@
 //!   through [`Simulation::set_params`];
 //! * the calculated parameters (lambda_re, lambda_im, kp_min, K_ankle) come from the
 //!   stability analysis, cached for the parameter set it was computed for (so it is
-//!   recomputed after a tunable gain changes). If the analysis fails, reading them is an
-//!   fmi2Error with the reason; the other variables still work. A NaN is never returned.
+//!   recomputed after a tunable gain changes). Where a value does not exist for a valid
+//!   parameter set (no fold gain at u = 0, an excitation on its clip at u = a_min or u = 1,
+//!   ...), fmi2GetReal answers NaN with fmi2Warning and the reason in the log: strict
+//!   importers read every variable at every output point and stop at fmi2Error, which is
+//!   kept for calls that are wrong. Outputs of the simulation state are never NaN.
 
 use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
-use super::logger::Logger;
+use super::logger::{printable, Category, Logger};
 use super::state::FmuState;
 
 /// The snapshot behind an `fmi2FMUstate` of this FMU.
 pub type Snapshot = FmuState<InstanceData>;
 use super::table::{Function, State};
 use reflex_stability::StabilityReport;
-use reflex_model::{InputSignal, Inputs, ParamError, Params};
+use reflex_model::{show_number, InputSignal, Inputs, ParamError, Params};
 use reflex_sim::simulation::{
     initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE,
 };
@@ -152,6 +155,10 @@ pub struct Instance {
     /// The directory fmuResourceLocation names (the model needs no resources).
     pub resource_dir: Option<PathBuf>,
     pub data: InstanceData,
+    /// Whether an unavailable calculated parameter of the cached report was explained in
+    /// the log: the first explanation is sent whatever the logging settings (a NaN is never
+    /// handed back without a word), later ones only where logStatusWarning is on.
+    unavailable_explained: bool,
 }
 
 impl Drop for Instance {
@@ -160,39 +167,88 @@ impl Drop for Instance {
     }
 }
 
-/// Reads `fmuResourceLocation`: `file:///abs`, `file:/abs` and `file://localhost/abs`
-/// (percent-escapes decoded); NULL or "" mean no resources.
-pub fn parse_resource_location(location: &str) -> Result<Option<PathBuf>, &'static str> {
+/// What `fmuResourceLocation` names. The model reads no resources, so a location is only
+/// refused where it cannot be one; where it names no local directory, it is noted.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResourceLocation {
+    /// NULL or "": the importer gives none (fine, nothing is read).
+    NotGiven,
+    /// A local directory.
+    Directory(PathBuf),
+    /// A location this FMU could not read from (another scheme, another host).
+    NotLocal,
+}
+
+/// Reads `fmuResourceLocation` as importers write it: a file URI in any of its forms
+/// (`file:///abs`, `file:/abs`, `file://localhost/abs`, the scheme and host in any case,
+/// percent-escapes decoded), a plain absolute path (older importers pass one), or NULL / ""
+/// when the importer gives none. Refused only what cannot be a location: a relative path
+/// (relative to nothing the standard defines), a broken percent-escape.
+pub fn parse_resource_location(location: &str) -> Result<ResourceLocation, &'static str> {
     if location.is_empty() {
-        return Ok(None);
+        return Ok(ResourceLocation::NotGiven);
     }
-    let path = if let Some(rest) = location.strip_prefix("file://localhost/") {
-        format!("/{rest}")
-    } else if let Some(rest) = location.strip_prefix("file:///") {
-        format!("/{rest}")
-    } else if let Some(rest) = location.strip_prefix("file://") {
-        let _ = rest;
-        return Err("a file URI naming a host other than localhost is not supported");
-    } else if let Some(rest) = location.strip_prefix("file:/") {
-        format!("/{rest}")
-    } else {
-        return Err("expected a file URI with an absolute path: file:///abs/path, file:/abs/path or file://localhost/abs/path");
+    let Some((scheme, rest)) = uri_scheme(location) else {
+        // A plain path, taken literally (no percent-decoding: '%' may be in a file name).
+        return if std::path::Path::new(location).is_absolute() {
+            Ok(ResourceLocation::Directory(PathBuf::from(location)))
+        } else {
+            Err("it is neither a URI (such as file:///abs/path) nor an absolute path, and a relative path has no defined base")
+        };
+    };
+    if !scheme.eq_ignore_ascii_case("file") {
+        return Ok(ResourceLocation::NotLocal);
+    }
+    let path = match rest.strip_prefix("//") {
+        Some(authority_and_path) => {
+            let (host, path) = authority_and_path.split_at(authority_and_path.find('/').unwrap_or(authority_and_path.len()));
+            if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+                return Ok(ResourceLocation::NotLocal);
+            }
+            if path.is_empty() { "/" } else { path }
+        }
+        None if rest.starts_with('/') => rest,
+        None => return Err("a file URI names an absolute path, but after file: comes a relative one"),
     };
     let mut bytes = Vec::with_capacity(path.len());
-    let mut rest = path.as_bytes();
-    while let Some((&b, tail)) = rest.split_first() {
+    let mut remaining = path.as_bytes();
+    while let Some((&b, tail)) = remaining.split_first() {
         if b == b'%' {
-            let hex = tail.get(..2).ok_or("a % escape is cut short")?;
-            let text = std::str::from_utf8(hex).map_err(|_| "a % escape is not two hex digits")?;
-            bytes.push(u8::from_str_radix(text, 16).map_err(|_| "a % escape is not two hex digits")?);
-            rest = &tail[2..];
+            let hex = tail.get(..2).and_then(|h| std::str::from_utf8(h).ok()).ok_or("a percent-escape (%XX) is cut short")?;
+            bytes.push(u8::from_str_radix(hex, 16).map_err(|_| "a percent-escape (%XX) is not two hexadecimal digits")?);
+            remaining = &tail[2..];
         } else {
             bytes.push(b);
-            rest = tail;
+            remaining = tail;
         }
     }
-    let decoded = String::from_utf8(bytes).map_err(|_| "the decoded path is not UTF-8")?;
-    Ok(Some(PathBuf::from(decoded)))
+    Ok(ResourceLocation::Directory(local_path(bytes)))
+}
+
+/// The scheme of a URI and what follows its colon, or None for a plain path. A single
+/// letter before the colon is a Windows drive (C:\...), not a scheme.
+fn uri_scheme(location: &str) -> Option<(&str, &str)> {
+    let (scheme, rest) = location.split_once(':')?;
+    let mut chars = scheme.chars();
+    let starts_with_letter = chars.next().is_some_and(|c| c.is_ascii_alphabetic());
+    let valid = starts_with_letter && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'));
+    (valid && scheme.len() > 1).then_some((scheme, rest))
+}
+
+/// A decoded file-URI path as a path of this platform: bytes as they are on Unix; on
+/// Windows /C:/dir is C:/dir.
+fn local_path(bytes: Vec<u8>) -> PathBuf {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStringExt;
+        PathBuf::from(std::ffi::OsString::from_vec(bytes))
+    }
+    #[cfg(not(unix))]
+    {
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let is_drive = |t: &str| t.len() >= 3 && t.as_bytes()[0] == b'/' && t.as_bytes()[1].is_ascii_alphabetic() && t.as_bytes()[2] == b':';
+        PathBuf::from(if is_drive(&text) { text[1..].to_string() } else { text })
+    }
 }
 
 /// The checks of fmi2Instantiate and the new instance.
@@ -217,15 +273,21 @@ pub fn instantiate(
     if guid != super::GUID {
         return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: super::GUID }));
     }
-    let resource_dir = match resource_location.as_deref().map(parse_resource_location).transpose() {
-        Ok(dir) => dir.flatten(),
-        Err(reason) => {
-            let location = resource_location.unwrap_or_default();
-            return Err((logger, InstantiateError::BadResourceLocation { location, reason }));
+    let location = resource_location.unwrap_or_default();
+    let resource_dir = match parse_resource_location(&location) {
+        Ok(ResourceLocation::Directory(dir)) => Some(dir),
+        Ok(ResourceLocation::NotGiven) => None,
+        Ok(ResourceLocation::NotLocal) => {
+            logger.log(
+                Status::Warning,
+                &format!("fmi2Instantiate: fmuResourceLocation '{}' names no local directory; this FMU reads no resources, so it is accepted", printable(&location)),
+            );
+            None
         }
+        Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
-    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new() });
-    instance.logger.event(|| format!("fmi2Instantiate: instance {:?} of GUID {guid} created", instance.name));
+    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
+    instance.logger.event(|| format!("fmi2Instantiate: instance '{}' of GUID {guid} created", printable(&instance.name)));
     Ok(instance)
 }
 
@@ -252,6 +314,39 @@ fn report_as_reported(values: ReportValues) -> Reported {
         kp_min: values.kp_min,
         k_ankle: values.k_ankle,
         ..Reported::default()
+    }
+}
+
+/// fmi2SetupExperiment's arguments as a sentence.
+fn describe_experiment(experiment: &Experiment) -> String {
+    let stop = experiment.stop_time.map_or_else(|| "no stop time".to_string(), |t| format!("stop time {} s", show_number(t)));
+    let tolerance = experiment
+        .tolerance
+        .map_or_else(|| format!("default tolerance ({})", show_number(DEFAULT_RTOL)), |t| format!("relative tolerance {}", show_number(t)));
+    format!("fmi2SetupExperiment: start time {} s, {stop}, {tolerance}", show_number(experiment.start_time))
+}
+
+/// "kp = 50 1/m, kv = 10 s/m" for the values of a fmi2SetReal call.
+fn assignments(vrs: &[u32], values: &[f64]) -> String {
+    let assigned: Vec<String> = vrs
+        .iter()
+        .zip(values)
+        .filter_map(|(&vr, &value)| {
+            let variable = by_value_reference(vr)?;
+            let unit = if variable.unit.is_empty() { String::new() } else { format!(" {}", variable.unit) };
+            Some(format!("{} = {}{unit}", variable.name, show_number(value)))
+        })
+        .collect();
+    if assigned.is_empty() { "nothing set".to_string() } else { assigned.join(", ") }
+}
+
+/// The unit of the `order`-th time derivative of a quantity in `unit`: N.m/s, (rad/s)/s2.
+fn per_second_to_the(unit: &str, order: usize) -> String {
+    let per = if order == 1 { "s".to_string() } else { format!("s{order}") };
+    match unit {
+        "" => format!("1/{per}"),
+        u if u.contains('/') => format!("({u})/{per}"),
+        u => format!("{u}/{per}"),
     }
 }
 
@@ -303,7 +398,10 @@ impl Instance {
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<Status, FmiError> {
         self.logger.set_debug_logging(on, categories)?;
-        self.logger.event(|| format!("fmi2SetDebugLogging: logging {} for {categories:?}", if on { "on" } else { "off" }));
+        self.logger.event(|| {
+            let which = if categories.is_empty() { "all categories".to_string() } else { categories.iter().map(|c| printable(c)).collect::<Vec<_>>().join(", ") };
+            format!("fmi2SetDebugLogging: debug logging switched {} for {which}", if on { "on" } else { "off" })
+        });
         Ok(Status::Ok)
     }
 
@@ -353,7 +451,7 @@ impl Instance {
         self.data.experiment = Experiment { start_time, stop_time, tolerance };
         self.data.time = start_time;
         self.data.last_successful_time = start_time;
-        self.logger.event(|| format!("fmi2SetupExperiment: {:?}", self.data.experiment));
+        self.logger.event(|| describe_experiment(&self.data.experiment));
         Ok(status)
     }
 
@@ -390,6 +488,7 @@ impl Instance {
 
     pub fn reset(&mut self) -> Result<Status, FmiError> {
         self.data = InstanceData::new();
+        self.unavailable_explained = false;
         self.logger.event(|| "fmi2Reset: back to instantiated, parameters at their start values".into());
         Ok(Status::Ok)
     }
@@ -405,23 +504,54 @@ impl Instance {
         }
     }
 
-    /// The calculated parameters for the parameters in force (cached per parameter set).
-    fn calculated_parameters(&mut self, name: &'static str) -> Result<Reported, FmiError> {
+    /// The calculated parameters for the parameters in force (cached per parameter set), or
+    /// why the analysis has none for them (`Err` inside). Only a parameter set the FMU
+    /// would refuse is an error of the call.
+    fn calculated_parameters(&mut self, name: &'static str) -> Result<Result<Reported, String>, FmiError> {
         let params = self.params().clone();
         let cached = self.data.report.as_ref().filter(|r| r.params == params);
         let result = match cached {
             Some(report) => report.result.clone(),
             None => {
+                params.validate().map_err(|e| FmiError::Analysis { name, reason: e.to_string() })?;
                 let computed = match &self.data.simulation {
                     Some(simulation) => simulation.stability(),
                     None => reflex_stability::stability_report(&params),
                 };
                 let result = computed.map(ReportValues::from).map_err(|e| e.to_string());
                 self.data.report = Some(CachedReport { params, result: result.clone() });
+                self.unavailable_explained = false;
                 result
             }
         };
-        result.map(report_as_reported).map_err(|reason| FmiError::Analysis { name, reason })
+        Ok(result.map(report_as_reported))
+    }
+
+    /// Why the calculated parameters in `names` are NaN: the analysis's reason, or for
+    /// kp_min alone, why there is no fold gain.
+    fn explain_unavailable(&mut self, names: &[&'static str], analysis_failure: Option<&str>) {
+        if self.unavailable_explained && !self.logger.is_enabled(Category::StatusWarning) {
+            return;
+        }
+        self.unavailable_explained = true;
+        let listed = match names {
+            [one] => format!("{one} is"),
+            [init @ .., last] => format!("{} and {last} are", init.join(", ")),
+            [] => return,
+        };
+        let message = match analysis_failure {
+            Some(reason) => format!(
+                "fmi2GetReal: {listed} returned as NaN: the stability analysis has no answer for this parameter set, because {reason}."
+            ),
+            None => {
+                let reason = reflex_stability::ReflexLoop::new(self.params())
+                    .and_then(|l| l.fold_kp())
+                    .err()
+                    .map_or_else(|| "the fold gain is not a finite number".to_string(), |e| e.to_string());
+                format!("fmi2GetReal: {listed} returned as NaN: {reason}; lambda_re, lambda_im and K_ankle are available.")
+            }
+        };
+        self.logger.log_always(Status::Warning, &message);
     }
 
     #[inline]
@@ -448,16 +578,8 @@ impl Instance {
         self.get_real_general(vrs, values)
     }
 
-    /// The error for a value that is not a finite number: for kp_min where the reflexes
-    /// cannot act (NaN) the analysis's reason, else the output's name and value.
+    /// The error for an output that is not a finite number.
     fn not_finite(&self, variable: &Variable, value: f64) -> FmiError {
-        if variable.causality == Causality::CalculatedParameter && value.is_nan() {
-            let reason = reflex_stability::ReflexLoop::new(self.params())
-                .and_then(|l| l.fold_kp())
-                .err()
-                .map_or_else(String::new, |e| e.to_string());
-            return FmiError::NoFoldGain { reason };
-        }
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
@@ -473,35 +595,54 @@ impl Instance {
         let mut outputs: Option<Reported> = None;
         // Whether `outputs` holds the forces too (see [`Self::outputs`]).
         let mut outputs_with_forces = false;
-        let mut calculated: Option<Reported> = None;
+        let mut calculated: Option<Result<Reported, String>> = None;
+        // Calculated parameters answered NaN (at most four: no allocation on the way).
+        let mut unavailable: [&'static str; 4] = [""; 4];
+        let mut n_unavailable = 0;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let variable = lookup(vr)?;
             let value = match variable.binding {
                 Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
+                Binding::Reported(field) if variable.causality == Causality::CalculatedParameter => {
+                    if calculated.is_none() {
+                        calculated = Some(self.calculated_parameters(variable.name)?);
+                    }
+                    match calculated.as_ref().expect("just computed") {
+                        Ok(report) => field(report),
+                        Err(_) => f64::NAN,
+                    }
+                }
                 Binding::Reported(field) => {
-                    let calculated_parameter = variable.causality == Causality::CalculatedParameter;
-                    if !calculated_parameter && !outputs_with_forces && is_force_output(variable) {
+                    if !outputs_with_forces && is_force_output(variable) {
                         outputs = None;
                         outputs_with_forces = true;
                     }
-                    let source = if calculated_parameter { &mut calculated } else { &mut outputs };
-                    if source.is_none() {
-                        *source = Some(if variable.causality == Causality::CalculatedParameter {
-                            self.calculated_parameters(variable.name)?
-                        } else {
-                            self.outputs(variable.name, outputs_with_forces)?
-                        });
+                    if outputs.is_none() {
+                        outputs = Some(self.outputs(variable.name, outputs_with_forces)?);
                     }
-                    field(source.as_ref().expect("just computed"))
+                    field(outputs.as_ref().expect("just computed"))
                 }
             };
-            if !value.is_finite() {
+            if variable.causality == Causality::CalculatedParameter && value.is_nan() {
+                if !unavailable[..n_unavailable].contains(&variable.name) && n_unavailable < unavailable.len() {
+                    unavailable[n_unavailable] = variable.name;
+                    n_unavailable += 1;
+                }
+            } else if !value.is_finite() {
                 return Err(self.not_finite(variable, value));
             }
             *slot = value;
         }
-        Ok(Status::Ok)
+        if n_unavailable == 0 {
+            return Ok(Status::Ok);
+        }
+        let analysis_failure = match &calculated {
+            Some(Err(reason)) => Some(reason.as_str()),
+            _ => None,
+        };
+        self.explain_unavailable(&unavailable[..n_unavailable], analysis_failure);
+        Ok(Status::Warning)
     }
 
     /// Sets all values or none: every value is checked, then the parameter set as a whole
@@ -525,8 +666,7 @@ impl Instance {
                     _ => false,
                 });
                 if unchanged {
-                    let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
-                    self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
+                    self.logger.event(|| format!("fmi2SetReal: {} (unchanged)", assignments(vrs, values)));
                     return Ok(Status::Ok);
                 }
             }
@@ -595,7 +735,7 @@ impl Instance {
         if inputs_changed {
             self.replace_inputs(inputs, after_init)?;
         }
-        self.logger.event(|| format!("fmi2SetReal: {:?} = {:?}", names().collect::<Vec<_>>(), &values[..vrs.len().min(values.len())]));
+        self.logger.event(|| format!("fmi2SetReal: {}", assignments(vrs, values)));
         Ok(Status::Ok)
     }
 
@@ -631,8 +771,17 @@ impl Instance {
         }
         self.replace_inputs(inputs, after_init)?;
         self.logger.event(|| {
-            let names: Vec<_> = vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name)).collect();
-            format!("fmi2SetRealInputDerivatives: {names:?} of orders {:?} = {values:?} at t = {now} s", orders)
+            let set: Vec<String> = vrs
+                .iter()
+                .zip(orders)
+                .zip(values)
+                .filter_map(|((&vr, &order), &value)| {
+                    let variable = by_value_reference(vr)?;
+                    let unit = per_second_to_the(variable.unit, order as usize);
+                    Some(format!("derivative of order {order} of {} = {} {unit}", variable.name, show_number(value)))
+                })
+                .collect();
+            format!("fmi2SetRealInputDerivatives: {} at t = {} s", set.join(", "), show_number(now))
         });
         Ok(Status::Ok)
     }
@@ -740,6 +889,7 @@ impl Instance {
 
     pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {
         self.data = state.data.clone();
+        self.unavailable_explained = false;
         self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
         Ok(Status::Ok)
     }

@@ -87,6 +87,12 @@ pub fn escape_for_printf(text: &str) -> CString {
     CString::new(escaped).expect("NUL bytes were replaced")
 }
 
+/// Text from the importer (a name, a location) as it may be quoted in a message: control
+/// characters, which would break the log's lines, shown as escapes.
+pub fn printable(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
+}
+
 impl Logger {
     pub fn new(
         callback: fmi2CallbackLogger,
@@ -144,6 +150,12 @@ impl Logger {
         if status >= Status::Discard || self.is_enabled(category) {
             self.send(status, category, message);
         }
+    }
+
+    /// Logs `message` with the category of `status` whatever the logging settings: for the
+    /// one explanation of a value the importer could not otherwise understand (a NaN).
+    pub fn log_always(&self, status: Status, message: &str) {
+        self.send(status, Category::of_status(status), message);
     }
 
     /// Logs an event (category logEvents) if debug logging asked for it. The message is
