@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexStance"
-  guid="{32a8a8b3-e7ac-b29f-652f-bbccec4079ce}"
+  guid="{67eb2e47-3738-043b-e136-6f7cb361fb6d}"
   description="Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -80,7 +80,7 @@
     <Category name="logAll" description="All of the above"/>
   </LogCategories>
 
-  <DefaultExperiment startTime="0.0" stopTime="10.0" tolerance="1e-6" stepSize="0.001"/>
+  <DefaultExperiment startTime="0.0" stopTime="10.0" tolerance="1e-5" stepSize="0.001"/>
 
   <ModelVariables>
     <!-- 0 -->

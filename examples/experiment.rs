@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! cargo run --release --example experiment -- --torque torque.txt [--kp 50] [--kv 10]
-//!     [--tol 1e-6] [--step 1e-3] [--repeat 5] [--out theta.txt] [--direct] [--fmu path]
+//!     [--tol 1e-5] [--step 1e-3] [--repeat 5] [--out theta.txt] [--direct] [--fmu path]
 //! ```
 //! `torque.txt` holds the ankle torque M_p [N.m], one value per communication step (held
 //! over the step: zero-order hold, as the FMU's discrete input is). The run ends after the
@@ -39,7 +39,7 @@ fn parse() -> Result<Args, String> {
         torque: PathBuf::new(),
         kp: 50.0,
         kv: 10.0,
-        tol: 1e-6,
+        tol: reflex_stance::simulation::DEFAULT_RTOL,
         step: 1e-3,
         repeat: 1,
         out: None,

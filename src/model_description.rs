@@ -147,7 +147,7 @@ fn document(guid: &str) -> String {
     }
     out.push_str("  </LogCategories>\n\n");
     out.push_str(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-6\" stepSize=\"0.001\"/>\n\n",
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-5\" stepSize=\"0.001\"/>\n\n",
     );
     out.push_str("  <ModelVariables>\n");
     for v in VARIABLES {

@@ -26,7 +26,7 @@ mod derivatives;
 pub use derivatives::MAX_OUTPUT_DERIVATIVE_ORDER;
 
 use crate::analysis::{stability_report, AnalysisError, StabilityReport};
-use crate::dde::{DdeSystem, Method, Solver, SolverError, SolverOptions, SolverStats};
+use crate::dde::{DdeSystem, ErrorScales, Method, Solver, SolverError, SolverOptions, SolverStats};
 use crate::model::linearization::Matrix6;
 use crate::model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 use crate::model::{EquilibriumError, InputSignal, Inputs, ParamError, Params, StanceModel, N_STATES};
@@ -37,18 +37,25 @@ use serde::{Deserialize, Serialize};
 /// ([`SolverOptions::overlap_below`]).
 pub const OVERLAP_BELOW: f64 = 1e-3;
 
-/// Loosest relative tolerance the integrator runs at, [-]: at 1e-2 theta is within 5 % after
-/// a 0.01 rad start, at 0.1 four times too large.
+/// Loosest relative tolerance the integrator runs at, [-]. Up to it the error follows the
+/// tolerance: the reference push's theta is within 0.8 % of its peak at 1e-2, a 0.01 rad
+/// start within 1.8 % (`examples/tolerance_table.rs`). Beyond it the steps are held at the
+/// delay tau (method of steps) whatever the tolerance: 205-215 steps per 10 s at 3e-2 to
+/// 0.1, with errors of 4-6 % after the 0.01 rad start that the tolerance no longer sets.
 pub const LOOSEST_TOLERANCE: f64 = 1e-2;
 
-/// Tightest relative tolerance the integrator runs at, [-] (absolute: 1e-3 of it): 50
-/// rounding units. Below it the error estimate is rounding noise the step size cannot
-/// reduce (rtol 1e-20: 6.5e6 steps per simulated second; 1e-300 ends in a step-size
-/// failure), while 1e-14 still takes 900.
-pub const TIGHTEST_TOLERANCE: f64 = 1e-14;
+/// Tightest relative tolerance the integrator runs at, [-]. The reference push's theta
+/// reaches its rounding floor, ~2e-13 of the peak, at 1e-11 to 1e-12; tighter tolerances
+/// only cost steps (1e-13: 1.3 times the steps of 1e-12 for an error 1.5 times the
+/// tolerance; 1e-14: 1.6 times, 15 times the tolerance), and far below it the error
+/// estimate is rounding noise that ends in a step-size failure (1e-300).
+pub const TIGHTEST_TOLERANCE: f64 = 1e-12;
 
-/// Default relative tolerance when the importer gives none.
-pub const DEFAULT_RTOL: f64 = 1e-6;
+/// Default relative tolerance when the importer gives none. With the error weights of
+/// [`error_scales`] it costs what 1e-6 cost with weights relative to the values (60 s
+/// benchmark: 40,885 right-hand sides vs 40,585) and is more accurate (7.1e-9 rad vs
+/// 1.2e-8; the reference push 5.3e-7 of the peak vs 9.8e-7).
+pub const DEFAULT_RTOL: f64 = 1e-5;
 
 /// Largest delay an instance allocates history for unless told otherwise, \[s\].
 pub const DEFAULT_MAX_DELAY: f64 = 1.0;
@@ -188,6 +195,37 @@ fn solver_options(rtol: f64) -> SolverOptions {
     }
 }
 
+/// The sway the error weights are scaled on, \[rad\]: the model's motions after a push are
+/// of this order (the reference push peaks at 1.7e-3 rad).
+pub const REFERENCE_SWAY: f64 = 1e-3;
+
+/// Error weights for the stance states: each component's local error is measured against
+/// `rtol` times its motion about the equilibrium `centre` plus the motion a sway of
+/// [`REFERENCE_SWAY`] causes in it, so that `rtol` means the same for all six. Measured
+/// against their values instead (`atol + rtol |x|`), a CE length of 0.094 l_m0 that moves by
+/// 3e-4 and an activation of 0.1 that moves by 7e-3 were held 300 and 15 times more
+/// loosely than the sway: at rtol 1e-2 the reference push's peak sway was 31 % off.
+/// The motion caused by a sway `s`, to first order: `omega ~ s sqrt(c13)` (the
+/// gravitational time scale), CE lengths `~ s r / l_m0` (the tendon takes up the rest),
+/// activations `~ s r (kp + kv sqrt(c13))` (the reflex), at least `a_min`.
+fn error_scales(params: &Params, centre: [f64; N_STATES]) -> ErrorScales<N_STATES> {
+    let sway = REFERENCE_SWAY;
+    let rate = params.constants().c13.abs().sqrt();
+    let length = sway * params.r / params.l_m0;
+    let activation = (sway * params.r * (params.kp.abs() + params.kv.abs() * rate)).max(params.a_min);
+    let mut nominal = [0.0; N_STATES];
+    nominal[THETA] = sway;
+    nominal[OMEGA] = sway * rate;
+    nominal[L_TA] = length;
+    nominal[L_SOL] = length;
+    nominal[A_TA] = activation;
+    nominal[A_SOL] = activation;
+    let mut centre = centre;
+    centre[THETA] = 0.0;
+    centre[OMEGA] = 0.0;
+    ErrorScales::new(nominal, centre)
+}
+
 impl Simulation {
     /// Starts at the upright equilibrium for `params` (with `theta_0`, `omega_0`), the
     /// initial state also serving as the constant history before the start time.
@@ -200,8 +238,10 @@ impl Simulation {
             return Err(SimulationError::DelayTooLarge { tau: params.tau, max_delay: settings.max_delay });
         }
         let model = StanceModel::new(params.clone());
-        let x0 = model.equilibrium()?.state(params.theta_0, params.omega_0);
-        let solver = Solver::new(settings.start_time, x0, settings.max_delay, solver_options(settings.rtol));
+        let equilibrium = model.equilibrium()?;
+        let x0 = equilibrium.state(params.theta_0, params.omega_0);
+        let mut solver = Solver::new(settings.start_time, x0, settings.max_delay, solver_options(settings.rtol));
+        solver.set_error_scales(Some(error_scales(&params, equilibrium.state(0.0, 0.0))));
         Ok(Simulation {
             params,
             settings,
@@ -367,8 +407,19 @@ impl Simulation {
             }));
         }
         if params != self.params {
+            let model = StanceModel::new(params.clone());
+            // The error weights follow the motion about the new equilibrium (u and kf move
+            // it, kp and kv scale the activations' motion); without one the old ones stay.
+            let centre = match self.solver.error_scales() {
+                Some(old) if params.u == self.params.u && params.kf == self.params.kf => Some(old.centre.into()),
+                _ => model.equilibrium().ok().map(|e| e.state(0.0, 0.0)),
+            };
+            let scales = centre.map(|c| error_scales(&params, c));
             self.change_here()?;
-            self.model = Some(StanceModel::new(params.clone()));
+            if let Some(scales) = scales {
+                self.solver.set_error_scales(Some(scales));
+            }
+            self.model = Some(model);
             self.params = params;
             self.outputs = None;
         }

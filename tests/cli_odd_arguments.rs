@@ -31,9 +31,10 @@ fn simulate_refuses_a_tolerance_below_double_precision() {
     // Probe: `simulate --rtol 1e-20` ran 109 s (6.5e6 steps per simulated second): the error
     // estimate is rounding noise no step size reduces. The FMU raises such a tolerance.
     refused(&["simulate", "--rtol", "1e-20"], "--rtol = 1e-20");
-    let (code, out, err) = run(&["simulate", "--rtol", "1e-14", "--stop-time", "2"]);
+    refused(&["simulate", "--rtol", "1e-13"], "--rtol = 1e-13");
+    let (code, out, err) = run(&["simulate", "--rtol", "1e-12", "--stop-time", "2"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("rtol 1e-14"), "{out}");
+    assert!(out.contains("rtol 1e-12"), "{out}");
 }
 
 #[test]

@@ -96,7 +96,7 @@ musculoskeletal systems: a study in human stance", Biological Cybernetics (2004)
 with the tanh smoothing of Appendix B (steepness <code>SC</code>). The model is a delay
 differential equation with six states; the FMU integrates it with DOPRI5 (explicit, order 5) while
 it is not stiff and the L-stable linearly implicit Rosenbrock method ROS34PW2 while it is, with error
-control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-6; above 1e-2 it is held at 1e-2, below 1e-14 at 1e-14,
+control (tolerance from <code>fmi2SetupExperiment</code>, default 1e-5, errors of about the tolerance times the motion; above 1e-2 it is held at 1e-2, below 1e-12 at 1e-12,
 with a warning). <code>tau</code> is 0 (no delay) or up to 1 s; <code>theta_fall</code> at most pi/2
 rad.</p>
 <p>At initialization the muscles start at the upright equilibrium for <code>u</code> and

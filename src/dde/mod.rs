@@ -138,6 +138,27 @@ pub struct SolverOptions {
     pub overlap_below: f64,
 }
 
+/// Per-component error weights, for states whose values are far larger than their motion
+/// (a muscle length of 0.09 that moves by 3e-4) or far smaller than one unit (a sway of
+/// 1e-3 rad). Component `i`'s local error is measured against
+/// `rtol * (nominal[i] + max(|x_old[i] - centre[i]|, |x_new[i] - centre[i]|))`: errors of
+/// the order of `rtol` of the motion about `centre`, with `nominal` the size of motion
+/// below which absolute accuracy suffices. Without them ([`Solver::new`]) the weights are
+/// `atol + rtol * max(|x_old|, |x_new|)`, relative to the values themselves.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ErrorScales<const N: usize> {
+    /// Size of motion that counts as one unit of error weight, state units, each `> 0`.
+    pub nominal: SVector<f64, N>,
+    /// The point motion is measured from (e.g. an equilibrium), state units.
+    pub centre: SVector<f64, N>,
+}
+
+impl<const N: usize> ErrorScales<N> {
+    pub fn new(nominal: [f64; N], centre: [f64; N]) -> Self {
+        ErrorScales { nominal: SVector::from(nominal), centre: SVector::from(centre) }
+    }
+}
+
 /// The integration method.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Method {
@@ -225,6 +246,8 @@ pub struct Solver<const N: usize> {
     t: f64,
     x: SVector<f64, N>,
     options: SolverOptions,
+    /// Per-component error weights ([`Solver::set_error_scales`]); `None`: `atol + rtol |x|`.
+    error_scales: Option<ErrorScales<N>>,
     max_delay: f64,
     history: History<N>,
     breakpoints: Breakpoints,
@@ -271,6 +294,11 @@ pub struct Solver<const N: usize> {
     #[serde(skip)]
     settings_checked: bool,
 }
+
+/// With [`ErrorScales`], the part of a component's error weight that rounding of its value
+/// always allows (64 ulps): a weight far below the value's rounding error makes the error
+/// estimate rounding noise that no step size reduces.
+const ROUNDING_WEIGHT: f64 = 64.0 * f64::EPSILON;
 
 /// Controller constants.
 const SAFETY: f64 = 0.9;
@@ -361,6 +389,7 @@ impl<const N: usize> Solver<N> {
             t: t0,
             x,
             options,
+            error_scales: None,
             max_delay,
             history: History::new(t0, x, max_delay.max(0.0)),
             breakpoints,
@@ -382,6 +411,19 @@ impl<const N: usize> Solver<N> {
             overlap: None,
             settings_checked: false,
         }
+    }
+
+    /// Measures the local error of component `i` against `rtol * (nominal[i] + |x[i] -
+    /// centre[i]|)` from the next step on ([`ErrorScales`]); `None` goes back to `atol +
+    /// rtol |x|`. Checked (finite, `nominal > 0`) on the next step.
+    pub fn set_error_scales(&mut self, scales: Option<ErrorScales<N>>) {
+        self.error_scales = scales;
+        self.settings_checked = false;
+    }
+
+    /// The per-component error weights in use, if any.
+    pub fn error_scales(&self) -> Option<&ErrorScales<N>> {
+        self.error_scales.as_ref()
     }
 
     /// Current time \[s\] (the last accepted step).
@@ -582,6 +624,14 @@ impl<const N: usize> Solver<N> {
         if !(o.atol.is_finite() && o.atol > 0.0) {
             return bad("atol", o.atol, "a positive finite number");
         }
+        if let Some(s) = &self.error_scales {
+            if let Some(v) = s.nominal.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                return bad("error_scales.nominal", *v, "positive finite scales");
+            }
+            if let Some(v) = s.centre.iter().find(|v| !v.is_finite()) {
+                return bad("error_scales.centre", *v, "a finite centre");
+            }
+        }
         if !(o.h_max > 0.0) {
             return bad("h_max", o.h_max, "a positive number");
         }
@@ -724,11 +774,25 @@ impl<const N: usize> Solver<N> {
         if N == 0 {
             return 0.0;
         }
+        let rtol = self.options.rtol;
         let mut sum = 0.0;
-        for i in 0..N {
-            let scale = self.options.atol + self.options.rtol * x_old[i].abs().max(x_new[i].abs());
-            let r = err[i] / scale;
-            sum += r * r;
+        match &self.error_scales {
+            None => {
+                for i in 0..N {
+                    let scale = self.options.atol + rtol * x_old[i].abs().max(x_new[i].abs());
+                    let r = err[i] / scale;
+                    sum += r * r;
+                }
+            }
+            Some(s) => {
+                for i in 0..N {
+                    let c = s.centre[i];
+                    let (a, b) = (x_old[i].abs(), x_new[i].abs());
+                    let scale = rtol * (s.nominal[i] + (x_old[i] - c).abs().max((x_new[i] - c).abs())) + ROUNDING_WEIGHT * a.max(b);
+                    let r = err[i] / scale;
+                    sum += r * r;
+                }
+            }
         }
         (sum / N as f64).sqrt()
     }

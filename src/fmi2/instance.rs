@@ -318,15 +318,15 @@ impl Instance {
                 return Err(FmiError::InvalidExperiment(format!("tolerance = {tol} is not a positive finite number")));
             }
         }
-        // Beyond LOOSEST_TOLERANCE the step-size control controls nothing (tolerance 0.5:
-        // theta 20 times too large 1 s after a 0.01 rad start); the integrator is held there.
+        // Outside [TIGHTEST_TOLERANCE, LOOSEST_TOLERANCE] the error no longer follows the
+        // tolerance (src/simulation.rs has the measurements); the integrator is held at the bound.
         let mut status = Status::Ok;
         let tolerance = match tolerance {
             Some(tol) if tol > LOOSEST_TOLERANCE => {
                 status = Status::Warning;
                 self.logger.log(
                     Status::Warning,
-                    &format!("fmi2SetupExperiment: tolerance = {tol} is too loose for this model (errors of the size of the sway itself); the integrator uses {LOOSEST_TOLERANCE}"),
+                    &format!("fmi2SetupExperiment: tolerance {tol} is looser than this model's integrator can honour (above {LOOSEST_TOLERANCE:e} its steps are set by the delay, not by the tolerance); the integrator runs at {LOOSEST_TOLERANCE:e}, errors about 1 % of the motion"),
                 );
                 Some(LOOSEST_TOLERANCE)
             }
@@ -334,7 +334,7 @@ impl Instance {
                 status = Status::Warning;
                 self.logger.log(
                     Status::Warning,
-                    &format!("fmi2SetupExperiment: tolerance = {tol:e} is below what double precision resolves (the error estimate is rounding noise); the integrator uses {TIGHTEST_TOLERANCE:e}"),
+                    &format!("fmi2SetupExperiment: tolerance {tol:e} is tighter than double precision resolves for this model (its rounding floor is about 2e-13 of the motion); the integrator runs at {TIGHTEST_TOLERANCE:e}"),
                 );
                 Some(TIGHTEST_TOLERANCE)
             }

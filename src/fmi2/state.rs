@@ -29,8 +29,8 @@ use crate::model_description::GUID;
 pub const MAGIC: [u8; 4] = *b"RSTS";
 /// The format written and the only one read. 2: the solver's method state (DOPRI5 /
 /// ROS34PW2), the quartic dense-output term of each history point and the inputs as
-/// Taylor polynomials.
-pub const FORMAT_VERSION: u32 = 2;
+/// Taylor polynomials. 3: the solver's per-state error weights.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Marks a live `FmuState` so that a pointer from elsewhere is (most likely) recognised.
 /// A best effort only: a pointer the FMU never handed out cannot be checked safely.
