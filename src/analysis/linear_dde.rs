@@ -11,9 +11,9 @@
 //! derivative, `f'/f = tr(Delta^-1 Delta')` with `Delta' = I + tau A1 exp(-lambda tau)`, so the
 //! step `-1 / tr(Delta^-1 Delta')` is independent of how the states are scaled (the stance
 //! model mixes activations, normalised lengths and radians). The residual reported with a
-//! root is its relative backward error ([`LinearDde::residual`]): 0 at an exact root, of the
-//! order of the unit roundoff once converged (it can come out exactly 0 when the
-//! characteristic matrix is singular in floating point).
+//! root is its relative backward error ([`LinearDde::residual`]): of the order of the unit
+//! roundoff once converged (measured, so never exactly 0 unless `Delta` has an exactly
+//! zero null vector), large at a point that is no root.
 
 use super::AnalysisError;
 use nalgebra::{Complex, DMatrix};
@@ -98,17 +98,19 @@ impl LinearDde {
     /// Relative backward error of `lambda` as a root (Tisseur, Linear Algebra Appl. 309
     /// (2000)): `sigma_min(Delta(lambda)) / (|lambda| + |A0| + |A1| |exp(-lambda tau)|)`, the
     /// relative size of the smallest perturbation of the coefficients that makes `lambda` an
-    /// exact root (Frobenius norms). 1 if the SVD fails, so it never claims a root.
+    /// exact root (Frobenius norms). 1 if it cannot be computed, so it never claims a root.
+    ///
+    /// `sigma_min` is measured, not thresholded: an SVD sets singular values below
+    /// `eps * max|Delta_ij|` to exactly 0, which at every converged root reported a residual
+    /// of 0 (the reference root's is ~4e-16). So it is `|Delta v| / |v|` for the SVD's
+    /// smallest right singular vector `v`, polished by inverse iteration on `Delta^H Delta`
+    /// (each iterate's value is an upper bound of `sigma_min`; the smallest is kept).
     pub fn residual(&self, lambda: C64) -> f64 {
         let delta = self.characteristic_matrix(lambda);
-        let n = self.dim();
         let scale = lambda.norm() + self.a0.norm() + self.a1.norm() * (-lambda.re * self.tau).exp();
-        match nalgebra::SVD::try_new(delta, false, false, f64::EPSILON, 200 * n.max(4)) {
-            Some(svd) => {
-                let smallest = svd.singular_values.min();
-                if scale > 0.0 && smallest.is_finite() { (smallest / scale).min(1.0) } else { 1.0 }
-            }
-            None => 1.0,
+        match smallest_singular_value(&delta) {
+            Some(smallest) if scale > 0.0 && scale.is_finite() && smallest.is_finite() => (smallest / scale).min(1.0),
+            _ => 1.0,
         }
     }
 
@@ -140,4 +142,42 @@ impl LinearDde {
         }
         RefinedRoot { lambda, residual: self.residual(lambda), iterations, converged }
     }
+}
+
+/// Inverse-iteration rounds after the SVD: its singular vector is accurate to rounding
+/// already; two rounds recover the last digits near an exactly singular `Delta`.
+const INVERSE_ITERATIONS: usize = 2;
+
+/// `min |Delta v| / |v|` over the SVD's smallest right singular vector and its
+/// inverse-iteration refinements: the smallest singular value of `delta`, measured to
+/// rounding (`|Delta v|` carries an absolute error of ~`n eps |Delta|`), not set to 0 below
+/// a threshold. `None` if the SVD fails or `delta` is not finite.
+pub(crate) fn smallest_singular_value(delta: &DMatrix<C64>) -> Option<f64> {
+    if delta.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return None;
+    }
+    let n = delta.nrows();
+    let svd = nalgebra::SVD::try_new(delta.clone(), false, true, f64::EPSILON, 200 * n.max(4))?;
+    let v_t = svd.v_t.as_ref()?;
+    let (k, _) = svd.singular_values.argmin();
+    let mut v = v_t.row(k).adjoint();
+    let measure = |v: &nalgebra::DVector<C64>| {
+        let norm = v.norm();
+        if norm > 0.0 && norm.is_finite() { Some((delta * v).norm() / norm) } else { None }
+    };
+    let mut smallest = measure(&v)?;
+    let (lu, lu_adjoint) = (delta.clone().lu(), delta.adjoint().lu());
+    for _ in 0..INVERSE_ITERATIONS {
+        // v <- (Delta^H Delta)^-1 v, normalised; an exactly singular factor ends the polish.
+        let Some(w) = lu_adjoint.solve(&v).and_then(|y| lu.solve(&y)) else { break };
+        let norm = w.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            break;
+        }
+        v = w / C64::from(norm);
+        if let Some(value) = measure(&v) {
+            smallest = smallest.min(value);
+        }
+    }
+    Some(smallest)
 }

@@ -27,8 +27,8 @@ const SIMULATE_USAGE: &str = "reflex-stance simulate [--rtol X] [pulse options]
 The pulse experiment on the native simulation (no FMU), with the integrator's work: internal
 steps per simulated second, rejections, Jacobians, wall time.
 
-  --rtol X    relative tolerance of the integrator, 1e-12 <= X <= 1e-2 (default 1e-5): errors
-              of about X of the motion or less (BENCHMARKS.md, the tolerance table)
+  --rtol X    relative tolerance of the integrator, 1e-12 <= X <= 1e-2 (default 1e-5): theta
+              within about X of its motion (BENCHMARKS.md, the tolerance table)
   pulse options: [--amplitude N.m] [--onset s] [--duration s] [--stop-time s] [--step s]
                  [--set NAME=VALUE]... [--kp X] [--kv X] (any parameter as --NAME X)";
 
