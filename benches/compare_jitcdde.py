@@ -21,7 +21,7 @@ loop is timed, the C compilation is reported separately.
 
 Accuracy: both sides are compared with a tight reference run (ReflexStance in-process at
 rtol = 1e-11), itself checked against jitcdde at 1e-10 (printed). Each side runs a small
-tolerance ladder once (all printed); ReflexStance's default tolerance (1e-6) is the
+tolerance ladder once (all printed); ReflexStance's default tolerance (1e-5) is the
 operating point, and jitcdde's is the tightest one of its ladder whose max |theta error|
 is still at least ReflexStance's: jitcdde is never asked to be more accurate than we are,
 so the ratio errs in its favour. A work-precision table also pairs every jitcdde ladder
@@ -59,10 +59,12 @@ CASES = [
     ("clonus kp=200 kv=20", 200.0, 20.0, [1e-5, 1e-6, 1e-7]),
     ("falls kp=1000 kv=10", 1000.0, 10.0, [1e-5, 1e-6, 1e-7]),
 ]
-OURS_TOL = 1e-6
+OURS_TOL = 1e-5  # the FMU's default (src/simulation.rs DEFAULT_RTOL)
 # Dense near the operating point, so that "our cheapest run at least as accurate as
-# jitcdde's" is not a whole factor of 3 more accurate than needed.
-OURS_LADDER = [1e-5, 5e-6, 3e-6, 2e-6, 1.5e-6, 1.3e-6, 1.2e-6, 1e-6, 7e-7, 5e-7, 3e-7, 2e-7, 1e-7, 3e-8, 1e-8, 1e-9]
+# jitcdde's" is not a whole factor of 3 more accurate than needed. Since the error weights
+# follow each state's motion (issue 14), a tolerance buys about 10x more accuracy than it
+# did: the ladder starts a decade looser.
+OURS_LADDER = [1e-4, 5e-5, 3e-5, 2e-5, 1.5e-5, 1.3e-5, 1.2e-5, 1e-5, 7e-6, 5e-6, 3e-6, 2e-6, 1e-6, 3e-7, 1e-7, 1e-8]
 REF_TOL = 1e-11
 THETA_FALL = 0.5  # [rad] the FMU's default theta_fall
 

@@ -489,8 +489,9 @@ fn corrupted_serialized_states_are_refused_and_change_nothing() {
         ("one byte appended".into(), [&good[..], &[0u8]].concat(), "length fields"),
     ];
     let mut version = good.clone();
-    version[4..8].copy_from_slice(&3u32.to_le_bytes());
-    cases.push(("format version 3".into(), version, "format version 3"));
+    let next = reflex_stance::fmi2::state::FORMAT_VERSION + 1;
+    version[4..8].copy_from_slice(&next.to_le_bytes());
+    cases.push((format!("format version {next}"), version, "format version"));
     // A state of a different FMU: another GUID of the same length, with a valid checksum.
     let mut foreign = good.clone();
     foreign[13] ^= 0x01;

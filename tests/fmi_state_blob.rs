@@ -83,7 +83,7 @@ fn the_format_has_magic_version_guid_length_and_checksum() {
     let (small, large) = blobs();
     for blob in [&small, &large] {
         let l = layout(blob);
-        assert_eq!(l.version, 2, "format 2: solver method state, quartic dense output, input polynomials");
+        assert_eq!(l.version, 3, "format 3: format 2 (solver method state, quartic dense output, input polynomials) and the error weights");
         assert_eq!(l.guid, GUID);
         assert!(l.payload_len > 0);
     }
