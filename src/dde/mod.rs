@@ -66,7 +66,9 @@
 //! with [`Solver::rollback_to`] if the right-hand side changes there after all.
 //!
 //! # Error control
-//! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, a PI
+//! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, or,
+//! with per-component [`ErrorScales`] (for states whose motion is far smaller than their
+//! value), `rtol*(nominal + max|x - centre|) + 64 eps |x|` ([`Solver::set_error_scales`]); a PI
 //! step-size controller (Gustafsson; exponents 0.7/(q+1) and 0.4/(q+1) for an embedded order
 //! q: 2 for ROS34PW2, 4 for DOPRI5), step change bounded to [0.2, 5] (no growth right after a
 //! rejection), Hairer & Wanner's initial step estimate. A step shortened to land on a limit
