@@ -1266,6 +1266,41 @@ mod tests {
     }
 
     #[test]
+    fn error_scales_hold_a_small_motion_on_a_large_value_to_the_tolerance() {
+        // x' = -(x - 1): x = 1 + 1e-4 e^-t, a motion 1e-4 on a value 1 (like a CE length).
+        struct Offset;
+        impl DdeSystem<1> for Offset {
+            fn delay(&self) -> f64 {
+                0.0
+            }
+            fn rhs(&self, _: f64, x: &[f64; 1], _: &[f64; 1]) -> [f64; 1] {
+                [-(x[0] - 1.0)]
+            }
+            fn jacobian(&self, _: f64, _: &[f64; 1], _: &[f64; 1]) -> SMatrix<f64, 1, 1> {
+                SMatrix::<f64, 1, 1>::new(-1.0)
+            }
+        }
+        let motion = 1e-4;
+        let rtol = 1e-4;
+        let error = |scales: Option<ErrorScales<1>>| {
+            let options = SolverOptions { rtol, atol: rtol * 1e-3, method: Method::Explicit, ..SolverOptions::default() };
+            let mut solver = Solver::new(0.0, [1.0 + motion], 1.0, options);
+            solver.set_error_scales(scales);
+            solver.solve_to(&Offset, 3.0).unwrap();
+            (solver.x()[0] - (1.0 + motion * (-3.0f64).exp())).abs() / motion
+        };
+        let by_value = error(None);
+        let by_motion = error(Some(ErrorScales::new([motion], [1.0])));
+        assert!(by_motion <= rtol, "error {by_motion:e} of the motion with scales");
+        assert!(by_value > 10.0 * by_motion, "without scales {by_value:e}, with {by_motion:e}");
+        // Scales that are not positive and finite are refused on the next step.
+        let mut solver = Solver::new(0.0, [1.0], 1.0, SolverOptions::default());
+        solver.set_error_scales(Some(ErrorScales::new([0.0], [1.0])));
+        solver.set_stop_time(1.0).unwrap();
+        assert!(matches!(solver.step(&Offset), Err(SolverError::InvalidSetting { name: "error_scales.nominal", .. })));
+    }
+
+    #[test]
     fn passing_the_stop_time_and_rolling_back_to_it() {
         let options = SolverOptions { rtol: 1e-10, atol: 1e-12, ..SolverOptions::default() };
         let mut solver = Solver::new(0.0, [1.0], 1.0, options);
