@@ -66,7 +66,9 @@
 //! with [`Solver::rollback_to`] if the right-hand side changes there after all.
 //!
 //! # Error control
-//! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, a PI
+//! Weighted RMS norm of the embedded error with weights `atol + rtol*max(|x_n|, |x_n+1|)`, or,
+//! with per-component [`ErrorScales`] (for states whose motion is far smaller than their
+//! value), `rtol*(nominal + max|x - centre|) + 64 eps |x|` ([`Solver::set_error_scales`]); a PI
 //! step-size controller (Gustafsson; exponents 0.7/(q+1) and 0.4/(q+1) for an embedded order
 //! q: 2 for ROS34PW2, 4 for DOPRI5), step change bounded to [0.2, 5] (no growth right after a
 //! rejection), Hairer & Wanner's initial step estimate. A step shortened to land on a limit
@@ -136,6 +138,27 @@ pub struct SolverOptions {
     /// ("overlapping" steps). 0 (the default) keeps the method of steps for every delay.
     #[serde(default)]
     pub overlap_below: f64,
+}
+
+/// Per-component error weights, for states whose values are far larger than their motion
+/// (a muscle length of 0.09 that moves by 3e-4) or far smaller than one unit (a sway of
+/// 1e-3 rad). Component `i`'s local error is measured against
+/// `rtol * (nominal[i] + max(|x_old[i] - centre[i]|, |x_new[i] - centre[i]|))`: errors of
+/// the order of `rtol` of the motion about `centre`, with `nominal` the size of motion
+/// below which absolute accuracy suffices. Without them ([`Solver::new`]) the weights are
+/// `atol + rtol * max(|x_old|, |x_new|)`, relative to the values themselves.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ErrorScales<const N: usize> {
+    /// Size of motion that counts as one unit of error weight, state units, each `> 0`.
+    pub nominal: SVector<f64, N>,
+    /// The point motion is measured from (e.g. an equilibrium), state units.
+    pub centre: SVector<f64, N>,
+}
+
+impl<const N: usize> ErrorScales<N> {
+    pub fn new(nominal: [f64; N], centre: [f64; N]) -> Self {
+        ErrorScales { nominal: SVector::from(nominal), centre: SVector::from(centre) }
+    }
 }
 
 /// The integration method.
@@ -225,6 +248,8 @@ pub struct Solver<const N: usize> {
     t: f64,
     x: SVector<f64, N>,
     options: SolverOptions,
+    /// Per-component error weights ([`Solver::set_error_scales`]); `None`: `atol + rtol |x|`.
+    error_scales: Option<ErrorScales<N>>,
     max_delay: f64,
     history: History<N>,
     breakpoints: Breakpoints,
@@ -271,6 +296,11 @@ pub struct Solver<const N: usize> {
     #[serde(skip)]
     settings_checked: bool,
 }
+
+/// With [`ErrorScales`], the part of a component's error weight that rounding of its value
+/// always allows (64 ulps): a weight far below the value's rounding error makes the error
+/// estimate rounding noise that no step size reduces.
+const ROUNDING_WEIGHT: f64 = 64.0 * f64::EPSILON;
 
 /// Controller constants.
 const SAFETY: f64 = 0.9;
@@ -362,6 +392,7 @@ impl<const N: usize> Solver<N> {
             t: t0,
             x,
             options,
+            error_scales: None,
             max_delay,
             history: History::new(t0, x, max_delay.max(0.0)),
             breakpoints,
@@ -383,6 +414,19 @@ impl<const N: usize> Solver<N> {
             overlap: None,
             settings_checked: false,
         }
+    }
+
+    /// Measures the local error of component `i` against `rtol * (nominal[i] + |x[i] -
+    /// centre[i]|)` from the next step on ([`ErrorScales`]); `None` goes back to `atol +
+    /// rtol |x|`. Checked (finite, `nominal > 0`) on the next step.
+    pub fn set_error_scales(&mut self, scales: Option<ErrorScales<N>>) {
+        self.error_scales = scales;
+        self.settings_checked = false;
+    }
+
+    /// The per-component error weights in use, if any.
+    pub fn error_scales(&self) -> Option<&ErrorScales<N>> {
+        self.error_scales.as_ref()
     }
 
     /// Current time \[s\] (the last accepted step).
@@ -583,6 +627,14 @@ impl<const N: usize> Solver<N> {
         if !(o.atol.is_finite() && o.atol > 0.0) {
             return bad("atol", o.atol, "a positive finite number");
         }
+        if let Some(s) = &self.error_scales {
+            if let Some(v) = s.nominal.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                return bad("error_scales.nominal", *v, "positive finite scales");
+            }
+            if let Some(v) = s.centre.iter().find(|v| !v.is_finite()) {
+                return bad("error_scales.centre", *v, "a finite centre");
+            }
+        }
         if !(o.h_max > 0.0) {
             return bad("h_max", o.h_max, "a positive number");
         }
@@ -725,11 +777,25 @@ impl<const N: usize> Solver<N> {
         if N == 0 {
             return 0.0;
         }
+        let rtol = self.options.rtol;
         let mut sum = 0.0;
-        for i in 0..N {
-            let scale = self.options.atol + self.options.rtol * x_old[i].abs().max(x_new[i].abs());
-            let r = err[i] / scale;
-            sum += r * r;
+        match &self.error_scales {
+            None => {
+                for i in 0..N {
+                    let scale = self.options.atol + rtol * x_old[i].abs().max(x_new[i].abs());
+                    let r = err[i] / scale;
+                    sum += r * r;
+                }
+            }
+            Some(s) => {
+                for i in 0..N {
+                    let c = s.centre[i];
+                    let (a, b) = (x_old[i].abs(), x_new[i].abs());
+                    let scale = rtol * (s.nominal[i] + (x_old[i] - c).abs().max((x_new[i] - c).abs())) + ROUNDING_WEIGHT * a.max(b);
+                    let r = err[i] / scale;
+                    sum += r * r;
+                }
+            }
         }
         (sum / N as f64).sqrt()
     }
@@ -1198,6 +1264,41 @@ mod tests {
             }
         }
         assert!(matches!(good.step(&LongDelay), Err(SolverError::DelayTooLarge { .. })));
+    }
+
+    #[test]
+    fn error_scales_hold_a_small_motion_on_a_large_value_to_the_tolerance() {
+        // x' = -(x - 1): x = 1 + 1e-4 e^-t, a motion 1e-4 on a value 1 (like a CE length).
+        struct Offset;
+        impl DdeSystem<1> for Offset {
+            fn delay(&self) -> f64 {
+                0.0
+            }
+            fn rhs(&self, _: f64, x: &[f64; 1], _: &[f64; 1]) -> [f64; 1] {
+                [-(x[0] - 1.0)]
+            }
+            fn jacobian(&self, _: f64, _: &[f64; 1], _: &[f64; 1]) -> SMatrix<f64, 1, 1> {
+                SMatrix::<f64, 1, 1>::new(-1.0)
+            }
+        }
+        let motion = 1e-4;
+        let rtol = 1e-4;
+        let error = |scales: Option<ErrorScales<1>>| {
+            let options = SolverOptions { rtol, atol: rtol * 1e-3, method: Method::Explicit, ..SolverOptions::default() };
+            let mut solver = Solver::new(0.0, [1.0 + motion], 1.0, options);
+            solver.set_error_scales(scales);
+            solver.solve_to(&Offset, 3.0).unwrap();
+            (solver.x()[0] - (1.0 + motion * (-3.0f64).exp())).abs() / motion
+        };
+        let by_value = error(None);
+        let by_motion = error(Some(ErrorScales::new([motion], [1.0])));
+        assert!(by_motion <= rtol, "error {by_motion:e} of the motion with scales");
+        assert!(by_value > 10.0 * by_motion, "without scales {by_value:e}, with {by_motion:e}");
+        // Scales that are not positive and finite are refused on the next step.
+        let mut solver = Solver::new(0.0, [1.0], 1.0, SolverOptions::default());
+        solver.set_error_scales(Some(ErrorScales::new([0.0], [1.0])));
+        solver.set_stop_time(1.0).unwrap();
+        assert!(matches!(solver.step(&Offset), Err(SolverError::InvalidSetting { name: "error_scales.nominal", .. })));
     }
 
     #[test]
