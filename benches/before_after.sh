@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Before/after of BENCHMARKS.md: builds examples/experiment.rs (of HEAD) against an older
+# Before/after of BENCHMARKS.md: builds crates/cli/examples/experiment.rs (of HEAD) against an older
 # commit of the crate and runs it alternately with HEAD's, thread CPU time and errors.
 #
 #   bash benches/before_after.sh [BASE_COMMIT]     # default db662b2, the branch point
@@ -14,7 +14,7 @@ WORK=${WORK:-/tmp/reflex-before}
 PY=${PYTHON:-/tmp/pyenv/bin/python}
 rm -rf "$WORK" && mkdir -p "$WORK"
 git archive "$BASE" | tar -x -C "$WORK"
-mkdir -p "$WORK/examples" && cp examples/experiment.rs "$WORK/examples/"
+mkdir -p "$WORK/examples" && cp crates/cli/examples/experiment.rs "$WORK/examples/"
 grep -q "fn set_reals" "$WORK/src/cli/importer.rs" || "$PY" - "$WORK/src/cli/importer.rs" <<'PYEOF'
 import sys
 p = sys.argv[1]

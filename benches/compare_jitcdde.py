@@ -11,7 +11,7 @@ the paper's gains (kp=50, kv=10); the clonus region (kp=200, kv=20: an oscillati
 which the muscles switch off); kp=1000, kv=10 (unstable: run until the body falls,
 |theta| >= 0.5 rad).
 
-ReflexStance: examples/experiment.rs drives the FMU's C API at 1 ms communication steps
+ReflexStance: crates/cli/examples/experiment.rs drives the FMU's C API at 1 ms communication steps
 (fmi2SetReal M_p, fmi2DoStep, fmi2GetReal theta), timing fmi2SetupExperiment .. the last
 call (unpacking and dlopen excluded). jitcdde: the independent model of
 tests/python/stance_jitcdde.py; its adaptive steps land exactly on every torque switch
@@ -59,7 +59,7 @@ CASES = [
     ("clonus kp=200 kv=20", 200.0, 20.0, [1e-5, 1e-6, 1e-7]),
     ("falls kp=1000 kv=10", 1000.0, 10.0, [1e-5, 1e-6, 1e-7]),
 ]
-OURS_TOL = 1e-5  # the FMU's default (src/simulation.rs DEFAULT_RTOL)
+OURS_TOL = 1e-5  # the FMU's default (crates/sim/src/simulation.rs DEFAULT_RTOL)
 # Dense near the operating point, so that "our cheapest run at least as accurate as
 # jitcdde's" is not a whole factor of 3 more accurate than needed. Since the error weights
 # follow each state's motion (issue 14), a tolerance buys about 10x more accuracy than it

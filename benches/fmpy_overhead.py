@@ -11,7 +11,7 @@ Its wall time includes unpacking the FMU, reading modelDescription.xml and loadi
 library; to separate that fixed cost the script also times simulate_fmu for a 1 ms
 experiment and subtracts it.
 
-FMU: the same experiment through the C API with examples/experiment.rs (fmi2SetReal M_p,
+FMU: the same experiment through the C API with crates/cli/examples/experiment.rs (fmi2SetReal M_p,
 fmi2DoStep, fmi2GetReal theta per 1 ms, timed from fmi2SetupExperiment). fmpy's own share
 = fmpy loop time - FMU time. Both theta series are compared (same FMU, same inputs: they
 should agree to the last bit).

@@ -26,7 +26,7 @@ fn a_tolerance_below_what_doubles_resolve_is_raised_with_a_warning() {
     // cannot fall below rounding, so the steps shrink towards nothing: `simulate --rtol
     // 1e-20` made 6.5e6 steps per simulated second, 109 s for the 10 s experiment), and
     // 1e-300 ended the first step with fmi2Discard.
-    // The bound itself is measured (src/simulation.rs, TIGHTEST_TOLERANCE): 1e-12.
+    // The bound itself is measured (crates/sim/src/simulation.rs, TIGHTEST_TOLERANCE): 1e-12.
     let (status, reference, _) = pushed(1e-12);
     assert_eq!(status, fmi2Status::fmi2OK);
     for tolerance in [1e-13, 1e-15, 1e-20, 1e-300] {

@@ -420,7 +420,7 @@ impl Instance {
             }
         }
         // Outside [TIGHTEST_TOLERANCE, LOOSEST_TOLERANCE] the error no longer follows the
-        // tolerance (src/simulation.rs has the measurements); the integrator is held at the bound.
+        // tolerance (crates/sim/src/simulation.rs has the measurements); the integrator is held at the bound.
         let mut status = Status::Ok;
         let tolerance = match tolerance {
             Some(tol) if tol > LOOSEST_TOLERANCE => {

@@ -1,5 +1,5 @@
 //! DDEs with known solutions, shared by the integrator's unit tests, the integration tests
-//! (`tests/dde_integrator.rs`) and the benchmarks (`benches/dde.rs`), so that what is
+//! (`crates/dde/tests/dde_integrator.rs`) and the benchmarks (`crates/dde/benches/dde.rs`), so that what is
 //! benchmarked is what is verified (the pattern of diffsol's test problems).
 
 use super::DdeSystem;

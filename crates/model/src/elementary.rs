@@ -20,7 +20,7 @@
 //! (`tail`); `exp(r) - 1 ~ r + r^2/2 + r^3/6 + r^4/24 + r^5/120` (Taylor: the truncation
 //! is below `r^6/720 ~ 5e-19`, far under an ulp, so no minimax fit is needed).
 //! Accuracy: within 1 ulp of the correctly rounded value (tested against libm below and
-//! in `tests/model.rs`).
+//! in `crates/model/tests/model.rs`).
 //!
 //! Outside `[-708, 709]` (where the result leaves the normal range) and for NaN it defers
 //! to libm, whose handling of overflow, underflow and subnormal results is exact.

@@ -1,6 +1,6 @@
 //! Scaling benchmark: a grid sweep of N pulse experiments over (kp, kv), run on a rayon pool
 //! of 1, 2, ... threads, in-process through `Simulation` (the code the FMU runs, without
-//! the C API; its per-call cost is measured separately by examples/call_cost.rs).
+//! the C API; its per-call cost is measured separately by crates/cli/examples/call_cost.rs).
 //!
 //! ```text
 //! cargo run --release --example sweep -- [--n 100,1000,10000] [--threads 1,2] [--t-end 10]

@@ -57,7 +57,7 @@ pub const OVERLAP_BELOW: f64 = 1e-3;
 
 /// Loosest relative tolerance the integrator runs at, [-]. Up to it the error follows the
 /// tolerance: the reference push's theta is within 0.8 % of its peak at 1e-2, a 0.01 rad
-/// start within 1.8 % (`examples/tolerance_table.rs`). Beyond it the steps are held at the
+/// start within 1.8 % (`crates/sim/examples/tolerance_table.rs`). Beyond it the steps are held at the
 /// delay tau (method of steps) whatever the tolerance: 205-215 steps per 10 s at 3e-2 to
 /// 0.1, with errors of 4-6 % after the 0.01 rad start that the tolerance no longer sets.
 pub const LOOSEST_TOLERANCE: f64 = 1e-2;
@@ -202,7 +202,7 @@ fn solver_options(rtol: f64) -> SolverOptions {
     //
     // Delays below 1 ms (far below the 30-150 ms of the reflex loop) do not cap the step:
     // with h <= tau a delay of 1e-7 s took 1e7 steps per simulated second; the overlapping
-    // steps of the solver take the ~100-300 the dynamics need (tests/simulation.rs).
+    // steps of the solver take the ~100-300 the dynamics need (crates/sim/tests/simulation.rs).
     SolverOptions {
         rtol,
         atol: rtol * 1e-3,

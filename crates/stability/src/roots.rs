@@ -66,7 +66,7 @@ impl Default for RootOptions {
 /// Degree of the history polynomial for the rightmost root. Over kp in [-50, 3000] 1/m,
 /// kv in [-5, 200] s/m, tau in [0.005, 0.3] s and u in {0.1, 0.4}, N = 8 already finds the
 /// same rightmost root as N = 60 (to 1e-14 after Newton); 12 leaves a margin
-/// (tests/analysis_roots.rs checks a grid). Ask for more nodes to see roots further left.
+/// (crates/analysis/tests/analysis_roots.rs checks a grid). Ask for more nodes to see roots further left.
 pub const DEFAULT_NODES: usize = 12;
 
 /// Chebyshev extremal nodes `x_j = cos(j pi / N)` on `[-1, 1]` and the differentiation

@@ -2,7 +2,7 @@
 //!
 //! The length and velocity reflexes enter only the excitations of the two activation
 //! equations, `e = u + s (kp r theta(t - tau) + kv r omega(t - tau)) + kf F_se(t - tau)`, with
-//! `s = -1` for the tibialis and `+1` for the soleus (Appendix A, `src/model/rhs.rs`). At the
+//! `s = -1` for the tibialis and `+1` for the soleus (Appendix A, `crates/model/src/rhs.rs`). At the
 //! upright equilibrium `da'/de = 1/tau_act` with `tau_act = (tau_ac + tau_da)/2` (docs/model.md
 //! §6), so the delayed Jacobian is
 //!
