@@ -1,6 +1,7 @@
-//! A minimal FMI 2.0 Co-Simulation importer: opens a packed `.fmu`, loads its Linux
-//! binary with `dlopen` and drives it through the standard C API, the way any importer
-//! would. It reads value references from the FMU's own modelDescription.xml, not from this
+//! A minimal FMI 2.0 Co-Simulation importer: opens a packed `.fmu`, loads its binary for
+//! this platform (`binaries/linux64/*.so`, `darwin64/*.dylib`, `win64/*.dll`: [`super::platform`])
+//! with libloading (dlopen or LoadLibrary) and drives it through the standard C API, the way
+//! any importer would. It reads value references from the FMU's own modelDescription.xml, not from this
 //! crate's variable table, so it exercises exactly what users get.
 
 use std::collections::HashMap;
@@ -54,10 +55,8 @@ struct Api {
 /// fmi2StatusKind fmi2LastSuccessfulTime.
 const LAST_SUCCESSFUL_TIME: c_int = 2;
 
-/// A loaded FMU: its unpacked directory, library handle, variables and one instance.
+/// A loaded FMU: its unpacked directory, library, variables and one instance.
 pub struct LoadedFmu {
-    _dir: TempDir,
-    handle: *mut c_void,
     api: Api,
     component: Component,
     callbacks: Box<CallbackFunctions>,
@@ -65,6 +64,10 @@ pub struct LoadedFmu {
     /// fmi2ExitInitializationMode succeeded: fmi2Terminate is legal (before it, the FMU
     /// logged an illegal-call error on every drop after a failed set-up).
     initialized: bool,
+    /// Unloaded after the instance is freed (drop runs first), before the directory is
+    /// removed (fields drop in order; Windows cannot delete a loaded DLL).
+    library: Option<libloading::Library>,
+    _dir: TempDir,
 }
 
 struct TempDir(PathBuf);
@@ -75,7 +78,9 @@ impl Drop for TempDir {
     }
 }
 
-fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+/// The value of the first attribute `name="..."` in `tag` (enough for modelDescription.xml
+/// as tools write it: no entities in the attributes read here).
+pub(crate) fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     let key = format!(" {name}=\"");
     let start = tag.find(&key)? + key.len();
     let end = start + tag[start..].find('"')?;
@@ -93,15 +98,25 @@ fn value_references(xml: &str) -> HashMap<String, u32> {
         .collect()
 }
 
-fn symbol<T>(handle: *mut c_void, name: &str) -> Result<T, String> {
-    let cname = CString::new(name).expect("symbol names have no NUL");
-    // SAFETY: dlsym on a live handle; the caller names the C type of the symbol.
-    let ptr = unsafe { libc::dlsym(handle, cname.as_ptr()) };
-    if ptr.is_null() {
-        return Err(format!("symbol {name} not found in the FMU binary"));
-    }
-    // SAFETY: T is a function pointer type of the same size as a data pointer.
-    Ok(unsafe { std::mem::transmute_copy::<*mut c_void, T>(&ptr) })
+fn symbol<T: Copy>(library: &libloading::Library, name: &str) -> Result<T, String> {
+    // SAFETY: the caller names the C function type of the symbol (the FMI 2.0 signature);
+    // the copied pointer is used only while `library` stays loaded (LoadedFmu owns both).
+    unsafe { library.get::<T>(name.as_bytes()) }.map(|s| *s).map_err(|e| format!("symbol {name} not found in the FMU binary: {e}"))
+}
+
+/// Loads a shared library, resolving all its symbols now and keeping them out of the global
+/// namespace on Unix (instances of different FMUs must not bind to each other's functions).
+fn load_library(path: &Path) -> Result<libloading::Library, String> {
+    #[cfg(unix)]
+    // SAFETY: loading runs the library's initialisers; it is the FMU binary we just unpacked.
+    let library = unsafe {
+        use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+        Library::open(Some(path), RTLD_NOW | RTLD_LOCAL).map(libloading::Library::from)
+    };
+    #[cfg(not(unix))]
+    // SAFETY: as above.
+    let library = unsafe { libloading::Library::new(path) };
+    library.map_err(|e| format!("loading {}: {e}", path.display()))
 }
 
 fn check(status: Status, what: &str) -> Result<Status, String> {
@@ -113,8 +128,8 @@ fn check(status: Status, what: &str) -> Result<Status, String> {
 }
 
 impl LoadedFmu {
-    /// Unpacks `fmu`, loads `binaries/linux64/<modelIdentifier>.so` and instantiates it for
-    /// co-simulation.
+    /// Unpacks `fmu`, loads `binaries/<platform>/<modelIdentifier>.<so|dylib|dll>` for this
+    /// platform and instantiates it for co-simulation.
     pub fn open(fmu: &Path, instance_name: &str) -> Result<Self, String> {
         let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
         let mut archive = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", fmu.display()))?;
@@ -127,27 +142,24 @@ impl LoadedFmu {
             .map_err(|e| format!("modelDescription.xml: {e}"))?;
         let guid = attribute(&xml, "guid").ok_or("modelDescription.xml has no guid")?.to_string();
         let identifier = attribute(&xml, "modelIdentifier").ok_or("no CoSimulation modelIdentifier")?.to_string();
-        let library = dir.0.join("binaries").join("linux64").join(format!("{identifier}.so"));
-        let clib = CString::new(library.to_string_lossy().as_bytes()).map_err(|e| e.to_string())?;
-        // SAFETY: dlopen of a file we just unpacked; RTLD_LOCAL keeps instances of different FMUs apart.
-        let handle = unsafe { libc::dlopen(clib.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
-        if handle.is_null() {
-            // SAFETY: dlerror returns a static C string or null.
-            let reason = unsafe { libc::dlerror() };
-            let reason = if reason.is_null() { "unknown".into() } else { unsafe { CStr::from_ptr(reason) }.to_string_lossy().into_owned() };
-            return Err(format!("dlopen {}: {reason}", library.display()));
+        let platform = super::platform::host_platform()?;
+        let binary = platform.binary_path(&identifier);
+        let library_path = dir.0.join(&binary);
+        if !library_path.is_file() {
+            return Err(format!("{} has no binary for this platform ({binary})", fmu.display()));
         }
+        let library = load_library(&library_path)?;
         let api = Api {
-            instantiate: symbol(handle, "fmi2Instantiate")?,
-            free_instance: symbol(handle, "fmi2FreeInstance")?,
-            setup_experiment: symbol(handle, "fmi2SetupExperiment")?,
-            enter_initialization_mode: symbol(handle, "fmi2EnterInitializationMode")?,
-            exit_initialization_mode: symbol(handle, "fmi2ExitInitializationMode")?,
-            terminate: symbol(handle, "fmi2Terminate")?,
-            set_real: symbol(handle, "fmi2SetReal")?,
-            get_real: symbol(handle, "fmi2GetReal")?,
-            do_step: symbol(handle, "fmi2DoStep")?,
-            get_real_status: symbol(handle, "fmi2GetRealStatus")?,
+            instantiate: symbol(&library, "fmi2Instantiate")?,
+            free_instance: symbol(&library, "fmi2FreeInstance")?,
+            setup_experiment: symbol(&library, "fmi2SetupExperiment")?,
+            enter_initialization_mode: symbol(&library, "fmi2EnterInitializationMode")?,
+            exit_initialization_mode: symbol(&library, "fmi2ExitInitializationMode")?,
+            terminate: symbol(&library, "fmi2Terminate")?,
+            set_real: symbol(&library, "fmi2SetReal")?,
+            get_real: symbol(&library, "fmi2GetReal")?,
+            do_step: symbol(&library, "fmi2DoStep")?,
+            get_real_status: symbol(&library, "fmi2GetRealStatus")?,
         };
         let callbacks = Box::new(CallbackFunctions {
             logger: print_log,
@@ -158,15 +170,13 @@ impl LoadedFmu {
         });
         let name = CString::new(instance_name).map_err(|e| e.to_string())?;
         let cguid = CString::new(guid).map_err(|e| e.to_string())?;
-        let resources = CString::new(format!("file://{}", dir.0.join("resources").display())).map_err(|e| e.to_string())?;
+        let resources = CString::new(file_uri(&dir.0.join("resources"))).map_err(|e| e.to_string())?;
         // SAFETY: all pointers are valid C strings / a live callbacks struct for the call.
         let component = unsafe { (api.instantiate)(name.as_ptr(), 1, cguid.as_ptr(), resources.as_ptr(), &*callbacks, 0, 0) };
         if component.is_null() {
-            // SAFETY: handle is live and no instance exists.
-            unsafe { libc::dlclose(handle) };
             return Err("fmi2Instantiate returned NULL".into());
         }
-        Ok(LoadedFmu { _dir: dir, handle, api, component, callbacks, value_references: value_references(&xml), initialized: false })
+        Ok(LoadedFmu { api, component, callbacks, value_references: value_references(&xml), initialized: false, library: Some(library), _dir: dir })
     }
 
     pub fn value_reference(&self, name: &str) -> Result<u32, String> {
@@ -232,11 +242,38 @@ impl Drop for LoadedFmu {
                 (self.api.terminate)(self.component);
             }
             (self.api.free_instance)(self.component);
-            libc::dlclose(self.handle);
         }
+        drop(self.library.take());
         let _ = &self.callbacks;
     }
 }
 
 /// Status value of fmi2Discard.
 pub const DISCARD: Status = 2;
+
+/// A `file://` URI for a local directory, as FMI 2.0 wants the resource location:
+/// `file:///tmp/x` on Unix, `file:///C:/Users/x` on Windows (backslashes become slashes;
+/// characters a URI path cannot hold are percent-encoded).
+pub fn file_uri(path: &Path) -> String {
+    let text = path.to_string_lossy().replace('\\', "/");
+    let mut uri = String::from(if text.starts_with('/') { "file://" } else { "file:///" });
+    for byte in text.bytes() {
+        match byte {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' | b':' => uri.push(byte as char),
+            other => uri.push_str(&format!("%{other:02X}")),
+        }
+    }
+    uri
+}
+
+#[cfg(test)]
+mod tests {
+    use super::file_uri;
+    use std::path::Path;
+
+    #[test]
+    fn resource_locations_are_file_uris_on_every_platform() {
+        assert_eq!(file_uri(Path::new("/tmp/a b/resources")), "file:///tmp/a%20b/resources");
+        assert_eq!(file_uri(Path::new(r"C:\Users\me\resources")), "file:///C:/Users/me/resources");
+    }
+}

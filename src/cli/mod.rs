@@ -2,10 +2,15 @@
 //! dispatches.
 
 pub mod analysis;
+pub mod cross_check;
 pub mod cycle;
+pub mod elf;
 pub mod importer;
+pub mod merge;
 pub mod options;
 pub mod pack;
+pub mod platform;
+pub mod portable;
 pub mod pulse;
 pub mod simulate;
 
@@ -14,7 +19,8 @@ use std::process::ExitCode;
 const USAGE: &str = "reflex-stance <command> [options]
 
 commands:
-  pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`)
+  pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`);
+                       --portable (glibc 2.17), --merge A.fmu B.fmu -o OUT.fmu, --cross-check DIR
   model-description    print modelDescription.xml generated from the variable table
   pulse                pack the FMU, run the reference pulse experiment on it, write CSV and SVG
   simulate             the pulse experiment on the native simulation, with integrator statistics

@@ -1,7 +1,10 @@
 //! `pack`: builds `target/fmu/ReflexStance.fmu` from the release cdylib next to this
-//! executable, the generated modelDescription.xml, the repository's `resources/` and a
-//! generated `documentation/index.html`.
+//! executable (in the platform folder of the host: [`super::platform`]), the generated
+//! modelDescription.xml, the repository's `resources/` and a generated
+//! `documentation/index.html`. `--portable`, `--merge` and `--cross-check` are in
+//! [`super::portable`], [`super::merge`] and [`super::cross_check`].
 
+use super::platform::{cargo_library_file_name, host_platform, Platform};
 use crate::model_description::{self, xml_escape, MODEL_IDENTIFIER};
 use crate::variables::{Binding, Causality, VARIABLES};
 use std::fs::File;
@@ -13,7 +16,7 @@ use zip::write::SimpleFileOptions;
 const RESOURCES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/resources");
 
 /// The cargo profile directory this executable runs from (e.g. `target/release`).
-fn profile_dir() -> Result<PathBuf, String> {
+pub(crate) fn profile_dir() -> Result<PathBuf, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
     let dir = exe.parent().ok_or("executable has no parent directory")?;
     // `cargo test` runs binaries from target/<profile>/deps.
@@ -28,7 +31,7 @@ pub fn default_fmu_path() -> Result<PathBuf, String> {
 }
 
 fn shared_library() -> Result<PathBuf, String> {
-    let path = profile_dir()?.join("libreflex_stance.so");
+    let path = profile_dir()?.join(cargo_library_file_name());
     if path.is_file() {
         Ok(path)
     } else {
@@ -141,8 +144,14 @@ res = simulate_fmu('{id}.fmu', fmi_type='CoSimulation', stop_time=10, output_int
     )
 }
 
-/// Writes the FMU to `out` and returns its path.
+/// Writes the FMU with the library built next to this executable, for the host platform,
+/// to `out` and returns its path.
 pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
+    pack_fmu_with(out, &shared_library()?, host_platform()?)
+}
+
+/// Writes the FMU with `library` as its binary for `platform` to `out`.
+pub fn pack_fmu_with(out: &Path, library: &Path, platform: Platform) -> Result<PathBuf, String> {
     let xml = model_description::generate();
     if model_description::generated_guid() != model_description::GUID {
         return Err(format!(
@@ -152,7 +161,7 @@ pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
             model_description::generated_guid()
         ));
     }
-    let library = std::fs::read(shared_library()?).map_err(|e| format!("reading the library: {e}"))?;
+    let library = std::fs::read(library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
     if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
     }
@@ -164,7 +173,7 @@ pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
         zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
     };
     add("modelDescription.xml", xml.as_bytes())?;
-    add(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &library)?;
+    add(&platform.binary_path(MODEL_IDENTIFIER), &library)?;
     add("documentation/index.html", documentation_html().as_bytes())?;
     let resources = Path::new(RESOURCES_DIR);
     if resources.is_dir() {
@@ -177,20 +186,146 @@ pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
     Ok(out.to_path_buf())
 }
 
-fn parse_out(args: &[String]) -> Result<PathBuf, String> {
-    match args {
-        [] => default_fmu_path(),
-        [flag, path] if flag == "-o" || flag == "--out" => Ok(PathBuf::from(path)),
-        [flag] if flag == "-h" || flag == "--help" => {
-            Err("usage: reflex-stance pack [-o PATH]   (default target/fmu/ReflexStance.fmu)".into())
+const USAGE: &str = "usage: reflex-stance pack [-o PATH]
+         the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu
+       reflex-stance pack --portable [-o PATH]
+         Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
+         cargo-zigbuild and zig (installed from PyPI into a cache if missing),
+         default target/fmu/portable/ReflexStance.fmu
+       reflex-stance pack --merge A.fmu B.fmu ... -o OUT.fmu
+         one FMU with the binaries of FMUs of the same model built on different platforms
+       reflex-stance pack --cross-check DIR
+         the FMI Cross-Check package under DIR/fmus/2.0/cs/<platform>/ReflexStance/<version>/";
+
+/// What `pack` was asked to do.
+#[derive(Debug, PartialEq)]
+enum PackRequest {
+    Host { out: Option<PathBuf> },
+    Portable { out: Option<PathBuf> },
+    Merge { inputs: Vec<PathBuf>, out: PathBuf },
+    CrossCheck { dir: PathBuf },
+}
+
+fn parse(args: &[String]) -> Result<PackRequest, String> {
+    let mut out = None;
+    let mut mode: Option<&str> = None;
+    let mut operands = Vec::new();
+    let mut it = args.iter();
+    while let Some(arg) = it.next() {
+        match arg.as_str() {
+            "-h" | "--help" => return Err(USAGE.into()),
+            "-o" | "--out" => {
+                let path = it.next().ok_or_else(|| format!("pack: {arg} needs a path\n\n{USAGE}"))?;
+                if out.replace(PathBuf::from(path)).is_some() {
+                    return Err("pack: -o given twice".into());
+                }
+            }
+            "--portable" | "--merge" | "--cross-check" => {
+                if let Some(first) = mode.replace(arg.as_str()) {
+                    return Err(format!("pack: {first} and {arg} cannot be combined\n\n{USAGE}"));
+                }
+            }
+            other if other.starts_with('-') => return Err(format!("pack: unknown option `{other}`\n\n{USAGE}")),
+            operand => operands.push(PathBuf::from(operand)),
         }
-        other => Err(format!("pack: unexpected arguments {other:?}; usage: reflex-stance pack [-o PATH]")),
+    }
+    let no_operands = |what: &str| {
+        if operands.is_empty() {
+            Ok(())
+        } else {
+            Err(format!("pack{what}: unexpected arguments {operands:?}\n\n{USAGE}"))
+        }
+    };
+    match mode {
+        None => no_operands("").map(|_| PackRequest::Host { out }),
+        Some("--portable") => no_operands(" --portable").map(|_| PackRequest::Portable { out }),
+        Some("--merge") => {
+            let out = out.ok_or_else(|| format!("pack --merge: the merged FMU needs -o OUT.fmu\n\n{USAGE}"))?;
+            if operands.len() < 2 {
+                return Err(format!("pack --merge: needs at least two FMUs to merge, got {}\n\n{USAGE}", operands.len()));
+            }
+            Ok(PackRequest::Merge { inputs: operands, out })
+        }
+        Some(_) => {
+            if out.is_some() {
+                return Err(format!("pack --cross-check: writes under DIR, takes no -o\n\n{USAGE}"));
+            }
+            match <[PathBuf; 1]>::try_from(operands) {
+                Ok([dir]) => Ok(PackRequest::CrossCheck { dir }),
+                Err(_) => Err(format!("pack --cross-check: needs one directory DIR\n\n{USAGE}")),
+            }
+        }
     }
 }
 
 pub fn run_pack(args: &[String]) -> Result<(), String> {
-    let out = parse_out(args)?;
-    let path = pack_fmu(&out)?;
-    println!("packed {}", path.display());
+    match parse(args)? {
+        PackRequest::Host { out } => {
+            let out = match out {
+                Some(path) => path,
+                None => default_fmu_path()?,
+            };
+            println!("packed {}", pack_fmu(&out)?.display());
+        }
+        PackRequest::Portable { out } => {
+            let out = match out {
+                Some(path) => path,
+                None => default_fmu_path()?.parent().ok_or("no FMU directory")?.join("portable").join(format!("{MODEL_IDENTIFIER}.fmu")),
+            };
+            let library = super::portable::build_portable_library()?;
+            let path = pack_fmu_with(&out, &library, super::portable::PORTABLE_PLATFORM)?;
+            println!("packed {} (binaries/linux64 needs glibc {} at most)", path.display(), super::portable::GLIBC_VERSION);
+        }
+        PackRequest::Merge { inputs, out } => {
+            let folders = super::merge::merge_fmus(&inputs, &out)?;
+            println!("merged {} FMUs into {}: binaries for {}", inputs.len(), out.display(), folders.join(", "));
+        }
+        PackRequest::CrossCheck { dir } => {
+            let fmu = pack_fmu(&default_fmu_path()?)?;
+            for line in super::cross_check::write_package(&fmu, &dir)? {
+                println!("{line}");
+            }
+        }
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{parse, PackRequest};
+    use std::path::PathBuf;
+
+    fn args(text: &str) -> Vec<String> {
+        text.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn the_pack_modes_parse() {
+        assert_eq!(parse(&args("")).unwrap(), PackRequest::Host { out: None });
+        assert_eq!(parse(&args("-o x.fmu")).unwrap(), PackRequest::Host { out: Some("x.fmu".into()) });
+        assert_eq!(parse(&args("--portable -o p.fmu")).unwrap(), PackRequest::Portable { out: Some("p.fmu".into()) });
+        assert_eq!(
+            parse(&args("--merge a.fmu b.fmu -o out.fmu")).unwrap(),
+            PackRequest::Merge { inputs: vec![PathBuf::from("a.fmu"), PathBuf::from("b.fmu")], out: "out.fmu".into() }
+        );
+        assert_eq!(parse(&args("--cross-check xc")).unwrap(), PackRequest::CrossCheck { dir: "xc".into() });
+    }
+
+    #[test]
+    fn wrong_pack_arguments_say_what_is_wrong() {
+        for (text, expected) in [
+            ("--merge a.fmu b.fmu", "needs -o"),
+            ("--merge a.fmu -o o.fmu", "at least two"),
+            ("--portable --merge a b -o c", "cannot be combined"),
+            ("--cross-check", "one directory"),
+            ("--cross-check a b", "one directory"),
+            ("--cross-check d -o x", "no -o"),
+            ("stray", "unexpected arguments"),
+            ("-o", "needs a path"),
+            ("--fast", "unknown option"),
+        ] {
+            let message = parse(&args(text)).unwrap_err();
+            assert!(message.contains(expected), "`{text}`: {message}");
+        }
+    }
 }

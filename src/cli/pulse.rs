@@ -20,6 +20,8 @@ pub struct PulseExperiment {
     pub stop_time: f64,
     pub step: f64,
     pub parameters: Vec<(String, f64)>,
+    /// The tolerance passed to fmi2SetupExperiment (None: the FMU's default).
+    pub tolerance: Option<f64>,
     pub out_dir: PathBuf,
 }
 
@@ -32,12 +34,13 @@ impl Default for PulseExperiment {
             stop_time: 10.0,
             step: 1e-3,
             parameters: vec![("kp".into(), 50.0), ("kv".into(), 10.0)],
+            tolerance: None,
             out_dir: PathBuf::from("out"),
         }
     }
 }
 
-const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
+pub const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
 
 pub(super) const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
                            [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
@@ -182,7 +185,7 @@ pub fn run_on_fmu(fmu: &std::path::Path, e: &PulseExperiment) -> Result<PulseRun
     for (name, value) in &e.parameters {
         instance.set_real(name, *value)?;
     }
-    instance.initialize(0.0, None)?;
+    instance.initialize(0.0, e.tolerance)?;
     let vrs: Vec<u32> = OUTPUTS.iter().map(|n| instance.value_reference(n)).collect::<Result<_, _>>()?;
     let root_vrs = [instance.value_reference("lambda_re")?, instance.value_reference("lambda_im")?];
     let mut root = [0.0; 2];
