@@ -48,12 +48,13 @@ const EXPERIMENTS: [Experiment; 2] = [
     },
     Experiment {
         model: "ReflexStanceFall",
-        amplitude: 60.0,
+        amplitude: 400.0,
         onset: 1.0,
         duration: 0.5,
         horizon: 10.0,
-        description: "A push too strong for the reflexes at the same default gains: M_p = 60 N.m from 1.0 s to 1.5 s. \
-                      The sway grows past the angle where the saturated muscles can hold the body, and the body falls.",
+        description: "A push too strong for the reflexes at the same default gains: M_p = 400 N.m from 1.0 s to 1.5 s \
+                      (350 N.m for as long is caught at 18.4 deg). After the push the body keeps tilting forward \
+                      and falls at 1.925 s.",
     },
 ];
 
