@@ -128,11 +128,19 @@ fn direct(args: &Args, torque: &[f64]) -> Result<Run, String> {
 
 /// CPU time of this thread [s]: less disturbed than wall time on a machine shared with
 /// other builds (waiting for a core does not count).
+#[cfg(unix)]
 fn thread_cpu_seconds() -> f64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: a valid timespec to write into.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// No thread CPU clock through libc outside Unix: NaN, and only the wall times are
+/// meaningful there.
+#[cfg(not(unix))]
+fn thread_cpu_seconds() -> f64 {
+    f64::NAN
 }
 
 fn median(values: &[f64]) -> f64 {

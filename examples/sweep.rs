@@ -44,12 +44,19 @@ fn pulse_experiment(kp: f64, kv: f64, t_end: f64) -> Outcome {
 
 /// CPU time of the whole process (all threads) [s]: on a machine shared with other jobs,
 /// wall time shows contention, CPU time the work.
+#[cfg(unix)]
 fn process_cpu_seconds() -> f64 {
     // SAFETY: getrusage writes into the zeroed struct.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
     unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) };
     let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     tv(usage.ru_utime) + tv(usage.ru_stime)
+}
+
+/// No getrusage outside Unix: NaN, and only the wall times are meaningful there.
+#[cfg(not(unix))]
+fn process_cpu_seconds() -> f64 {
+    f64::NAN
 }
 
 fn list<T: std::str::FromStr>(text: &str) -> Vec<T>

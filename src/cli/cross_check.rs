@@ -7,8 +7,8 @@
 //!
 //! The rules allow one experiment per model directory and the importers use the FMU's start
 //! values, so each experiment is a model directory of its own holding the same FMU under its
-//! directory's name (the rules want `<Model>.fmu`; FMI 2.0 does not tie the file name to the
-//! modelIdentifier): `ReflexStance`, the reference push, and `ReflexStanceFall`, a push too
+//! directory's name (the rules want `<Model>.fmu`; FMI 2.0 names the binary, not the
+//! archive, after the modelIdentifier): `ReflexStance`, the reference push, and `ReflexStanceFall`, a push too
 //! strong for the reflexes at the same default gains.
 
 use super::pulse::{run_on_fmu, PulseExperiment, PulseRun, OUTPUTS};
@@ -34,6 +34,8 @@ struct Experiment {
     /// How long to simulate at most [s].
     horizon: f64,
     description: &'static str,
+    /// How the reference was checked beyond this tool, for the README.
+    checked: &'static str,
 }
 
 const EXPERIMENTS: [Experiment; 2] = [
@@ -45,6 +47,8 @@ const EXPERIMENTS: [Experiment; 2] = [
         horizon: 10.0,
         description: "The reference push of the paper's default gains (kp = 50 1/m, kv = 10 s/m, tau = 0.05 s, u = 0.1): \
                       M_p = 10 N.m from 1.0 s to 1.1 s, then damped sway that settles (rightmost roots -1.456 +- 4.539j 1/s).",
+        checked: "It agrees with an independent solution of the same equations (jitcdde, Python; resources/reference/pulse_kp50_kv10.csv \
+                  of the ReflexStance repository) to within 1e-3 of each output's peak (tests/python/test_cross_check.py).",
     },
     Experiment {
         model: "ReflexStanceFall",
@@ -55,6 +59,8 @@ const EXPERIMENTS: [Experiment; 2] = [
         description: "A push too strong for the reflexes at the same default gains: M_p = 400 N.m from 1.0 s to 1.5 s \
                       (350 N.m for as long is caught at 18.4 deg). After the push the body keeps tilting forward \
                       and falls at 1.925 s.",
+        checked: "No independent solution of the fall is at hand; the FMU's solution of the same equations is checked against \
+                  jitcdde for pushes, gains and clonus in the ReflexStance repository's tests.",
     },
 ];
 
@@ -157,11 +163,12 @@ fn readme(e: &Experiment, stop_time: f64, fell_at: Option<f64>, version: &str) -
          `{model}_ref.csv` is the FMU's own solution, run through the FMI 2.0 C API by ReflexStance's importer with \
          fmi2SetupExperiment(tolerance = {rel_tol:e}) and a communication step of {step} s (`{model}_ref.opt`). \
          The FMU integrates with its own error control (DOPRI5 / ROS34PW2); the communication step does not change \
-         the solution, only where it is sampled. Units: SI (rad, rad/s, m, N, N.m).\n\n\
+         the solution, only where it is sampled. Units: SI (rad, rad/s, m, N, N.m). {checked}\n\n\
          ## Contact\n\nThe ReflexStance repository (issues).\n",
         model = e.model,
         id = MODEL_IDENTIFIER,
         description = e.description,
+        checked = e.checked,
         rel_tol = REL_TOL,
         step = STEP_SIZE,
     )
