@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: builds the FMU, installs the Python test tools in
 # .venv (fmpy, fmu-manipulation-toolbox, jitcdde, ...), runs the Rust tests, then the Python
-# tests that load the packed FMU the way users do.
+# tests that load the packed FMU the way users do (test_fmu_portable.py builds the glibc-2.17
+# FMU with cargo-zigbuild and zig, installed from PyPI into ~/.cache/reflexstance the first time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
