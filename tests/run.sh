@@ -15,6 +15,9 @@ if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import fmpy, pytest" 2>
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 
+echo "== layering: no import cycle between the modules of any crate"
+python3 tools/module_cycles.py
+
 echo "== Rust tests"
 cargo test --release --workspace
 
