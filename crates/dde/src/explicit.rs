@@ -12,7 +12,7 @@
 //! step; `h rho` near the real stability boundary (~3.3) means the step size is set by
 //! stability, not accuracy.
 
-use super::rosenbrock::AttemptFailure;
+use crate::error::AttemptFailure;
 use nalgebra::SVector;
 
 /// Classical order of the solution kept.

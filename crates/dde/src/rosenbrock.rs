@@ -16,6 +16,7 @@
 //! autonomised system `(x, t)` with the `t` column of `W` set to zero, and W-methods keep
 //! their order for any `W`.
 
+use crate::error::AttemptFailure;
 use nalgebra::{SMatrix, SVector};
 
 /// Number of stages.
@@ -136,15 +137,6 @@ impl<const N: usize> Factorization<N> {
 /// Factorises `I - h_w*gamma*W`. `None` if it is singular or not finite.
 pub(crate) fn factorize<const N: usize>(w: &SMatrix<f64, N, N>, h_w: f64) -> Option<Factorization<N>> {
     Factorization::new(SMatrix::<f64, N, N>::identity() - w * (h_w * GAMMA))
-}
-
-/// Why a step attempt produced no result.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum AttemptFailure {
-    /// A stage value or right-hand side was not finite at this time.
-    NonFinite { time: f64 },
-    /// The delayed argument was outside the stored history.
-    OutsideHistory { t: f64, oldest: f64, newest: f64 },
 }
 
 /// Result of one step attempt.
