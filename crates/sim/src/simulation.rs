@@ -23,7 +23,9 @@
 //! bisection; the solver is rolled back there), not at the end of the step that found it.
 
 mod derivatives;
+mod point;
 pub use derivatives::MAX_OUTPUT_DERIVATIVE_ORDER;
+use point::{Changes, CommunicationPoint};
 
 use reflex_stability::{stability_report, AnalysisError, StabilityReport};
 use reflex_dde::{DdeSystem, ErrorScales, Method, Solver, SolverError, SolverOptions, SolverStats};
@@ -161,27 +163,11 @@ pub struct Simulation {
     fallen_at: Option<f64>,
     /// The last communication point reached, \[s\] (the solver may be ahead of it).
     time: f64,
-    /// The state at `time`, unless `state_on_dense_output`.
-    state: [f64; N_STATES],
-    /// `time` was reached inside the solver's last step, whose dense output holds the state
-    /// there: read when asked for ([`Self::state`], [`Self::state_component`]), so that a
-    /// communication step costs no interpolation of components nobody reads (a 1 ms master
-    /// reading theta: BENCHMARKS.md). The solver does not move back while this is set (a
-    /// rollback settles the state first); when it steps on, time and state are set anew.
-    /// Snapshots are settled ([`Self::settle_state`]), so a serialized simulation never
-    /// needs it.
-    #[serde(skip)]
-    state_on_dense_output: bool,
-    /// `time` lies inside the solver's last step (checked when a stepping call ends; false
-    /// after a rollback and in a restored simulation), so a later communication point that
-    /// the step also passed is on its dense output.
-    #[serde(skip)]
-    time_in_last_step: bool,
-    /// An input or gain changed at `time`: the next step lands on its end.
-    changed_at_time: bool,
-    /// The communication step that ended at `time` also started with a change.
-    #[serde(default)]
-    changed_at_previous: bool,
+    /// The state at `time`, stored or on the solver's dense output ([`Self::state`]).
+    /// Snapshots are settled ([`Self::settle_state`]): stored as the state alone.
+    point: CommunicationPoint,
+    /// Whether an input or gain changed at `time` and at the point before.
+    changes: Changes,
     /// Outputs at `time`, computed on the first request after a step.
     #[serde(skip)]
     outputs: Option<Reported>,
@@ -268,11 +254,8 @@ impl Simulation {
             model: Some(model),
             fallen_at: None,
             time: settings.start_time,
-            state: x0,
-            state_on_dense_output: false,
-            time_in_last_step: false,
-            changed_at_time: true,
-            changed_at_previous: false,
+            point: CommunicationPoint::Settled { state: x0, in_last_step: false },
+            changes: Changes { at_time: true, at_previous: false },
             outputs: None,
         })
     }
@@ -316,29 +299,28 @@ impl Simulation {
 
     /// The state at [`Self::time`].
     pub fn state(&self) -> [f64; N_STATES] {
-        if self.state_on_dense_output {
-            // Cannot fail: `time` lies in the solver's last step (see the field); NaN, which
-            // every reader refuses, rather than a stale state if that were ever broken.
-            return self.solver.interpolate(self.time).unwrap_or([f64::NAN; N_STATES]);
+        match &self.point {
+            CommunicationPoint::Settled { state, .. } => *state,
+            // Cannot fail: `time` lies in the solver's last step (see the variant); NaN,
+            // which every reader refuses, rather than a stale state if that were ever broken.
+            CommunicationPoint::OnDenseOutput => self.solver.interpolate(self.time).unwrap_or([f64::NAN; N_STATES]),
         }
-        self.state
     }
 
     /// Component `index` of [`Self::state`] (bit for bit), computing only that one.
     #[inline]
     pub fn state_component(&self, index: usize) -> f64 {
-        if self.state_on_dense_output {
-            return self.solver.interpolate_component(self.time, index).unwrap_or(f64::NAN);
+        match &self.point {
+            CommunicationPoint::Settled { state, .. } => state[index],
+            CommunicationPoint::OnDenseOutput => self.solver.interpolate_component(self.time, index).unwrap_or(f64::NAN),
         }
-        self.state[index]
     }
 
     /// Reads the state at [`Self::time`] from the dense output if it has not been yet:
     /// before the solver is rolled back, and for a snapshot that may be serialized.
     pub fn settle_state(&mut self) {
-        if self.state_on_dense_output {
-            self.state = self.state();
-            self.state_on_dense_output = false;
+        if matches!(self.point, CommunicationPoint::OnDenseOutput) {
+            self.point = CommunicationPoint::Settled { state: self.state(), in_last_step: true };
         }
     }
 
@@ -357,11 +339,11 @@ impl Simulation {
     /// Brings the solver back to the communication point before the right-hand side
     /// changes there (it may have stepped past it), and marks the change.
     fn change_here(&mut self) -> Result<(), SolverError> {
-        self.settle_state();
-        self.time_in_last_step = false;
+        // Settled first: the rollback drops the dense output the state may be on.
+        self.point = CommunicationPoint::Settled { state: self.state(), in_last_step: false };
         self.solver.rollback_to(self.time)?;
         self.solver.mark_discontinuity(self.solver.t());
-        self.changed_at_time = true;
+        self.changes.at_time = true;
         Ok(())
     }
 
@@ -451,17 +433,16 @@ impl Simulation {
     // assignments, which the call and the error result's layout would otherwise outweigh.
     #[inline]
     pub fn advance(&mut self, t_end: f64) -> Result<(), SimulationError> {
-        let land = self.changed_at_time && self.changed_at_previous;
-        if self.fallen_at.is_none() && !land && self.time_in_last_step && t_end >= self.time && self.solver.t() > t_end {
+        let land = self.changes.lands_next();
+        if self.fallen_at.is_none() && !land && self.point.in_last_step() && t_end >= self.time && self.solver.t() > t_end {
             // The solver's last step passed t_end and nothing changed since: the
             // communication point is on its dense output, no step to take. Most of the
             // communication steps of a 1 ms master are this (BENCHMARKS.md). Anywhere else
             // (a restored solver further ahead: found by fuzzing fmi2DeSerializeFMUstate) the
             // stepping path reads and checks the state at once.
             self.time = t_end;
-            self.state_on_dense_output = true;
-            self.changed_at_previous = self.changed_at_time;
-            self.changed_at_time = false;
+            self.point = CommunicationPoint::OnDenseOutput;
+            self.changes.moved_on();
             self.outputs = None;
             return Ok(());
         }
@@ -477,7 +458,7 @@ impl Simulation {
         if t_end < self.time {
             return Err(SolverError::StopTimeInPast { time: self.time, stop: t_end }.into());
         }
-        let land = self.changed_at_time && self.changed_at_previous;
+        let land = self.changes.lands_next();
         // The state at `time` is not settled before the solver moves: every way out of
         // this loop sets time and state anew (the early returns before it leave the solver
         // where it was).
@@ -494,8 +475,7 @@ impl Simulation {
             let t_solver = self.solver.t();
             if self.solver.x()[THETA].abs() >= theta_fall && t_solver <= t_end {
                 self.fallen_at = Some(t_solver);
-                (self.time, self.state, self.outputs) = (t_solver, self.solver.x(), None);
-                self.state_on_dense_output = false;
+                self.stop_at_solver();
                 return Err(SimulationError::Fell { time: t_solver, theta_fall });
             }
             if t_solver >= t_end || self.solver.x()[THETA].abs() >= theta_fall {
@@ -510,24 +490,29 @@ impl Simulation {
                     // crossing, not the end of a step of up to tau.
                     let t_fall = self.fall_crossing(t_before, theta_fall);
                     if let Err(e) = self.solver.rollback_to(t_fall) {
-                        (self.time, self.state, self.outputs) = (self.solver.t(), self.solver.x(), None);
-                        self.state_on_dense_output = false;
+                        self.stop_at_solver();
                         return Err(e.into());
                     }
                 }
                 Ok(_) => {}
                 Err(e) => {
                     // The simulation stays where the solver is (its last accepted step).
-                    (self.time, self.state, self.outputs) = (self.solver.t(), self.solver.x(), None);
-                    self.state_on_dense_output = false;
+                    self.stop_at_solver();
                     return Err(e.into());
                 }
             }
         }
         // At or past t_end (or within rounding of it: the stop test's tolerance).
-        self.reach_on_dense_output(t_end)?;
-        self.time_in_last_step = self.solver.last_step_holds(t_end);
-        Ok(())
+        self.reach_on_dense_output(t_end)
+    }
+
+    /// Makes the solver's current point (its last accepted step) the communication point:
+    /// where a fall or a solver failure stops the simulation.
+    fn stop_at_solver(&mut self) {
+        self.time = self.solver.t();
+        // At the end of the solver's last step, not inside it.
+        self.point = CommunicationPoint::Settled { state: self.solver.x(), in_last_step: false };
+        self.outputs = None;
     }
 
     /// Makes `t_end` (at or within rounding before the solver's time) the communication
@@ -539,10 +524,8 @@ impl Simulation {
             return Err(SolverError::NonFinite { time: t_end }.into());
         }
         self.time = t_end;
-        self.state = x;
-        self.state_on_dense_output = false;
-        self.changed_at_previous = self.changed_at_time;
-        self.changed_at_time = false;
+        self.point = CommunicationPoint::Settled { state: x, in_last_step: self.solver.last_step_holds(t_end) };
+        self.changes.moved_on();
         self.outputs = None;
         Ok(())
     }
