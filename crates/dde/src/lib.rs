@@ -81,6 +81,14 @@
 //! [`Solver`] is `Clone + Serialize + Deserialize`; a restored solver continues bit-identically
 //! (the LU factorisation is not stored: it is recomputed from the stored `W` and step, which
 //! gives the same bits). No randomness, no hash maps.
+//!
+//! # Where things are
+//! This file: the [`DdeSystem`] trait and the [`Solver`]'s public API, with [`Solver::step`].
+//! `options` (settings and their check), `error` ([`SolverError`]), `control` (error norm,
+//! PI controller, initial step), `jacobian` (when `W` and its LU are reused), `switching`
+//! ([`Method::Auto`]'s votes), `attempt` (one attempt by either method, then the one
+//! accept / reject / non-finite path), the methods `explicit` and `rosenbrock`, `history`
+//! (dense output) and `breakpoints`.
 
 mod attempt;
 mod breakpoints;
