@@ -82,3 +82,36 @@ impl Changes {
         self.at_time = false;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_point_is_stored_as_its_state_and_loads_as_not_in_the_last_step() {
+        let state = [0.01, -0.2, 0.03, 0.04, 1.05, 0.96];
+        let point = CommunicationPoint::Settled { state, in_last_step: true };
+        // The stored form is the array's (the FMU state blob's layout, format 3).
+        assert_eq!(serde_json::to_string(&point).unwrap(), serde_json::to_string(&state).unwrap());
+        let loaded: CommunicationPoint = serde_json::from_str(&serde_json::to_string(&point).unwrap()).unwrap();
+        assert_eq!(loaded, CommunicationPoint::Settled { state, in_last_step: false });
+        assert!(!loaded.in_last_step());
+        // An unsettled point has no state to store: JSON writes NaN as null, which does not load.
+        let stored = serde_json::to_string(&CommunicationPoint::OnDenseOutput).unwrap();
+        assert!(serde_json::from_str::<CommunicationPoint>(&stored).is_err(), "{stored}");
+        assert!(CommunicationPoint::OnDenseOutput.in_last_step());
+    }
+
+    #[test]
+    fn a_step_lands_after_two_changes_in_a_row() {
+        let mut changes = Changes { at_time: true, at_previous: false };
+        assert!(!changes.lands_next());
+        changes.moved_on();
+        changes.at_time = true;
+        assert!(changes.lands_next());
+        changes.moved_on();
+        assert_eq!(changes, Changes { at_time: false, at_previous: true });
+        assert!(!changes.lands_next());
+        assert_eq!(serde_json::to_string(&changes).unwrap(), r#"{"at_time":false,"at_previous":true}"#);
+    }
+}
