@@ -102,7 +102,7 @@ pub enum FmiError {
     OutputUnavailable { name: &'static str, reason: String },
     #[error("{name} = {value} is not finite; a NaN is never handed back")]
     OutputNotFinite { name: &'static str, value: f64 },
-    #[error("unknown log category '{}'; known: {known}", super::logger::printable(.category))]
+    #[error("unknown log category '{}'; known: {known}", super::text::printable(.category))]
     UnknownLogCategory { category: String, known: &'static str },
     #[error("the FMU state {0}")]
     ForeignState(&'static str),
@@ -154,11 +154,11 @@ pub enum InstantiateError {
     MissingInstanceName,
     #[error("argument fmuGUID is NULL")]
     MissingGuid,
-    #[error("fmuGUID '{}' does not match the GUID of this FMU, {expected} (modelDescription.xml and binary from different builds?)", super::logger::printable(.given))]
+    #[error("fmuGUID '{}' does not match the GUID of this FMU, {expected} (modelDescription.xml and binary from different builds?)", super::text::printable(.given))]
     GuidMismatch { given: String, expected: &'static str },
     #[error("fmuType = {0} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only")]
     UnsupportedFmuType(i32),
-    #[error("fmuResourceLocation '{}' cannot be a location: {reason}", super::logger::printable(.location))]
+    #[error("fmuResourceLocation '{}' cannot be a location: {reason}", super::text::printable(.location))]
     BadResourceLocation { location: String, reason: &'static str },
     #[error("internal error (a panic, caught): {0}")]
     Panic(String),

@@ -13,6 +13,7 @@
 
 use super::error::{FmiError, Status};
 use super::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2String};
+pub use super::text::printable;
 use std::ffi::{CStr, CString};
 
 /// A log category of the standard.
@@ -85,12 +86,6 @@ pub struct Logger {
 pub fn escape_for_printf(text: &str) -> CString {
     let escaped = text.replace('%', "%%").replace('\0', "\\0");
     CString::new(escaped).expect("NUL bytes were replaced")
-}
-
-/// Text from the importer (a name, a location) as it may be quoted in a message: control
-/// characters, which would break the log's lines, shown as escapes.
-pub fn printable(text: &str) -> String {
-    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 impl Logger {

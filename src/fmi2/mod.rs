@@ -39,6 +39,7 @@ pub mod logger;
 pub mod host;
 pub mod state;
 pub mod table;
+pub mod text;
 
 pub use error::{FmiError, Status};
 pub use exports::*;

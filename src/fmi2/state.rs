@@ -89,7 +89,7 @@ pub enum BlobError {
     LengthMismatch { declared: u128, actual: usize },
     #[error("checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the bytes were changed")]
     ChecksumMismatch { stored: u32, computed: u32 },
-    #[error("it was saved by a different FMU (GUID '{}', this FMU is {GUID})", crate::fmi2::logger::printable(.found))]
+    #[error("it was saved by a different FMU (GUID '{}', this FMU is {GUID})", super::text::printable(.found))]
     ForeignGuid { found: String },
     #[error("its payload does not decode: {0}")]
     Payload(String),
