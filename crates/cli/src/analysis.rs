@@ -1,71 +1,92 @@
-//! `roots`, `chart`, `figures`: the stability analysis from the command line. Options are
-//! parsed by hand (`--name value` or `--name=value`); every value is checked before use
-//! and bad input is an error message, never a panic.
+//! `roots`, `chart`, `figures`: the stability analysis from the command line. clap parses
+//! the options; every value is checked before use and bad input is an error message, never
+//! a panic.
 
 use reflex_analysis::figures::{gain_chart, GainChartRequest};
 use reflex_analysis::roots::{rightmost_roots, RootOptions};
 use reflex_analysis::ReflexLoop;
 use reflex_model::Params;
 use super::emit;
-use super::options::{non_default_parameters, parameter_map, show, Options, SET_USAGE};
+use super::options::{count, list, non_default_parameters, parameter_map, range, show, Gains, ParameterOptions, SetOnly};
 use std::fmt::Write as _;
 use std::path::PathBuf;
-
-const ROOTS_USAGE: &str = "reflex-stance roots [options]
-
-Rightmost characteristic roots of the upright equilibrium, det(lambda I - A0 - A1 exp(-lambda tau)) = 0.
-
-  --kp X       length feedback gain [1/m] (default 50)
-  --kv X       velocity feedback gain [s/m] (default 10)
-  --u X        neural input, 0..1 (default 0.1)
-  --kf X       force feedback gain [1/N] (default 0)
-  --tau X      reflex delay [s], >= 0 (default 0.05)
-{SET}
-  --count N    number of roots (conjugate pairs count once; default 6)
-  --nodes N    Chebyshev degree of the history discretisation (default 24)
-  --pade       also the rightmost root of the Padé models of Appendix C ([2/3] and [3/3])
-  --json       one JSON object: {\"params\": {...}, \"roots\": [{\"re\", \"im\", \"residual\"}, ...]}";
-
-const CHART_USAGE: &str = "reflex-stance chart [options]
-
-Fold line and Hopf curves in the (kp, kv) plane, their special points and regions I-IV.
-
-  --tau LIST   comma-separated delays [s] (default 0.05)
-  --u LIST     comma-separated neural inputs (default 0.1)
-  --kf LIST    comma-separated force feedback gains [1/N] (default 0)
-  -o FILE      write the chart as SVG
-  --csv FILE   write every curve as CSV
-  --no-regions do not shade / label regions I-IV
-  --kp-range A,B  --kv-range A,B   axis window (default: fits every branch)
-{SET}
-  --json       one JSON object: {\"fold_kp\", \"branches\": [{\"tau\", \"u\", \"kf\", \"fold_kp\",
-               \"bogdanov_takens\", \"turning_point\", \"fold_hopf\", \"hopf\": [...]}], \"regions\": [...]}";
-
-const FIGURES_USAGE: &str = "reflex-stance figures -o DIR
-
-Regenerates the paper's figures (Figs. 3-14) as SVG, with CSV of every curve and a JSON
-summary (figures.json) of the special points.";
 
 /// History nodes for `roots`: more than the library default, since it lists several roots
 /// and those further left need a finer discretisation to be found at all.
 const CLI_NODES: usize = 24;
 
-/// Parameters from `--set` and the scalar options among `--kp --kv --u --kf --tau` named
-/// in `scalars`.
-fn params_from(options: &Options, scalars: &[&str]) -> Result<Params, String> {
+/// Parameters from `--set` and the command's `--NAME X` options, validated.
+fn params_from<S>(options: &ParameterOptions<S>) -> Result<Params, String> {
     let mut p = Params::default();
-    options.apply_assignments(&mut p, &["--kp", "--kv", "--u", "--kf", "--tau"])?;
-    for (name, slot) in [("--kp", &mut p.kp), ("--kv", &mut p.kv), ("--u", &mut p.u), ("--kf", &mut p.kf), ("--tau", &mut p.tau)] {
-        if scalars.contains(&name) {
-            if let Some(v) = options.number(name)? {
-                *slot = v;
-            }
-        }
-    }
+    options.apply(&mut p)?;
     p.validate().map_err(|e| e.to_string())?;
     Ok(p)
 }
 
+/// Rightmost characteristic roots of the upright equilibrium,
+/// det(lambda I - A0 - A1 exp(-lambda tau)) = 0.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct RootsArgs {
+    #[command(flatten)]
+    parameters: ParameterOptions<Gains>,
+    /// number of roots (conjugate pairs count once; default 6)
+    #[arg(long, value_name = "N")]
+    count: Option<String>,
+    /// Chebyshev degree of the history discretisation (default 24)
+    #[arg(long, value_name = "N")]
+    nodes: Option<String>,
+    /// also the rightmost root of the Padé models of Appendix C ([2/3] and [3/3])
+    #[arg(long)]
+    pade: bool,
+    /// one JSON object: {"params": {...}, "roots": [{"re", "im", "residual"}, ...]}
+    #[arg(long)]
+    json: bool,
+}
+
+/// Fold line and Hopf curves in the (kp, kv) plane, their special points and regions I-IV.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct ChartArgs {
+    /// comma-separated delays [s] (default 0.05)
+    #[arg(long, value_name = "LIST")]
+    tau: Option<String>,
+    /// comma-separated neural inputs (default 0.1)
+    #[arg(long, value_name = "LIST")]
+    u: Option<String>,
+    /// comma-separated force feedback gains [1/N] (default 0)
+    #[arg(long, value_name = "LIST")]
+    kf: Option<String>,
+    /// write the chart as SVG
+    #[arg(short = 'o', value_name = "FILE")]
+    out: Option<String>,
+    /// write every curve as CSV
+    #[arg(long, value_name = "FILE")]
+    csv: Option<String>,
+    /// do not shade / label regions I-IV
+    #[arg(long)]
+    no_regions: bool,
+    /// axis window in kp (default: fits every branch)
+    #[arg(long, value_name = "A,B")]
+    kp_range: Option<String>,
+    /// axis window in kv (default: fits every branch)
+    #[arg(long, value_name = "A,B")]
+    kv_range: Option<String>,
+    #[command(flatten)]
+    parameters: ParameterOptions<SetOnly>,
+    /// one JSON object: {"fold_kp", "branches": [{"tau", "u", "kf", "fold_kp", "bogdanov_takens", "turning_point", "fold_hopf", "hopf": [...]}], "regions": [...]}
+    #[arg(long)]
+    json: bool,
+}
+
+/// Regenerates the paper's figures (Figs. 3-14) as SVG, with CSV of every curve and a JSON
+/// summary (figures.json) of the special points.
+#[derive(clap::Args)]
+pub struct FiguresArgs {
+    /// the directory to write into
+    #[arg(short = 'o', value_name = "DIR", required = true)]
+    out: String,
+}
 
 #[derive(serde::Serialize)]
 struct ParamsJson {
@@ -76,19 +97,17 @@ struct ParamsJson {
     tau: f64,
 }
 
-pub fn run_roots(args: &[String]) -> Result<(), String> {
-    let usage = ROOTS_USAGE.replace("{SET}", SET_USAGE);
-    let options = Options::parse(args, &["--kp", "--kv", "--u", "--kf", "--tau", "--count", "--nodes", "--set"], &["--json", "--pade"], &usage)?;
-    let params = params_from(&options, &["--kp", "--kv", "--u", "--kf", "--tau"])?;
-    let count = options.count("--count", 6, 1, 100)?;
-    let nodes = options.count("--nodes", CLI_NODES, 1, 400)?;
+pub fn run_roots(options: &RootsArgs) -> Result<(), String> {
+    let params = params_from(&options.parameters)?;
+    let count = count("--count", options.count.as_deref(), 6, 1, 100)?;
+    let nodes = super::options::count("--nodes", options.nodes.as_deref(), CLI_NODES, 1, 400)?;
     let reflex_loop = ReflexLoop::new(&params).map_err(|e| e.to_string())?;
     let dde = reflex_loop.dde_at_params().map_err(|e| e.to_string())?;
     let roots = rightmost_roots(&dde, count, &RootOptions { nodes: nodes.max(count / 2) }).map_err(|e| e.to_string())?;
     let kp_min = reflex_loop.fold_kp().ok();
     let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
     let eq = reflex_loop.equilibrium;
-    let pade = if options.flag("--pade") {
+    let pade = if options.pade {
         let first = |order| {
             reflex_analysis::pade::pade_roots(&dde, order)
                 .map(|r| r.first().map(|l| serde_json::json!({"re": l.re, "im": l.im})))
@@ -101,7 +120,7 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
     } else {
         None
     };
-    if options.flag("--json") {
+    if options.json {
         let mut json = serde_json::json!({
             "params": ParamsJson { u: params.u, kp: params.kp, kv: params.kv, kf: params.kf, tau: params.tau },
             "parameters": parameter_map(&params),
@@ -156,23 +175,17 @@ pub fn run_roots(args: &[String]) -> Result<(), String> {
     emit(&out)
 }
 
-pub fn run_chart(args: &[String]) -> Result<(), String> {
-    let options = Options::parse(
-        args,
-        &["--tau", "--u", "--kf", "-o", "--csv", "--kp-range", "--kv-range", "--set"],
-        &["--json", "--no-regions"],
-        &CHART_USAGE.replace("{SET}", SET_USAGE),
-    )?;
-    options.refuse_assignments_to(&["kp", "kv"], "kp and kv are the chart's axes (--kp-range, --kv-range set its window)")?;
-    let base = params_from(&options, &[])?;
+pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
+    options.parameters.refuse_assignments_to(&["kp", "kv"], "kp and kv are the chart's axes (--kp-range, --kv-range set its window)")?;
+    let base = params_from(&options.parameters)?;
     let mut request = GainChartRequest::new(base.clone());
-    if let Some(t) = options.list("--tau")? {
+    if let Some(t) = list("--tau", options.tau.as_deref())? {
         request.taus = t;
     }
-    if let Some(u) = options.list("--u")? {
+    if let Some(u) = list("--u", options.u.as_deref())? {
         request.us = u;
     }
-    if let Some(k) = options.list("--kf")? {
+    if let Some(k) = list("--kf", options.kf.as_deref())? {
         request.kfs = k;
     }
     for &tau in &request.taus {
@@ -188,9 +201,9 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
     if combos > 64 {
         return Err(format!("{combos} parameter combinations: at most 64"));
     }
-    request.regions = !options.flag("--no-regions");
-    let kp_range = options.range("--kp-range")?;
-    let kv_range = options.range("--kv-range")?;
+    request.regions = !options.no_regions;
+    let kp_range = range("--kp-range", options.kp_range.as_deref())?;
+    let kv_range = range("--kv-range", options.kv_range.as_deref())?;
     let chart_probe = if kp_range.is_some() || kv_range.is_some() {
         // Fill the missing axis from the automatic window.
         let probe = gain_chart(&GainChartRequest { regions: false, ..request.clone() }).map_err(|e| e.to_string())?;
@@ -206,13 +219,13 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         _ => "Fold and Hopf curves in the reflex gain plane".into(),
     };
     let chart = gain_chart(&request).map_err(|e| e.to_string())?;
-    if let Some(path) = options.values.get("-o") {
+    if let Some(path) = options.out.as_ref() {
         chart.spec.write_svg(&PathBuf::from(path)).map_err(|e| e.to_string())?;
     }
-    if let Some(path) = options.values.get("--csv") {
+    if let Some(path) = options.csv.as_ref() {
         std::fs::write(path, chart.spec.to_csv()).map_err(|e| format!("cannot write {path}: {e}"))?;
     }
-    if options.flag("--json") {
+    if options.json {
         return emit(&(serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())? + "\n"));
     }
     let mut out = String::new();
@@ -242,16 +255,14 @@ pub fn run_chart(args: &[String]) -> Result<(), String> {
         };
         let _ = writeln!(out, "tau = {} s, u = {}, kf = {:e} 1/N: no fold or Hopf curve: {}{verdict}", w.tau, w.u, w.kf, w.reason);
     }
-    if let Some(path) = options.values.get("-o") {
+    if let Some(path) = options.out.as_ref() {
         let _ = writeln!(out, "wrote {path}");
     }
     emit(&out)
 }
 
-pub fn run_figures(args: &[String]) -> Result<(), String> {
-    let options = Options::parse(args, &["-o"], &[], FIGURES_USAGE)?;
-    let dir = options.values.get("-o").ok_or_else(|| format!("figures needs -o DIR\n\n{FIGURES_USAGE}"))?;
-    let dir = PathBuf::from(dir);
+pub fn run_figures(options: &FiguresArgs) -> Result<(), String> {
+    let dir = PathBuf::from(&options.out);
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let written = reflex_analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
     let mut out = String::new();

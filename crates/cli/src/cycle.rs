@@ -1,5 +1,5 @@
 //! `cycle`, `cycle-branch`: limit cycles (ankle clonus) beyond the Hopf curve from the
-//! command line. Options are parsed by hand; every value is checked and bad input is an
+//! command line. clap parses the options; every value is checked and bad input is an
 //! error message, never a panic or a NaN.
 
 use reflex_analysis::cycles::stance::{
@@ -11,7 +11,7 @@ use reflex_analysis::cycles::{Floquet, PeriodicOrbit};
 use reflex_model::{Params, StanceModel, N_STATES};
 use plotters::prelude::*;
 use super::emit;
-use super::options::{non_default_parameters, parameter_map, parse_number, show, Options, SET_USAGE};
+use super::options::{count, non_default_parameters, number, parameter_map, parse_number, show, Gains, GainsOffAxes, ParameterOptions};
 use std::fmt::Write as _;
 
 /// The trivial multiplier must be this close to 1 for the others to be trusted: beyond it
@@ -25,70 +25,134 @@ pub const MULTIPLIERS_TRUSTED: f64 = 1e-2;
 /// reached by a homotopy in a_min, `stance::lower_activation_floor`).
 pub const BRANCH_A_MIN: f64 = 1e-3;
 
-const CYCLE_USAGE: &str = "reflex-stance cycle [options]
+/// The limit cycle (clonus) at one parameter point: simulates from a push until the motion
+/// settles, extracts the period, and refines the orbit by orthogonal collocation; reports
+/// period, frequency, theta amplitude, peak muscle forces and Floquet multipliers.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct CycleArgs {
+    #[command(flatten)]
+    parameters: ParameterOptions<Gains>,
+    /// activation floor (default: the model's, 1e-5)
+    #[arg(long, value_name = "X")]
+    a_min: Option<String>,
+    /// collocation mesh intervals (default 200)
+    #[arg(long, value_name = "N")]
+    intervals: Option<String>,
+    /// mesh adaptation passes after the first convergence (default 8, 0: uniform)
+    #[arg(long, value_name = "N")]
+    remesh: Option<String>,
+    /// polynomial degree, 3..5 (default 4)
+    #[arg(long, value_name = "N")]
+    degree: Option<String>,
+    /// simulated time before measuring [s] (default 20)
+    #[arg(long, value_name = "X")]
+    duration: Option<String>,
+    /// initial push, theta at t = 0 [rad] (default 0.01)
+    #[arg(long, value_name = "X")]
+    theta0: Option<String>,
+    /// one JSON object (schema: docs/cycles.md)
+    #[arg(long)]
+    json: bool,
+}
 
-The limit cycle (clonus) at one parameter point: simulates from a push until the motion
-settles, extracts the period, and refines the orbit by orthogonal collocation; reports period,
-frequency, theta amplitude, peak muscle forces and Floquet multipliers.
+/// Continues the limit cycles born at a Hopf point in one parameter (pseudo-arclength), with
+/// Floquet multipliers of every orbit. Exactly one of --kp-to, --kv-to, --tau-to, --u-to;
+/// --kp-from may be `hopf` (scan from the fold gain kp_min).
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct BranchArgs {
+    /// continue in kp from the Hopf point found scanning [A, B]
+    #[arg(long, value_name = "A")]
+    kp_from: Option<String>,
+    #[arg(long, value_name = "B")]
+    kp_to: Option<String>,
+    /// continue in kv from the Hopf point found scanning [A, B]
+    #[arg(long, value_name = "A")]
+    kv_from: Option<String>,
+    #[arg(long, value_name = "B")]
+    kv_to: Option<String>,
+    /// continue in tau from the Hopf point found scanning [A, B]
+    #[arg(long, value_name = "A")]
+    tau_from: Option<String>,
+    #[arg(long, value_name = "B")]
+    tau_to: Option<String>,
+    /// continue in u from the Hopf point found scanning [A, B]
+    #[arg(long, value_name = "A")]
+    u_from: Option<String>,
+    #[arg(long, value_name = "B")]
+    u_to: Option<String>,
+    #[command(flatten)]
+    parameters: ParameterOptions<Gains>,
+    /// activation floor (default 1e-3)
+    #[arg(long, value_name = "X")]
+    a_min: Option<String>,
+    /// orbits computed (default 50)
+    #[arg(long, value_name = "N")]
+    points: Option<String>,
+    /// mesh intervals (default 150; adapted to every orbit)
+    #[arg(long, value_name = "N")]
+    intervals: Option<String>,
+    /// most mesh adaptation passes per orbit (default 4; 0: uniform mesh)
+    #[arg(long, value_name = "N")]
+    remesh: Option<String>,
+    /// chart (SVG): frequency and amplitude along the branch, coloured by stability
+    #[arg(short = 'o', value_name = "FILE")]
+    out: Option<String>,
+    /// one JSON object (schema: docs/cycles.md)
+    #[arg(long)]
+    json: bool,
+}
 
-  --kp X --kv X --u X --kf X --tau X   parameters (defaults 50, 10, 0.1, 0, 0.05; SI units)
-{SET}
-  --a-min X      activation floor (default: the model's, 1e-5)
-  --intervals N  collocation mesh intervals (default 200)
-  --remesh N     mesh adaptation passes after the first convergence (default 8, 0: uniform)
-  --degree N     polynomial degree, 3..5 (default 4)
-  --duration X   simulated time before measuring [s] (default 20)
-  --theta0 X     initial push, theta at t = 0 [rad] (default 0.01)
-  --json         one JSON object (schema: docs/cycles.md)";
+/// Limit cycles over region IV of the (kp, kv) plane, like Fig. 6: for each kv row the Hopf
+/// point in kp, then points from --kp-to down towards it, the first from a settled
+/// simulation, the others warm-started from their right neighbour. Frequency by colour;
+/// stable (filled), unstable (cross), undecided (hollow: trivial multiplier off by more than
+/// 1e-2); the Hopf curve and the fold line drawn over it.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct MapArgs {
+    /// first row [s/m] (default 10)
+    #[arg(long, value_name = "X")]
+    kv_from: Option<String>,
+    /// last row [s/m] (default 50)
+    #[arg(long, value_name = "X")]
+    kv_to: Option<String>,
+    /// rows (default 5)
+    #[arg(long, value_name = "N")]
+    kv_steps: Option<String>,
+    /// right edge [1/m] (default 400)
+    #[arg(long, value_name = "X")]
+    kp_to: Option<String>,
+    /// points per row (default 5)
+    #[arg(long, value_name = "N")]
+    kp_steps: Option<String>,
+    #[command(flatten)]
+    parameters: ParameterOptions<GainsOffAxes>,
+    /// activation floor (default 1e-3, as cycle-branch)
+    #[arg(long, value_name = "X")]
+    a_min: Option<String>,
+    /// mesh intervals (default 150)
+    #[arg(long, value_name = "N")]
+    intervals: Option<String>,
+    /// chart (SVG)
+    #[arg(short = 'o', value_name = "FILE")]
+    out: Option<String>,
+    /// one JSON object: {params, hopf_curve: [{kp, kv, frequency_hz}], points: [{kp, kv, start, failure, period_s, frequency_hz, theta_amplitude_deg, trivial_distance, dominant_multiplier, stable}]}
+    #[arg(long)]
+    json: bool,
+}
 
-const BRANCH_USAGE: &str = "reflex-stance cycle-branch [options]
-
-Continues the limit cycles born at a Hopf point in one parameter (pseudo-arclength), with
-Floquet multipliers of every orbit.
-
-  --kp-from A --kp-to B   continue in kp from the Hopf point found scanning [A, B]; A may be
-                          `hopf` (scan from the fold gain kp_min). Likewise --kv-from/--kv-to,
-                          --tau-from/--tau-to, --u-from/--u-to (exactly one parameter).
-  --kp X --kv X --u X --kf X --tau X   the fixed parameters
-{SET}
-  --a-min X      activation floor (default 1e-3)
-  --points N     orbits computed (default 50)
-  --intervals N  mesh intervals (default 150; adapted to every orbit)
-  --remesh N     most mesh adaptation passes per orbit (default 4; 0: uniform mesh)
-  -o FILE        chart (SVG): frequency and amplitude along the branch, coloured by stability
-  --json         one JSON object (schema: docs/cycles.md)";
-
-const MAP_USAGE: &str = "reflex-stance cycle-map [options]
-
-Limit cycles over region IV of the (kp, kv) plane, like Fig. 6: for each kv row the Hopf
-point in kp, then points from --kp-to down towards it, the first from a settled simulation,
-the others warm-started from their right neighbour. Frequency by colour; stable (filled),
-unstable (cross), undecided (hollow: trivial multiplier off by more than 1e-2); the Hopf curve
-and the fold line drawn over it.
-
-  --kv-from X --kv-to X --kv-steps N   rows (default 10, 50, 5)
-  --kp-to X --kp-steps N               right edge and points per row (default 400, 5)
-  --u X --kf X --tau X                 the fixed parameters (defaults 0.1, 0, 0.05)
-{SET}
-  --a-min X      activation floor (default 1e-3, as cycle-branch)
-  --intervals N  mesh intervals (default 150)
-  -o FILE        chart (SVG)
-  --json         one JSON object: {params, hopf_curve: [{kp, kv, frequency_hz}], points: [{kp, kv,
-                 start, failure, period_s, frequency_hz, theta_amplitude_deg, trivial_distance,
-                 dominant_multiplier, stable}]}";
-
-fn params_from(options: &Options, a_min: f64) -> Result<Params, String> {
+/// Parameters from `--set`, the `--NAME X` options and `--a-min` (default `a_min`).
+fn params_from<S>(options: &ParameterOptions<S>, a_min_option: Option<&str>, a_min: f64) -> Result<Params, String> {
     let mut p = Params { a_min, ..Params::default() };
-    options.apply_assignments(&mut p, &["--kp", "--kv", "--u", "--kf", "--tau", "--a-min"])?;
-    for (name, slot) in [("--kp", &mut p.kp), ("--kv", &mut p.kv), ("--u", &mut p.u), ("--kf", &mut p.kf), ("--tau", &mut p.tau), ("--a-min", &mut p.a_min)] {
-        if let Some(v) = options.number(name)? {
-            *slot = v;
-        }
+    options.apply(&mut p)?;
+    if let Some(v) = number("--a-min", a_min_option)? {
+        p.a_min = v;
     }
     p.validate().map_err(|e| e.to_string())?;
     Ok(p)
 }
-
 
 /// `Some(stable)` when the multipliers are trusted, else `None`.
 fn stability_verdict(floquet: &Floquet) -> Option<bool> {
@@ -112,18 +176,12 @@ fn posture(params: &Params) -> String {
     }
 }
 
-pub fn run_cycle(args: &[String]) -> Result<(), String> {
-    let options = Options::parse(
-        args,
-        &["--kp", "--kv", "--u", "--kf", "--tau", "--a-min", "--intervals", "--degree", "--duration", "--theta0", "--remesh", "--set"],
-        &["--json"],
-        &CYCLE_USAGE.replace("{SET}", SET_USAGE),
-    )?;
-    let params = params_from(&options, Params::default().a_min)?;
-    let intervals = options.count("--intervals", 200, 4, 2000)?;
-    let degree = options.count("--degree", 4, 3, 5)?;
-    let duration = options.number("--duration")?.unwrap_or(20.0);
-    let theta_0 = options.number("--theta0")?.unwrap_or(0.01);
+pub fn run_cycle(options: &CycleArgs) -> Result<(), String> {
+    let params = params_from(&options.parameters, options.a_min.as_deref(), Params::default().a_min)?;
+    let intervals = count("--intervals", options.intervals.as_deref(), 200, 4, 2000)?;
+    let degree = count("--degree", options.degree.as_deref(), 4, 3, 5)?;
+    let duration = number("--duration", options.duration.as_deref())?.unwrap_or(20.0);
+    let theta_0 = number("--theta0", options.theta0.as_deref())?.unwrap_or(0.01);
     if !(duration >= 2.0 && duration <= 600.0) {
         return Err(format!("--duration {duration} must be between 2 and 600 s"));
     }
@@ -134,7 +192,7 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     let settle_options = SettleOptions { theta_0, duration, ..SettleOptions::default() };
     let settled = settle(&params, &settle_options, 2000).map_err(|e| format!("{e}{}", posture(&params)))?;
     let guess = PeriodicOrbit::from_samples(N_STATES, &settled.samples, settled.period, intervals, degree);
-    let passes = options.count("--remesh", 8, 0, 20)?;
+    let passes = count("--remesh", options.remesh.as_deref(), 8, 0, 20)?;
     let adaptation = reflex_analysis::cycles::MeshAdaptation { passes, ..Default::default() };
     let orbit_options = reflex_analysis::cycles::stance::OrbitOptions { intervals, degree, adaptation, ..Default::default() };
     let cycle = analyse_orbit(&params, &guess, &orbit_options).map_err(|e| {
@@ -153,7 +211,7 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
         finite_or_error(name, v)?;
     }
     let stable = stability_verdict(&cycle.floquet);
-    if options.flag("--json") {
+    if options.json {
         let json = serde_json::json!({
             "params": {"u": params.u, "kp": params.kp, "kv": params.kv, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
             "parameters": parameter_map(&params),
@@ -204,24 +262,16 @@ pub fn run_cycle(args: &[String]) -> Result<(), String> {
     emit(&out)
 }
 
-pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
-    let names = ["kp", "kv", "tau", "u"];
-    let mut with_value: Vec<String> = vec!["--kp", "--kv", "--u", "--kf", "--tau", "--a-min", "--points", "--intervals", "--remesh", "-o", "--set"].into_iter().map(String::from).collect();
-    for n in names {
-        with_value.push(format!("--{n}-from"));
-        with_value.push(format!("--{n}-to"));
-    }
-    let with_value_refs: Vec<&str> = with_value.iter().map(|s| s.as_str()).collect();
-    let options = Options::parse(args, &with_value_refs, &["--json"], &BRANCH_USAGE.replace("{SET}", SET_USAGE))?;
-    let params = params_from(&options, BRANCH_A_MIN)?;
-    let chosen: Vec<&str> = names.iter().copied().filter(|n| options.values.contains_key(&format!("--{n}-to"))).collect();
-    if chosen.len() != 1 {
-        return Err(format!("give exactly one of --kp-to, --kv-to, --tau-to, --u-to\n\n{}", BRANCH_USAGE.replace("{SET}", SET_USAGE)));
-    }
-    let name = chosen[0];
+pub fn run_cycle_branch(options: &BranchArgs) -> Result<(), String> {
+    let params = params_from(&options.parameters, options.a_min.as_deref(), BRANCH_A_MIN)?;
+    let ends = [("kp", &options.kp_from, &options.kp_to), ("kv", &options.kv_from, &options.kv_to), ("tau", &options.tau_from, &options.tau_to), ("u", &options.u_from, &options.u_to)];
+    let chosen: Vec<_> = ends.iter().filter(|(_, _, to)| to.is_some()).collect();
+    let [&(name, from_text, to_text)] = chosen[..] else {
+        return Err("give exactly one of --kp-to, --kv-to, --tau-to, --u-to (reflex-stance cycle-branch --help)".into());
+    };
     let parameter = CycleParameter::parse(name).map_err(|e| e.to_string())?;
-    let to = options.number(&format!("--{name}-to"))?.expect("checked");
-    let from = match options.values.get(&format!("--{name}-from")).map(String::as_str) {
+    let to = parse_number(&format!("--{name}-to"), to_text.as_deref().unwrap_or_default())?;
+    let from = match from_text.as_deref() {
         None | Some("hopf") => match parameter {
             CycleParameter::Kp => {
                 let kp_min = reflex_analysis::ReflexLoop::new(&params).and_then(|l| l.fold_kp()).map_err(|e| e.to_string())?;
@@ -231,12 +281,12 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
         },
         Some(text) => parse_number(&format!("--{name}-from"), text)?,
     };
-    let points = options.count("--points", 50, 1, 2000)?;
-    let intervals = options.count("--intervals", 150, 4, 1000)?;
+    let points = count("--points", options.points.as_deref(), 50, 1, 2000)?;
+    let intervals = count("--intervals", options.intervals.as_deref(), 150, 4, 1000)?;
     let hopf = find_hopf(&params, parameter, from, to).map_err(|e| e.to_string())?;
     let mut cont = stance_continuation_options(parameter, hopf.param, to, points);
     cont.intervals = intervals;
-    cont.remesh_passes = options.count("--remesh", cont.remesh_passes, 0, 20)?;
+    cont.remesh_passes = count("--remesh", options.remesh.as_deref(), cont.remesh_passes, 0, 20)?;
     if cont.remesh_passes == 0 {
         cont.remesh_every = 0;
     }
@@ -292,10 +342,10 @@ pub fn run_cycle_branch(args: &[String]) -> Result<(), String> {
         Err(e) => format!("first Lyapunov coefficient not computed ({e})"),
     };
     let criticality = branch.points.iter().find(|p| summarise(&model, &p.orbit).theta_amplitude_deg > 1.0).map(side_of);
-    if let Some(path) = options.values.get("-o") {
+    if let Some(path) = options.out.as_ref() {
         write_branch_chart(std::path::Path::new(path), name, parameter.unit(), hopf.param, hopf.omega, &rows).map_err(|e| format!("chart {path}: {e}"))?;
     }
-    if options.flag("--json") {
+    if options.json {
         let json = serde_json::json!({
             "params": {"u": params.u, "kp": params.kp, "kv": params.kv, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
             "parameters": parameter_map(&params),
@@ -367,21 +417,15 @@ fn write_branch_chart(path: &std::path::Path, name: &str, unit: &str, hopf_value
     root.present().map_err(|e| e.to_string())
 }
 
-pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
-    let options = Options::parse(
-        args,
-        &["--kv-from", "--kv-to", "--kv-steps", "--kp-to", "--kp-steps", "--u", "--kf", "--tau", "--a-min", "--intervals", "-o", "--set"],
-        &["--json"],
-        &MAP_USAGE.replace("{SET}", SET_USAGE),
-    )?;
-    options.refuse_assignments_to(&["kp", "kv"], "kp and kv are the map's axes (--kp-to, --kv-from, --kv-to set its window)")?;
-    let params = params_from(&options, BRANCH_A_MIN)?;
-    let kv_from = options.number("--kv-from")?.unwrap_or(10.0);
-    let kv_to = options.number("--kv-to")?.unwrap_or(50.0);
-    let kv_steps = options.count("--kv-steps", 5, 1, 50)?;
-    let kp_to = options.number("--kp-to")?.unwrap_or(400.0);
-    let kp_steps = options.count("--kp-steps", 5, 1, 50)?;
-    let intervals = options.count("--intervals", 150, 20, 1000)?;
+pub fn run_cycle_map(options: &MapArgs) -> Result<(), String> {
+    options.parameters.refuse_assignments_to(&["kp", "kv"], "kp and kv are the map's axes (--kp-to, --kv-from, --kv-to set its window)")?;
+    let params = params_from(&options.parameters, options.a_min.as_deref(), BRANCH_A_MIN)?;
+    let kv_from = number("--kv-from", options.kv_from.as_deref())?.unwrap_or(10.0);
+    let kv_to = number("--kv-to", options.kv_to.as_deref())?.unwrap_or(50.0);
+    let kv_steps = count("--kv-steps", options.kv_steps.as_deref(), 5, 1, 50)?;
+    let kp_to = number("--kp-to", options.kp_to.as_deref())?.unwrap_or(400.0);
+    let kp_steps = count("--kp-steps", options.kp_steps.as_deref(), 5, 1, 50)?;
+    let intervals = count("--intervals", options.intervals.as_deref(), 150, 20, 1000)?;
     if !(kv_from >= 0.0 && kv_to > kv_from) {
         return Err(format!("--kv-from {kv_from} --kv-to {kv_to}: need 0 <= kv-from < kv-to"));
     }
@@ -416,10 +460,10 @@ pub fn run_cycle_map(args: &[String]) -> Result<(), String> {
             })
         })
         .collect();
-    if let Some(path) = options.values.get("-o") {
+    if let Some(path) = options.out.as_ref() {
         write_map_chart(std::path::Path::new(path), &params, curve.fold_kp, kp_to, kv_from, kv_to, &hopf_curve, &rows).map_err(|e| format!("chart {path}: {e}"))?;
     }
-    if options.flag("--json") {
+    if options.json {
         let json = serde_json::json!({
             "params": {"u": params.u, "kf": params.kf, "tau": params.tau, "a_min": params.a_min},
             "parameters": parameter_map(&params),

@@ -1,5 +1,5 @@
-//! The `reflex-stance` command line. Each subcommand lives in its own module; this one only
-//! dispatches.
+//! The `reflex-stance` command line, on clap. Each subcommand lives in its own module with
+//! its options; this one only dispatches.
 
 pub mod analysis;
 pub mod cross_check;
@@ -14,69 +14,77 @@ pub mod portable;
 pub mod pulse;
 pub mod simulate;
 
+use clap::error::ErrorKind;
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
-const USAGE: &str = "reflex-stance <command> [options]
+/// The reflex-stance command line: the FMU, experiments on it, and the stability analysis
+/// of the human-stance model.
+#[derive(Parser)]
+#[command(name = "reflex-stance", arg_required_else_help = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Commands,
+}
 
-commands:
-  pack                 build target/fmu/ReflexStance.fmu (run through `cargo run --release -- pack`);
-                       --portable (glibc 2.17), --merge A.fmu B.fmu -o OUT.fmu, --cross-check DIR
-  model-description    print modelDescription.xml generated from the variable table
-  parameters           print the model's parameters (name, symbol, unit, default, range) as Markdown
-  pulse                pack the FMU, run the reference pulse experiment on it, write CSV and SVG
-  simulate             the pulse experiment on the native simulation, with integrator statistics
-  roots                rightmost characteristic roots of the upright equilibrium
-  chart                fold and Hopf curves in the (kp, kv) plane
-  figures              regenerate all figures of the paper into a directory
-  cycle                the limit cycle (clonus) at one parameter point: period, Hz, amplitude, multipliers
-  cycle-branch         continue the limit cycles from a Hopf point in kp, kv, tau or u; chart
-  cycle-map            clonus frequency over region IV of the (kp, kv) plane, by stability (Fig. 6)
+#[derive(Subcommand)]
+enum Commands {
+    Pack(pack::PackArgs),
+    /// print modelDescription.xml generated from the variable table
+    ModelDescription,
+    /// print the model's parameters (name, symbol, unit, default, range) as Markdown
+    Parameters,
+    Pulse(pulse::PulseArgs),
+    Simulate(simulate::SimulateArgs),
+    Roots(analysis::RootsArgs),
+    Chart(analysis::ChartArgs),
+    Figures(analysis::FiguresArgs),
+    Cycle(cycle::CycleArgs),
+    CycleBranch(cycle::BranchArgs),
+    CycleMap(cycle::MapArgs),
+    /// print a shell completion script (e.g. `reflex-stance completions bash > /etc/bash_completion.d/reflex-stance`)
+    Completions {
+        shell: clap_complete::Shell,
+    },
+}
 
-`reflex-stance <command> --help` for options.";
-
-/// Runs the command line; errors are printed to stderr with a non-zero exit.
+/// Runs the command line; errors are printed to stderr with a non-zero exit: 2 without a
+/// command, 1 for any other error (help on stdout, exit 0).
 pub fn main(args: Vec<String>) -> ExitCode {
-    let Some(command) = args.get(1) else {
-        eprintln!("{USAGE}");
-        return ExitCode::from(2);
-    };
-    // `<command> --help`: the usage, which the commands return as their error, is no error.
-    let help_asked = args[2..].iter().any(|a| a == "-h" || a == "--help");
-    let help_only = ["--help".to_string()];
-    let rest = if help_asked { &help_only[..] } else { &args[2..] };
-    let result = match command.as_str() {
-        "pack" => pack::run_pack(rest),
-        "model-description" if !rest.is_empty() && !help_asked => {
-            Err(format!("model-description: unexpected arguments {rest:?}; usage: reflex-stance model-description"))
+    let matches = Cli::command().try_get_matches_from(args).and_then(|m| Cli::from_arg_matches(&m));
+    let cli = match matches {
+        Ok(cli) => cli,
+        Err(error) => {
+            let _ = error.print();
+            return match error.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => ExitCode::SUCCESS,
+                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => ExitCode::from(2),
+                _ => ExitCode::from(1),
+            };
         }
-        "model-description" => {
+    };
+    let result = match &cli.command {
+        Commands::Pack(options) => pack::run_pack(options),
+        Commands::ModelDescription => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
         }
-        "parameters" if !rest.is_empty() && !help_asked => {
-            Err(format!("parameters: unexpected arguments {rest:?}; usage: reflex-stance parameters"))
-        }
-        "parameters" => emit(&reflex_model::params::markdown_table()),
-        "pulse" => pulse::run_pulse(rest),
-        "simulate" => simulate::run_simulate(rest),
-        "roots" => analysis::run_roots(rest),
-        "chart" => analysis::run_chart(rest),
-        "figures" => analysis::run_figures(rest),
-        "cycle" => cycle::run_cycle(rest),
-        "cycle-branch" => cycle::run_cycle_branch(rest),
-        "cycle-map" => cycle::run_cycle_map(rest),
-        "-h" | "--help" | "help" => {
-            println!("{USAGE}");
+        Commands::Parameters => emit(&reflex_model::params::markdown_table()),
+        Commands::Pulse(options) => pulse::run_pulse(options),
+        Commands::Simulate(options) => simulate::run_simulate(options),
+        Commands::Roots(options) => analysis::run_roots(options),
+        Commands::Chart(options) => analysis::run_chart(options),
+        Commands::Figures(options) => analysis::run_figures(options),
+        Commands::Cycle(options) => cycle::run_cycle(options),
+        Commands::CycleBranch(options) => cycle::run_cycle_branch(options),
+        Commands::CycleMap(options) => cycle::run_cycle_map(options),
+        Commands::Completions { shell } => {
+            clap_complete::generate(*shell, &mut Cli::command(), "reflex-stance", &mut std::io::stdout());
             Ok(())
         }
-        other => Err(format!("unknown command `{other}`\n\n{USAGE}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(usage) if help_asked && command != "model-description" && command != "parameters" => {
-            println!("{}", usage.trim_start_matches("usage: "));
-            ExitCode::SUCCESS
-        }
         Err(message) => {
             eprintln!("error: {message}");
             ExitCode::from(1)

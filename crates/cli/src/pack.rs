@@ -192,7 +192,7 @@ pub fn pack_fmu_with(out: &Path, library: &Path, platform: Platform) -> Result<P
     Ok(out.to_path_buf())
 }
 
-const USAGE: &str = "usage: reflex-stance pack [-o PATH]
+const USAGE: &str = "reflex-stance pack [-o PATH]
          the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu
        reflex-stance pack --portable [-o PATH]
          Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
@@ -203,6 +203,28 @@ const USAGE: &str = "usage: reflex-stance pack [-o PATH]
        reflex-stance pack --cross-check DIR
          the FMI Cross-Check package under DIR/fmus/2.0/cs/<platform>/ReflexStance/<version>/";
 
+/// Build target/fmu/ReflexStance.fmu; --portable (glibc 2.17), --merge A.fmu B.fmu -o
+/// OUT.fmu, --cross-check DIR.
+#[derive(clap::Args)]
+#[command(after_help = USAGE)]
+pub struct PackArgs {
+    /// where the FMU goes
+    #[arg(short = 'o', long = "out", value_name = "PATH")]
+    out: Option<PathBuf>,
+    /// a linux64 binary that needs glibc 2.17 at most
+    #[arg(long)]
+    portable: bool,
+    /// one FMU with the binaries of the FMUs given
+    #[arg(long)]
+    merge: bool,
+    /// the FMI Cross-Check package under DIR
+    #[arg(long)]
+    cross_check: bool,
+    /// the FMUs to merge, or the cross-check DIR
+    #[arg(value_name = "FILE")]
+    operands: Vec<PathBuf>,
+}
+
 /// What `pack` was asked to do.
 #[derive(Debug, PartialEq)]
 enum PackRequest {
@@ -212,29 +234,17 @@ enum PackRequest {
     CrossCheck { dir: PathBuf },
 }
 
-fn parse(args: &[String]) -> Result<PackRequest, String> {
-    let mut out = None;
-    let mut mode: Option<&str> = None;
-    let mut operands = Vec::new();
-    let mut it = args.iter();
-    while let Some(arg) = it.next() {
-        match arg.as_str() {
-            "-h" | "--help" => return Err(USAGE.into()),
-            "-o" | "--out" => {
-                let path = it.next().ok_or_else(|| format!("pack: {arg} needs a path\n\n{USAGE}"))?;
-                if out.replace(PathBuf::from(path)).is_some() {
-                    return Err("pack: -o given twice".into());
-                }
-            }
-            "--portable" | "--merge" | "--cross-check" => {
-                if let Some(first) = mode.replace(arg.as_str()) {
-                    return Err(format!("pack: {first} and {arg} cannot be combined\n\n{USAGE}"));
-                }
-            }
-            other if other.starts_with('-') => return Err(format!("pack: unknown option `{other}`\n\n{USAGE}")),
-            operand => operands.push(PathBuf::from(operand)),
-        }
+fn parse(args: &PackArgs) -> Result<PackRequest, String> {
+    let out = args.out.clone();
+    let operands = args.operands.clone();
+    let modes: Vec<&str> = [(args.portable, "--portable"), (args.merge, "--merge"), (args.cross_check, "--cross-check")]
+        .into_iter()
+        .filter_map(|(given, name)| given.then_some(name))
+        .collect();
+    if let [first, second, ..] = modes[..] {
+        return Err(format!("pack: {first} and {second} cannot be combined\n\n{USAGE}"));
     }
+    let mode = modes.first().copied();
     let no_operands = |what: &str| {
         if operands.is_empty() {
             Ok(())
@@ -264,7 +274,7 @@ fn parse(args: &[String]) -> Result<PackRequest, String> {
     }
 }
 
-pub fn run_pack(args: &[String]) -> Result<(), String> {
+pub fn run_pack(args: &PackArgs) -> Result<(), String> {
     match parse(args)? {
         PackRequest::Host { out } => {
             let out = match out {
@@ -298,23 +308,26 @@ pub fn run_pack(args: &[String]) -> Result<(), String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{parse, PackRequest};
+    use super::{PackArgs, PackRequest};
+    use clap::{Args, FromArgMatches};
     use std::path::PathBuf;
 
-    fn args(text: &str) -> Vec<String> {
-        text.split_whitespace().map(String::from).collect()
+    fn parse(text: &str) -> Result<PackRequest, String> {
+        let command = PackArgs::augment_args(clap::Command::new("pack"));
+        let matches = command.try_get_matches_from(std::iter::once("pack").chain(text.split_whitespace())).map_err(|e| e.to_string())?;
+        super::parse(&PackArgs::from_arg_matches(&matches).map_err(|e| e.to_string())?)
     }
 
     #[test]
     fn the_pack_modes_parse() {
-        assert_eq!(parse(&args("")).unwrap(), PackRequest::Host { out: None });
-        assert_eq!(parse(&args("-o x.fmu")).unwrap(), PackRequest::Host { out: Some("x.fmu".into()) });
-        assert_eq!(parse(&args("--portable -o p.fmu")).unwrap(), PackRequest::Portable { out: Some("p.fmu".into()) });
+        assert_eq!(parse("").unwrap(), PackRequest::Host { out: None });
+        assert_eq!(parse("-o x.fmu").unwrap(), PackRequest::Host { out: Some("x.fmu".into()) });
+        assert_eq!(parse("--portable -o p.fmu").unwrap(), PackRequest::Portable { out: Some("p.fmu".into()) });
         assert_eq!(
-            parse(&args("--merge a.fmu b.fmu -o out.fmu")).unwrap(),
+            parse("--merge a.fmu b.fmu -o out.fmu").unwrap(),
             PackRequest::Merge { inputs: vec![PathBuf::from("a.fmu"), PathBuf::from("b.fmu")], out: "out.fmu".into() }
         );
-        assert_eq!(parse(&args("--cross-check xc")).unwrap(), PackRequest::CrossCheck { dir: "xc".into() });
+        assert_eq!(parse("--cross-check xc").unwrap(), PackRequest::CrossCheck { dir: "xc".into() });
     }
 
     #[test]
@@ -327,10 +340,10 @@ mod tests {
             ("--cross-check a b", "one directory"),
             ("--cross-check d -o x", "no -o"),
             ("stray", "unexpected arguments"),
-            ("-o", "needs a path"),
-            ("--fast", "unknown option"),
+            ("-o", "a value is required"),
+            ("--fast", "unexpected argument '--fast'"),
         ] {
-            let message = parse(&args(text)).unwrap_err();
+            let message = parse(text).unwrap_err();
             assert!(message.contains(expected), "`{text}`: {message}");
         }
     }

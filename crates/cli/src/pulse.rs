@@ -6,6 +6,7 @@
 //! the last time |theta| exceeds 5 % of the peak.
 
 use super::importer::{LoadedFmu, DISCARD};
+use super::options::{AllParameters, ParameterOptions};
 use super::pack::{default_fmu_path, pack_fmu};
 use plotters::prelude::*;
 use std::io::Write;
@@ -42,45 +43,55 @@ impl Default for PulseExperiment {
 
 pub const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
 
-pub(super) const USAGE: &str = "usage: reflex-stance pulse [--amplitude N.m] [--onset s] [--duration s] [--stop-time s]
-                           [--step s] [--out-dir DIR] [--set NAME=VALUE]... [--kp X] [--kv X]
-defaults: 10 N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/";
+/// Pack the FMU, run the reference pulse experiment on it, write CSV and SVG. Defaults: 10
+/// N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true, args_override_self = true)]
+pub struct PulseArgs {
+    /// moment of the push [N.m] (default 10)
+    #[arg(long, value_name = "N.m")]
+    amplitude: Option<String>,
+    /// start of the push [s] (default 1)
+    #[arg(long, value_name = "s")]
+    onset: Option<String>,
+    /// length of the push [s] (default 0.1)
+    #[arg(long, value_name = "s")]
+    duration: Option<String>,
+    /// end of the run [s] (default 10)
+    #[arg(long, value_name = "s")]
+    stop_time: Option<String>,
+    /// communication step [s] (default 0.001)
+    #[arg(long, value_name = "s")]
+    step: Option<String>,
+    /// where the CSV and SVG go (default out)
+    #[arg(long, value_name = "DIR")]
+    out_dir: Option<PathBuf>,
+    /// Any model parameter as --NAME X (the last one given counts), e.g. --kp 80 --kv 15
+    #[command(flatten)]
+    parameters: ParameterOptions<AllParameters>,
+}
 
 /// Most communication points a run stores.
 const MAX_COMMUNICATION_POINTS: f64 = 1e7;
 
-pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
+pub fn parse(options: &PulseArgs) -> Result<PulseExperiment, String> {
     let mut e = PulseExperiment::default();
-    let mut it = args.iter();
-    while let Some(flag) = it.next() {
-        if flag == "-h" || flag == "--help" {
-            return Err(USAGE.into());
-        }
-        if !flag.starts_with("--") {
-            return Err(format!("unexpected argument `{flag}`\n{USAGE}"));
-        }
-        let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
-        let number = || value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number"));
-        match flag.as_str() {
-            "--amplitude" => e.amplitude = number()?,
-            "--onset" => e.onset = number()?,
-            "--duration" => e.duration = number()?,
-            "--stop-time" => e.stop_time = number()?,
-            "--step" => e.step = number()?,
-            "--out-dir" => e.out_dir = PathBuf::from(value),
-            "--set" => {
-                let (name, v) = super::options::parse_assignment(value)?;
-                e.parameters.retain(|(n, _)| *n != name);
-                e.parameters.push((name, v));
-            }
-            other if other.starts_with("--") => {
-                let name = &other[2..];
-                let v = super::options::parse_number(other, value)?;
-                e.parameters.retain(|(n, _)| n != name);
-                e.parameters.push((name.to_string(), v));
-            }
-            other => return Err(format!("unexpected argument `{other}`\n{USAGE}")),
-        }
+    let number = |flag: &str, value: &Option<String>, default: f64| match value {
+        None => Ok(default),
+        Some(value) => value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number")),
+    };
+    e.amplitude = number("--amplitude", &options.amplitude, e.amplitude)?;
+    e.onset = number("--onset", &options.onset, e.onset)?;
+    e.duration = number("--duration", &options.duration, e.duration)?;
+    e.stop_time = number("--stop-time", &options.stop_time, e.stop_time)?;
+    e.step = number("--step", &options.step, e.step)?;
+    if let Some(dir) = &options.out_dir {
+        e.out_dir = dir.clone();
+    }
+    // In the order given, the last value of a name counting: the order the run lists them.
+    for given in &options.parameters.given {
+        e.parameters.retain(|(n, _)| *n != given.name);
+        e.parameters.push((given.name.clone(), given.value));
     }
     for (name, v) in [("--amplitude", e.amplitude), ("--onset", e.onset), ("--duration", e.duration)] {
         if !v.is_finite() || (name != "--amplitude" && v < 0.0) {
@@ -268,8 +279,8 @@ fn write_svg(path: &std::path::Path, run: &PulseRun, e: &PulseExperiment) -> Res
     Ok(())
 }
 
-pub fn run_pulse(args: &[String]) -> Result<(), String> {
-    let experiment = parse(args)?;
+pub fn run_pulse(options: &PulseArgs) -> Result<(), String> {
+    let experiment = parse(options)?;
     let fmu = pack_fmu(&default_fmu_path()?)?;
     println!("packed {}", fmu.display());
     let run = run_on_fmu(&fmu, &experiment)?;

@@ -2,7 +2,7 @@
 //! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
 //! Same options as `pulse`, plus `--rtol`.
 
-use super::pulse::{parse, PulseExperiment, USAGE as PULSE_USAGE};
+use super::pulse::{parse, PulseArgs, PulseExperiment};
 use reflex_model::Params;
 use reflex_model::rhs::THETA;
 use reflex_model::Inputs;
@@ -22,39 +22,31 @@ fn params_of(e: &PulseExperiment) -> Result<Params, String> {
     Ok(params)
 }
 
-const SIMULATE_USAGE: &str = "reflex-stance simulate [--rtol X] [pulse options]
+/// The pulse experiment on the native simulation (no FMU), with the integrator's work:
+/// internal steps per simulated second, rejections, Jacobians, wall time.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true, args_override_self = true)]
+pub struct SimulateArgs {
+    /// relative tolerance of the integrator, 1e-12 <= X <= 1e-2 (default 1e-5): theta within
+    /// about X of its motion (BENCHMARKS.md, the tolerance table)
+    #[arg(long, value_name = "X")]
+    rtol: Option<String>,
+    #[command(flatten)]
+    pulse: PulseArgs,
+}
 
-The pulse experiment on the native simulation (no FMU), with the integrator's work: internal
-steps per simulated second, rejections, Jacobians, wall time.
-
-  --rtol X    relative tolerance of the integrator, 1e-12 <= X <= 1e-2 (default 1e-5): theta
-              within about X of its motion (BENCHMARKS.md, the tolerance table)
-  pulse options: [--amplitude N.m] [--onset s] [--duration s] [--stop-time s] [--step s]
-                 [--set NAME=VALUE]... [--kp X] [--kv X] (any parameter as --NAME X)";
-
-pub fn run_simulate(args: &[String]) -> Result<(), String> {
+pub fn run_simulate(options: &SimulateArgs) -> Result<(), String> {
     let mut rtol = DEFAULT_RTOL;
-    let mut rest = Vec::new();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        if a == "-h" || a == "--help" {
-            return Err(SIMULATE_USAGE.to_string());
+    if let Some(v) = &options.rtol {
+        rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
+        if rtol > LOOSEST_TOLERANCE {
+            return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
         }
-        if a == "--rtol" {
-            let v = it.next().ok_or("--rtol needs a value")?;
-            rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
-            if rtol > LOOSEST_TOLERANCE {
-                return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
-            }
-            if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
-                return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
-            }
-        } else {
-            rest.push(a.clone());
+        if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
+            return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
         }
     }
-    // The pulse options' errors carry pulse's usage; simulate has its own.
-    let e = parse(&rest).map_err(|m| m.replace(PULSE_USAGE, SIMULATE_USAGE))?;
+    let e = parse(&options.pulse)?;
     let params = params_of(&e)?;
     // History for the delay whatever it is: the 1 s default is the FMU's allocation, and
     // `simulate --tau 1.5` was refused for exceeding it.
