@@ -74,7 +74,16 @@ pub struct PulseArgs {
 /// Most communication points a run stores.
 const MAX_COMMUNICATION_POINTS: f64 = 1e7;
 
-pub fn parse(options: &PulseArgs) -> Result<PulseExperiment, String> {
+/// The experiment from pulse's arguments (without the command name), as the command line
+/// parses them.
+pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
+    use clap::{Args, FromArgMatches};
+    let command = PulseArgs::augment_args(clap::Command::new("pulse"));
+    let matches = command.try_get_matches_from(std::iter::once("pulse".to_string()).chain(args.iter().cloned())).map_err(|e| e.to_string())?;
+    experiment(&PulseArgs::from_arg_matches(&matches).map_err(|e| e.to_string())?)
+}
+
+pub fn experiment(options: &PulseArgs) -> Result<PulseExperiment, String> {
     let mut e = PulseExperiment::default();
     let number = |flag: &str, value: &Option<String>, default: f64| match value {
         None => Ok(default),
@@ -280,7 +289,7 @@ fn write_svg(path: &std::path::Path, run: &PulseRun, e: &PulseExperiment) -> Res
 }
 
 pub fn run_pulse(options: &PulseArgs) -> Result<(), String> {
-    let experiment = parse(options)?;
+    let experiment = experiment(options)?;
     let fmu = pack_fmu(&default_fmu_path()?)?;
     println!("packed {}", fmu.display());
     let run = run_on_fmu(&fmu, &experiment)?;

@@ -2,7 +2,7 @@
 //! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
 //! Same options as `pulse`, plus `--rtol`.
 
-use super::pulse::{parse, PulseArgs, PulseExperiment};
+use super::pulse::{experiment, PulseArgs, PulseExperiment};
 use reflex_model::Params;
 use reflex_model::rhs::THETA;
 use reflex_model::Inputs;
@@ -46,7 +46,7 @@ pub fn run_simulate(options: &SimulateArgs) -> Result<(), String> {
             return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
         }
     }
-    let e = parse(&options.pulse)?;
+    let e = experiment(&options.pulse)?;
     let params = params_of(&e)?;
     // History for the delay whatever it is: the 1 s default is the FMU's allocation, and
     // `simulate --tau 1.5` was refused for exceeding it.

@@ -99,7 +99,7 @@ fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
     // accepted and gave the same chart as without; `cycle-map --set kv=3` the same map.
     refused(&["chart", "--set", "kp=100"], "kp and kv are the chart's axes");
     refused(&["chart", "--set", "kv=3"], "kp and kv are the chart's axes");
-    refused(&["chart", "--kp", "100"], "unknown option `--kp`");
+    refused(&["chart", "--kp", "100"], "unexpected argument '--kp'");
     refused(&["cycle-map", "--set", "kv=3"], "kp and kv are the map's axes");
     // Other parameters still reach the chart (fold gain with a heavier body).
     let (code, out, err) = run(&["chart", "--set", "mass=90", "--no-regions"]);
@@ -110,7 +110,7 @@ fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
 #[test]
 fn model_description_refuses_arguments_it_does_not_take() {
     // Probe: `model-description extra` printed the XML as if the argument were not there.
-    refused(&["model-description", "extra"], "unexpected arguments");
+    refused(&["model-description", "extra"], "unexpected argument 'extra'");
     let (code, out, _) = run(&["model-description"]);
     assert_eq!(code, 0);
     assert!(out.starts_with("<?xml"), "{out}");
@@ -142,10 +142,10 @@ fn a_chart_list_with_a_repeated_value_is_refused() {
 fn simulate_errors_show_simulates_usage_and_name_a_stray_argument() {
     // Probe: `simulate --kp` printed pulse's usage (no --rtol in it), and `simulate bogus`
     // said "bogus needs a value".
-    let stderr = refused(&["simulate", "--kp"], "--kp needs a value");
-    assert!(stderr.contains("reflex-stance simulate [--rtol X]") && !stderr.contains("reflex-stance pulse"), "{stderr}");
-    refused(&["simulate", "bogus"], "unexpected argument `bogus`");
-    refused(&["pulse", "bogus"], "unexpected argument `bogus`");
+    refused(&["simulate", "--kp"], "a value is required for '--kp <X>'");
+    let stderr = refused(&["simulate", "bogus"], "unexpected argument 'bogus'");
+    assert!(stderr.contains("Usage: reflex-stance simulate") && !stderr.contains("reflex-stance pulse"), "{stderr}");
+    refused(&["pulse", "bogus"], "unexpected argument 'bogus'");
 }
 
 #[test]
