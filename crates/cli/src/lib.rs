@@ -9,6 +9,7 @@ pub mod importer;
 pub mod merge;
 pub mod options;
 pub mod pack;
+pub mod pack_command;
 pub mod platform;
 pub mod portable;
 pub mod pulse;
@@ -29,7 +30,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Commands {
-    Pack(pack::PackArgs),
+    Pack(pack_command::PackArgs),
     /// print modelDescription.xml generated from the variable table
     ModelDescription,
     /// print the model's parameters (name, symbol, unit, default, range) as Markdown
@@ -64,7 +65,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
         }
     };
     let result = match &cli.command {
-        Commands::Pack(options) => pack::run_pack(options),
+        Commands::Pack(options) => pack_command::run_pack(options),
         Commands::ModelDescription => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
