@@ -1,0 +1,174 @@
+//! `reflexstance._native`: the stance simulation stepped as fmpy's `simulate_fmu` steps the
+//! FMU (same communication points, same input rules, same rows), without a Python call per
+//! step, and the stability analysis. The Python wrapper (python/reflexstance/native.py)
+//! turns numpy arrays into the plain lists taken here and the bytes returned into a
+//! structured array.
+
+mod experiment;
+
+use experiment::{Experiment, ExperimentError, InputTable, Run};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use reflex_model::Params;
+use reflex_stability::{rightmost_roots, ReflexLoop, RootOptions};
+
+fn to_py_err(error: ExperimentError) -> PyErr {
+    match error {
+        ExperimentError::BadInput(reason) => PyValueError::new_err(reason),
+        ExperimentError::Failed(reason) => PyRuntimeError::new_err(reason),
+    }
+}
+
+type RunResult<'py> = (Bound<'py, PyBytes>, usize, Option<f64>);
+
+fn as_python<'py>(py: Python<'py>, run: Run) -> RunResult<'py> {
+    let bytes: Vec<u8> = run.values.iter().flat_map(|v| v.to_ne_bytes()).collect();
+    (PyBytes::new(py, &bytes), run.rows, run.fell_at)
+}
+
+/// The experiment of the keyword arguments of `simulate`, checked.
+#[allow(clippy::too_many_arguments)]
+fn experiment_of(
+    start_values: &[(String, f64)],
+    stop_time: f64,
+    output_interval: f64,
+    input_time: Option<Vec<f64>>,
+    input_columns: Vec<(String, Vec<f64>)>,
+    output: &[String],
+    relative_tolerance: Option<f64>,
+    start_time: f64,
+) -> Result<(Experiment, Vec<String>), ExperimentError> {
+    let input = match input_time {
+        Some(time) => Some(InputTable::new(time, input_columns)?),
+        None => None,
+    };
+    Experiment::new(start_values, stop_time, output_interval, input, output, relative_tolerance, start_time)
+}
+
+/// One experiment: (rows as native-endian f64 bytes, number of rows, fall time or None),
+/// and the warnings (tolerances clamped) in a list.
+#[pyfunction]
+#[pyo3(signature = (start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    start_values: Vec<(String, f64)>,
+    stop_time: f64,
+    output_interval: f64,
+    input_time: Option<Vec<f64>>,
+    input_columns: Vec<(String, Vec<f64>)>,
+    output: Vec<String>,
+    relative_tolerance: Option<f64>,
+    start_time: f64,
+) -> PyResult<(RunResult<'py>, Vec<String>)> {
+    let (experiment, warnings) =
+        experiment_of(&start_values, stop_time, output_interval, input_time, input_columns, &output, relative_tolerance, start_time)
+            .map_err(to_py_err)?;
+    let run = py.detach(|| experiment.run()).map_err(to_py_err)?;
+    Ok((as_python(py, run), warnings))
+}
+
+/// Independent experiments differing in their start values, on `threads` threads (all
+/// cores when None), results in the order given. Every experiment is checked before any
+/// runs; the first failure (in list order) is raised, with its index.
+#[pyfunction]
+#[pyo3(signature = (list_of_start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time, threads))]
+#[allow(clippy::too_many_arguments)]
+fn simulate_many<'py>(
+    py: Python<'py>,
+    list_of_start_values: Vec<Vec<(String, f64)>>,
+    stop_time: f64,
+    output_interval: f64,
+    input_time: Option<Vec<f64>>,
+    input_columns: Vec<(String, Vec<f64>)>,
+    output: Vec<String>,
+    relative_tolerance: Option<f64>,
+    start_time: f64,
+    threads: Option<usize>,
+) -> PyResult<(Vec<RunResult<'py>>, Vec<String>)> {
+    let mut experiments = Vec::with_capacity(list_of_start_values.len());
+    let mut warnings = Vec::new();
+    for (index, start_values) in list_of_start_values.iter().enumerate() {
+        let (experiment, w) = experiment_of(
+            start_values,
+            stop_time,
+            output_interval,
+            input_time.clone(),
+            input_columns.clone(),
+            &output,
+            relative_tolerance,
+            start_time,
+        )
+        .map_err(|e| to_py_err(e.in_experiment(index)))?;
+        if index == 0 {
+            warnings = w;
+        }
+        experiments.push(experiment);
+    }
+    let threads = threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let runs = py.detach(|| experiment::run_all(&experiments, threads));
+    let mut results = Vec::with_capacity(runs.len());
+    for (index, run) in runs.into_iter().enumerate() {
+        results.push(as_python(py, run.map_err(|e| to_py_err(e.in_experiment(index)))?));
+    }
+    Ok((results, warnings))
+}
+
+/// The calculated parameters: (lambda_re, lambda_im, kp_min, K_ankle, warning). Where the
+/// FMU reports NaN with a warning, the values are NaN and the warning is the FMU's reason.
+#[pyfunction]
+fn stability(py: Python<'_>, start_values: Vec<(String, f64)>) -> PyResult<(f64, f64, f64, f64, Option<String>)> {
+    let params = experiment::params_of(&start_values).map_err(to_py_err)?;
+    Ok(py.detach(|| match reflex_stability::stability_report(&params) {
+        Ok(report) => {
+            let warning = match report.kp_min {
+                Some(_) => None,
+                None => {
+                    let reason = ReflexLoop::new(&params)
+                        .and_then(|l| l.fold_kp())
+                        .err()
+                        .map_or_else(|| "the fold gain is not a finite number".to_string(), |e| e.to_string());
+                    Some(format!("kp_min is NaN: {reason}; lambda_re, lambda_im and K_ankle are available."))
+                }
+            };
+            (report.lambda_re, report.lambda_im, report.kp_min.unwrap_or(f64::NAN), report.k_ankle, warning)
+        }
+        Err(reason) => (
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            Some(format!(
+                "lambda_re, lambda_im, kp_min and K_ankle are NaN: the stability analysis has no answer for this parameter set, because {reason}."
+            )),
+        ),
+    }))
+}
+
+/// The `count` rightmost characteristic roots of the linearised DDE (one per conjugate
+/// pair, im >= 0, by decreasing real part) as (re, im) pairs.
+#[pyfunction]
+fn roots(py: Python<'_>, start_values: Vec<(String, f64)>, count: usize) -> PyResult<Vec<(f64, f64)>> {
+    if count == 0 {
+        return Err(PyValueError::new_err("count = 0: ask for at least one root"));
+    }
+    let params: Params = experiment::params_of(&start_values).map_err(to_py_err)?;
+    py.detach(|| {
+        let dde = ReflexLoop::new(&params)?.dde_at_params()?;
+        rightmost_roots(&dde, count, &RootOptions::default())
+    })
+    .map(|roots| roots.iter().map(|r| (r.re, r.im)).collect())
+    .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
+    m.add_function(wrap_pyfunction!(stability, m)?)?;
+    m.add_function(wrap_pyfunction!(roots, m)?)?;
+    Ok(())
+}
