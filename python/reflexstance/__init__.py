@@ -3,4 +3,14 @@
 `reflexstance.exoskeleton`) and parameter sweeps on Dask (`reflexstance.sweep`); the model itself at native speed
 (`reflexstance.simulate`, `simulate_many`, `stability`, `roots`: reflexstance.native)."""
 from .fmu import Run, StanceFMU, run  # noqa: F401
-from .native import roots, simulate, simulate_many, stability  # noqa: F401,E402
+
+_NATIVE = ("simulate", "simulate_many", "stability", "roots", "NativeResult")
+
+
+def __getattr__(name):
+    # Loaded on first use: the pure-Python tools work from the source tree (python/ on
+    # sys.path) where the extension reflexstance._native is not built.
+    if name in _NATIVE:
+        from . import native
+        return getattr(native, name)
+    raise AttributeError(f"module 'reflexstance' has no attribute {name!r}")

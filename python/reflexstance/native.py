@@ -12,11 +12,18 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from . import _native
+try:
+    from . import _native
+except ImportError as error:  # the source tree, not an installed wheel
+    raise ImportError("reflexstance._native is not built: install the package with `pip install ./python` "
+                      f"(maturin builds crates/python) ({error})") from error
 
 #: The FMU's outputs in the order of its modelDescription.xml: what fmpy records when
 #: `output` is None.
 DEFAULT_OUTPUTS = ("theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus")
+
+
+_VARIABLE_ORDER = {name: index for index, name in enumerate(_native.variable_names())}
 
 
 class NativeResult(np.ndarray):
@@ -58,7 +65,12 @@ def _outputs(output: Sequence[str] | None) -> list[str]:
         return list(DEFAULT_OUTPUTS)
     if isinstance(output, str):
         raise ValueError("output: a list of variable names, not one string")
-    return [str(name) for name in output]
+    names = [str(name) for name in output]
+    unknown = [name for name in names if name not in _VARIABLE_ORDER]
+    if unknown:
+        raise ValueError(f"output {', '.join(f'`{n}`' for n in unknown)}: the model has no variable of that name")
+    # fmpy's Recorder: the variables asked for, each once, in the model's order.
+    return sorted(set(names), key=_VARIABLE_ORDER.__getitem__)
 
 
 def _result(raw, names: list[str]) -> NativeResult:

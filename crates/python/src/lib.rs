@@ -164,8 +164,16 @@ fn roots(py: Python<'_>, start_values: Vec<(String, f64)>, count: usize) -> PyRe
     .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
+/// The model's variable names in value-reference order (the order of modelDescription.xml,
+/// in which fmpy records the outputs asked for).
+#[pyfunction]
+fn variable_names() -> Vec<&'static str> {
+    reflex_sim::variables::VARIABLES.iter().map(|v| v.name).collect()
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(variable_names, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(stability, m)?)?;
