@@ -30,3 +30,13 @@ bash tests/leaks/run.sh
 
 echo "== Python tests on the packed FMU"
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest tests/python -q
+
+# The native module in a venv of its own, as a user installs it (`pip install ./python`:
+# maturin builds crates/python into the workspace's target dir). Not in .venv, whose
+# experiment tests import reflexstance from the source tree; there this file skips itself.
+echo "== the native Python module (pip install ./python) against the packed FMU"
+if [[ ! -x .venv-native/bin/python ]]; then
+    python3 -m venv .venv-native
+fi
+.venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest
+REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py -q
