@@ -75,6 +75,31 @@ def test_continuous_input_and_other_parameters_equal_the_fmu(fmu_path):
     assert 2.0137 in native["time"], "the M_p step is a communication point, as fmpy makes it"
 
 
+GAIN_CHANGE = np.array([(0.0, 50.0, 0.0), (2.0, 50.0, 0.0), (2.0, 200.0, 0.0), (3.0, 200.0, 5.0), (5.0, 80.0, 5.0)],
+                       dtype=[("time", np.float64), ("kp", np.float64), ("M_ext", np.float64)])
+
+
+@pytest.mark.parametrize("kwargs", [
+    # a tunable parameter as an input column (fmpy holds it as a discrete input) and M_ext
+    dict(stop_time=6.0, output_interval=1e-3, input=GAIN_CHANGE, start_values={"kv": 20.0, "theta_0": 0.01}),
+    # inputs given as start values
+    dict(stop_time=3.0, output_interval=1e-2, start_values={"M_p": 5.0, "du_sol": 0.01}),
+    # a stop time off the output grid, parameters, inputs and a calculated parameter recorded
+    dict(stop_time=2.5, output_interval=0.3, output=["kp_min", "M_p", "theta", "kp"]),
+], ids=["tunable-gain-column", "inputs-as-start-values", "stop-off-grid"])
+def test_other_ways_of_calling_equal_the_fmu(fmu_path, kwargs):
+    assert_same_rows(*both(fmu_path, **kwargs))
+
+
+def test_a_tolerance_beyond_the_bound_is_held_there_with_a_warning(fmu_path):
+    kwargs = dict(stop_time=2.0, output_interval=1e-2, relative_tolerance=0.5, start_values={"theta_0": 0.01})
+    with pytest.warns(RuntimeWarning, match="looser"):
+        native = reflexstance.simulate(**kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert_same_rows(simulate_fmu(str(fmu_path), fmi_type="CoSimulation", **kwargs), native)
+
+
 def test_a_fall_ends_the_run_as_fmpy_ends_it(fmu_path):
     push = PUSH.copy()
     push["M_p"] *= 200.0  # 2,000 N.m for 0.1 s: the body falls at about 1.5 s
