@@ -54,6 +54,29 @@ def main():
         print(f"  simulate_many, 8 experiments, {threads} thread{'s' if threads > 1 else ' '}  {seconds * 1e3:8.2f} ms"
               f"   ({seconds / 8 * 1e3:.2f} ms per experiment)")
     print(f"  (cores available: {os.cpu_count()})")
+    sweep_simulations()
+
+
+def sweep_simulations():
+    """The simulations of a 1,000-experiment `reflexstance.sweep` (its pulse task: 1 N.m
+    for 0.1 s at 1 s, 8 s at 2 ms, tau 0.05 s; a 40 x 25 (kp, kv) grid), theta recorded,
+    and the calculated parameters of each."""
+    pulse = np.array([(0.0, 0.0), (1.0, 1.0), (1.1, 0.0)], dtype=[("time", np.float64), ("M_p", np.float64)])
+    grid = [{"kp": kp, "kv": kv, "tau": 0.05} for kp in np.linspace(20, 300, 40) for kv in np.linspace(2, 30, 25)]
+    print(f"sweep simulations, {len(grid)} experiments (8 s at 2 ms, theta only), one run each:")
+    for threads in (1, 2):
+        started = time.perf_counter()
+        runs = reflexstance.simulate_many(grid, stop_time=8.0, output_interval=2e-3, input=pulse, output=["theta"],
+                                          threads=threads)
+        seconds = time.perf_counter() - started
+        print(f"  simulate_many, {threads} thread{'s' if threads > 1 else ' '}  {seconds:6.2f} s"
+              f"   ({sum(r.fell_at is not None for r in runs)} fell)")
+    started = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for start_values in grid:
+            reflexstance.stability(start_values)
+    print(f"  stability of each, sequential   {time.perf_counter() - started:6.2f} s")
 
 
 if __name__ == "__main__":
