@@ -8,6 +8,7 @@ Run with the interpreter the module is installed in (tests/run.sh: .venv-native)
 is not importable (the suite's .venv, which tests the FMU) the module is skipped.
 """
 import math
+import time
 import warnings
 
 import numpy as np
@@ -172,3 +173,24 @@ def test_kp_min_nan_with_the_reason_where_the_reflexes_cannot_act():
         values = reflexstance.stability({"u": 0.0})
     assert math.isnan(values["kp_min"])
     assert math.isfinite(values["lambda_re"]) and math.isfinite(values["K_ankle"])
+
+
+def test_the_gil_is_released_while_it_runs():
+    # The main thread spins while a thread runs the native call; with the GIL held it
+    # would barely run (measured with the release removed: 1 % of the rate it spins at
+    # beside a sleeping thread; released: 30-100 %).
+    import threading
+    experiments = [{"kp": 50.0 + i, "kv": 10.0, "theta_0": 0.01} for i in range(96)]
+
+    def spin_rate(target):
+        thread = threading.Thread(target=target)
+        spins, started = 0, time.perf_counter()
+        thread.start()
+        while thread.is_alive():
+            spins += 1
+        return spins / (time.perf_counter() - started)
+
+    beside_sleep = spin_rate(lambda: time.sleep(0.1))
+    beside_native = spin_rate(lambda: reflexstance.simulate_many(experiments, stop_time=10.0, output_interval=1.0,
+                                                                  output=["theta"], threads=1))
+    assert beside_native > 0.15 * beside_sleep, (beside_native, beside_sleep)
