@@ -34,9 +34,12 @@ REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest t
 # The native module in a venv of its own, as a user installs it (`pip install ./python`:
 # maturin builds crates/python into the workspace's target dir). Not in .venv, whose
 # experiment tests import reflexstance from the source tree; there this file skips itself.
+# Versions pinned by the suite's requirements (fmpy 0.3.32: the stepping rules copied).
+# Cost: 66-83 s from no .venv-native (mostly installing numpy, scipy, matplotlib, fmpy), 7 s
+# with it kept; the 20 tests take 1.5 s.
 echo "== the native Python module (pip install ./python) against the packed FMU"
 if [[ ! -x .venv-native/bin/python ]]; then
     python3 -m venv .venv-native
 fi
-.venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest
+.venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py -q
