@@ -31,9 +31,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Commands {
     Pack(pack_command::PackArgs),
-    /// print modelDescription.xml generated from the variable table
+    /// Print modelDescription.xml generated from the variable table
     ModelDescription,
-    /// print the model's parameters (name, symbol, unit, default, range) as Markdown
+    /// Print the model's parameters (name, symbol, unit, default, range) as Markdown
     Parameters,
     Pulse(pulse::PulseArgs),
     Simulate(simulate::SimulateArgs),
@@ -43,7 +43,7 @@ enum Commands {
     Cycle(cycle::CycleArgs),
     CycleBranch(cycle::BranchArgs),
     CycleMap(cycle::MapArgs),
-    /// print a shell completion script (e.g. `reflex-stance completions bash > /etc/bash_completion.d/reflex-stance`)
+    /// Print a shell completion script (e.g. `reflex-stance completions bash > /etc/bash_completion.d/reflex-stance`)
     Completions {
         shell: clap_complete::Shell,
     },
