@@ -35,7 +35,7 @@ use super::table::{Function, State};
 use reflex_stability::StabilityReport;
 use reflex_model::{show_number, InputSignal, Inputs, ParamError, Params};
 use reflex_sim::simulation::{
-    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE,
+    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, honoured_tolerance,
 };
 use reflex_sim::variables::{by_value_reference, Binding, Causality, Reported, Variable};
 use serde::{Deserialize, Serialize};
@@ -422,25 +422,14 @@ impl Instance {
         // Outside [TIGHTEST_TOLERANCE, LOOSEST_TOLERANCE] the error no longer follows the
         // tolerance (crates/sim/src/simulation.rs has the measurements); the integrator is held at the bound.
         let mut status = Status::Ok;
-        let tolerance = match tolerance {
-            Some(tol) if tol > LOOSEST_TOLERANCE => {
+        let tolerance = tolerance.map(|tol| {
+            let (used, warning) = honoured_tolerance("fmi2SetupExperiment: tolerance", tol);
+            if let Some(warning) = warning {
                 status = Status::Warning;
-                self.logger.log(
-                    Status::Warning,
-                    &format!("fmi2SetupExperiment: tolerance {tol} is looser than this model's integrator can honour (above {LOOSEST_TOLERANCE:e} its steps are set by the delay, not by the tolerance); the integrator runs at {LOOSEST_TOLERANCE:e}, errors about 1 % of the motion"),
-                );
-                Some(LOOSEST_TOLERANCE)
+                self.logger.log(Status::Warning, &warning);
             }
-            Some(tol) if tol < TIGHTEST_TOLERANCE => {
-                status = Status::Warning;
-                self.logger.log(
-                    Status::Warning,
-                    &format!("fmi2SetupExperiment: tolerance {tol:e} is tighter than double precision resolves for this model (its rounding floor is about 2e-13 of the motion); the integrator runs at {TIGHTEST_TOLERANCE:e}"),
-                );
-                Some(TIGHTEST_TOLERANCE)
-            }
-            other => other,
-        };
+            used
+        });
         if let Some(stop) = stop_time {
             if !(stop.is_finite() && stop >= start_time) {
                 return Err(FmiError::InvalidExperiment(format!(

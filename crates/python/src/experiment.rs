@@ -9,7 +9,7 @@
 use reflex_model::rhs::Inputs;
 use reflex_model::Params;
 use reflex_sim::simulation::{Reported, Simulation, SimulationError, SimulationSettings};
-use reflex_sim::simulation::{DEFAULT_RTOL, LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
+use reflex_sim::simulation::{honoured_tolerance, DEFAULT_RTOL};
 use reflex_sim::variables::{by_name, Binding, Causality, Variability, Variable};
 
 #[derive(Debug)]
@@ -241,15 +241,11 @@ impl Experiment {
             Some(tol) if !(tol.is_finite() && tol > 0.0) => {
                 return Err(bad(format!("relative_tolerance = {tol} is not a positive finite number")));
             }
-            Some(tol) if tol > LOOSEST_TOLERANCE => {
-                warnings.push(format!("relative_tolerance {tol} is looser than this model's integrator can honour (above {LOOSEST_TOLERANCE:e} its steps are set by the delay, not by the tolerance); the integrator runs at {LOOSEST_TOLERANCE:e}, errors about 1 % of the motion"));
-                LOOSEST_TOLERANCE
+            Some(tol) => {
+                let (used, warning) = honoured_tolerance("relative_tolerance", tol);
+                warnings.extend(warning);
+                used
             }
-            Some(tol) if tol < TIGHTEST_TOLERANCE => {
-                warnings.push(format!("relative_tolerance {tol:e} is tighter than double precision resolves for this model (its rounding floor is about 2e-13 of the motion); the integrator runs at {TIGHTEST_TOLERANCE:e}"));
-                TIGHTEST_TOLERANCE
-            }
-            Some(tol) => tol,
         };
         let mut params = Params::default();
         let mut inputs = Inputs::default();

@@ -71,6 +71,22 @@ pub const LOOSEST_TOLERANCE: f64 = 1e-2;
 /// estimate is rounding noise that ends in a step-size failure (1e-300).
 pub const TIGHTEST_TOLERANCE: f64 = 1e-12;
 
+/// The relative tolerance the integrator runs at for a requested positive finite `tol`:
+/// `tol` itself within [`TIGHTEST_TOLERANCE`, `LOOSEST_TOLERANCE`], else the bound, with the
+/// warning that says why (`name` is how the caller's user knows the tolerance, e.g.
+/// "fmi2SetupExperiment: tolerance"). Every door onto the simulation holds it the same way.
+pub fn honoured_tolerance(name: &str, tol: f64) -> (f64, Option<String>) {
+    if tol > LOOSEST_TOLERANCE {
+        let why = format!("{name} {tol} is looser than this model's integrator can honour (above {LOOSEST_TOLERANCE:e} its steps are set by the delay, not by the tolerance); the integrator runs at {LOOSEST_TOLERANCE:e}, errors about 1 % of the motion");
+        (LOOSEST_TOLERANCE, Some(why))
+    } else if tol < TIGHTEST_TOLERANCE {
+        let why = format!("{name} {tol:e} is tighter than double precision resolves for this model (its rounding floor is about 2e-13 of the motion); the integrator runs at {TIGHTEST_TOLERANCE:e}");
+        (TIGHTEST_TOLERANCE, Some(why))
+    } else {
+        (tol, None)
+    }
+}
+
 /// Default relative tolerance when the importer gives none. With the error weights of
 /// [`error_scales`] it costs what 1e-6 cost with weights relative to the values (60 s
 /// benchmark: 40,885 right-hand sides vs 40,585) and is more accurate (7.1e-9 rad vs
