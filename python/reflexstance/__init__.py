@@ -1,10 +1,11 @@
 """Python tooling for ReflexStance.fmu: scripted perturbation experiments
 (`reflexstance.experiments`), coupling with other FMUs (`reflexstance.coupling`,
 `reflexstance.exoskeleton`) and parameter sweeps on Dask (`reflexstance.sweep`); the model itself at native speed
-(`reflexstance.simulate`, `simulate_many`, `stability`, `roots`: reflexstance.native)."""
+(`reflexstance.simulate`, `simulate_many`, `stability`, `roots`, `chart`, `variables`:
+reflexstance.native), which the experiments and sweeps use by default where it is installed."""
 from .fmu import Run, StanceFMU, run  # noqa: F401
 
-_NATIVE = ("simulate", "simulate_many", "stability", "roots", "NativeResult")
+_NATIVE = ("simulate", "simulate_many", "stability", "roots", "chart", "variables", "NativeResult")
 
 
 def __getattr__(name):

@@ -1,4 +1,5 @@
-"""Scripted perturbation experiments on ReflexStance.fmu (fmpy underneath).
+"""Scripted perturbation experiments on the stance model: on the native module where it is
+installed (`pip install ./python`), else on ReflexStance.fmu through fmpy (`--backend`, `--fmu`).
 
     PYTHONPATH=python python -m reflexstance.experiments pulse --amplitude 10 --duration 0.1
     PYTHONPATH=python python -m reflexstance.experiments step --amplitude 2
@@ -87,10 +88,24 @@ def _model_params(p: Mapping[str, float]) -> dict:
 
 # ------------------------------------------------------------------ pushes
 
+def push_input(amplitude: float, duration: float, onset: float):
+    """The push of `pulse` (finite duration) and `step` (duration inf) as run's input."""
+    return {"M_p": lambda t: signals.rectangle(t, amplitude, onset, duration)}
+
+
 def _push(name: str, amplitude: float, duration: float, onset: float, t_end: float, h: float,
-          params: dict, fmu, out, settle_band: float, fit_window, quiet: bool, plot: bool) -> dict:
-    res = run(t_end, h, inputs={"M_p": lambda t: signals.rectangle(t, amplitude, onset, duration)},
-              params=params, fmu=fmu, stop_on_fall=False)
+          params: dict, fmu, backend, out, settle_band: float, fit_window, quiet: bool, plot: bool) -> dict:
+    res = run(t_end, h, inputs=push_input(amplitude, duration, onset), params=params, fmu=fmu, backend=backend,
+              stop_on_fall=False)
+    return push_summary(name, res, amplitude, duration, onset, t_end, h, params, out, settle_band, fit_window,
+                        quiet, plot)
+
+
+def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: float, t_end: float, h: float,
+                 params: dict, out, settle_band: float = 0.02, fit_window=None, quiet: bool = True,
+                 plot: bool = False) -> dict:
+    """The summary of a push experiment from its run (`pulse`, `step`; sweeps of runs made
+    together by `simulate_many`); `out` None writes no files."""
     t, theta = res.time, res["theta"]
     calc = res.calculated
     kp, kv = params.get("kp", 50.0), params.get("kv", 10.0)
@@ -134,8 +149,11 @@ def _push(name: str, amplitude: float, duration: float, onset: float, t_end: flo
             sigma_fit=fit.sigma, omega_fit=fit.omega, fit_rms_residual=fit.rms_residual,
             sigma_rel_error=fit.sigma / calc["lambda_re"] - 1.0,
             omega_rel_error=fit.omega / calc["lambda_im"] - 1.0)
-    out = _outdir(out)
-    res.write_csv(out / f"{name}.csv")
+    if out is None:
+        plot = False
+    else:
+        out = _outdir(out)
+        res.write_csv(out / f"{name}.csv")
     if plot:
         plt = _plt()
         fig, ax = plt.subplots(figsize=(7, 3.6))
@@ -165,7 +183,7 @@ def _push(name: str, amplitude: float, duration: float, onset: float, t_end: flo
 
 def pulse(amplitude: float = 10.0, duration: float = 0.1, onset: float = 1.0, t_end: float = 10.0,
           h: float = 1e-3, kp: float | None = None, kv: float | None = None, tau: float | None = None,
-          params: Mapping[str, float] | None = None, fmu=None, out="out/experiments",
+          params: Mapping[str, float] | None = None, fmu=None, backend=None, out="out/experiments",
           settle_band: float = 0.02, fit_window=None, quiet: bool = False, plot: bool = True,
           name: str = "pulse") -> dict:
     """A rectangular push of `amplitude` [N.m] for `duration` [s] from `onset` [s].
@@ -173,18 +191,18 @@ def pulse(amplitude: float = 10.0, duration: float = 0.1, onset: float = 1.0, t_
     Returns peak sway, settling time (|theta| within settle_band of the peak for good) and
     the decay rate / frequency fitted to the free response in the linear range, next to
     the FMU's reported rightmost root."""
-    return _push(name, amplitude, duration, onset, t_end, h, _params(params, kp, kv, tau), fmu, out,
+    return _push(name, amplitude, duration, onset, t_end, h, _params(params, kp, kv, tau), fmu, backend, out,
                  settle_band, fit_window, quiet, plot)
 
 
 def step(amplitude: float = 2.0, onset: float = 1.0, t_end: float = 10.0, h: float = 1e-3,
          kp: float | None = None, kv: float | None = None, tau: float | None = None,
-         params: Mapping[str, float] | None = None, fmu=None, out="out/experiments",
+         params: Mapping[str, float] | None = None, fmu=None, backend=None, out="out/experiments",
          settle_band: float = 0.02, fit_window=None, quiet: bool = False, plot: bool = True,
          name: str = "step") -> dict:
     """A constant push from `onset` on: the body leans to amplitude / K_ankle and the
     approach to that lean decays at the rightmost root."""
-    return _push(name, amplitude, math.inf, onset, t_end, h, _params(params, kp, kv, tau), fmu, out,
+    return _push(name, amplitude, math.inf, onset, t_end, h, _params(params, kp, kv, tau), fmu, backend, out,
                  settle_band, fit_window, quiet, plot)
 
 
@@ -248,7 +266,7 @@ def _response_summary(summary: dict, rows: list[dict]) -> None:
 
 
 def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: int = 3, settle: float = 8.0,
-         h: float = 2e-3, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
+         h: float = 2e-3, kp=None, kv=None, tau=None, params=None, fmu=None, backend=None, out="out/experiments",
          quiet: bool = False, plot: bool = True, name: str = "sine") -> dict:
     """One run per frequency: amplitude sin(2 pi f t) on M_p, `settle` seconds (rounded up
     to whole periods) for the transient to die out, then `periods` periods analysed.
@@ -261,7 +279,8 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
         f_used = 1.0 / period
         n_settle = math.ceil(settle / period)
         t_end = (n_settle + periods) * period
-        res = run(t_end, h, inputs={"M_p": lambda t: signals.sine(t, amplitude, f_used)}, params=p, fmu=fmu)
+        res = run(t_end, h, inputs={"M_p": lambda t: signals.sine(t, amplitude, f_used)}, params=p, fmu=fmu,
+                  backend=backend)
         hm = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * f_used,
                                          n_settle * period, period)[0]
         measured.append(hm)
@@ -292,7 +311,7 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
 
 
 def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 2, stages: int = 5,
-         max_frequency: float = 4.0, h: float = 1e-3, kp=None, kv=None, tau=None, params=None, fmu=None,
+         max_frequency: float = 4.0, h: float = 1e-3, kp=None, kv=None, tau=None, params=None, fmu=None, backend=None,
          out="out/experiments", quiet: bool = False, plot: bool = True, name: str = "prts") -> dict:
     """PRTS torque (3^stages - 1 states of `state_duration`), `periods` periods of which the
     first is the transient; H estimated at the odd harmonics of the period up to
@@ -301,7 +320,8 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
     n_states = 3 ** stages - 1
     period = n_states * state_duration
     t_end = periods * period
-    res = run(t_end, h, inputs={"M_p": lambda t: signals.prts(t, amplitude, state_duration, stages)}, params=p, fmu=fmu)
+    res = run(t_end, h, inputs={"M_p": lambda t: signals.prts(t, amplitude, state_duration, stages)}, params=p, fmu=fmu,
+                  backend=backend)
     harmonics = np.arange(1, int(max_frequency * period) + 1, 2)
     freqs = harmonics / period
     measured = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * freqs,
@@ -344,7 +364,7 @@ def _linear_response(res: Run, inputs, model_params) -> np.ndarray:
 
 
 def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float = 5e-3, seed: int = 0,
-          discard: float = 10.0, kp=None, kv=None, tau=None, params=None, fmu=None, out="out/experiments",
+          discard: float = 10.0, kp=None, kv=None, tau=None, params=None, fmu=None, backend=None, out="out/experiments",
           quiet: bool = False, plot: bool = True, name: str = "noise") -> dict:
     """Quiet stance: independent band-limited Gaussian noise (std `rms`, low-pass `cutoff`
     Hz) on du_ta and du_sol. Sway RMS, mean angular speed and the power spectrum of theta
@@ -354,7 +374,7 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
     from scipy.signal import welch
 
     p = _params(params, kp, kv, tau)
-    res = run(t_end, h, params=p, fmu=fmu, inputs={
+    res = run(t_end, h, params=p, fmu=fmu, backend=backend, inputs={
         "du_ta": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed),
         "du_sol": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed + 1)})
     stats = identify.sway_statistics(res.time, res["theta"], res["omega"], t_from=discard)
@@ -417,7 +437,7 @@ def _envelope_rate(t, y, t0, t1, below: float | None = None, above: float = 0.0)
 
 def gain_change(low_kp: float = 50.0, high_kp: float = 200.0, raise_at: float = 1.0, lower_at: float = 7.0,
                 t_end: float = 14.0, kick: float = 1e-3, kick_duration: float = 0.05, h: float = 1e-3,
-                kv=None, tau=None, params=None, fmu=None, out="out/experiments", quiet: bool = False,
+                kv=None, tau=None, params=None, fmu=None, backend=None, out="out/experiments", quiet: bool = False,
                 plot: bool = True, name: str = "gain-change") -> dict:
     """kp = low_kp, a tiny push at t = 0.5 s, kp raised to high_kp at raise_at (beyond the
     Hopf curve: clonus grows), lowered back at lower_at (it dies out). The growth rate of
@@ -428,7 +448,7 @@ def gain_change(low_kp: float = 50.0, high_kp: float = 200.0, raise_at: float = 
 oscillation keeps growing with a lengthening period, and for high_kp >~ 1000 the body
 falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
     p = _params(params, low_kp, kv, tau)
-    res = run(t_end, h, params=p, fmu=fmu, stop_on_fall=False,
+    res = run(t_end, h, params=p, fmu=fmu, backend=backend, stop_on_fall=False,
               inputs={"M_p": lambda t: signals.rectangle(t, kick, 0.5, kick_duration)},
               schedule=[(raise_at, {"kp": high_kp}), (lower_at, {"kp": low_kp})])
     t, theta = res.time, res["theta"]
@@ -487,7 +507,10 @@ def _floats(text: str) -> list[float]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reflexstance.experiments", description=__doc__.splitlines()[0])
-    parser.add_argument("--fmu", default=None, help="ReflexStance.fmu (default $REFLEXSTANCE_FMU or target/fmu)")
+    parser.add_argument("--fmu", default=None, help="run on this ReflexStance.fmu through fmpy (implies --backend fmu)")
+    parser.add_argument("--backend", choices=("native", "fmu"), default=None,
+                        help="native: the installed module reflexstance._native (the default where installed); "
+                             "fmu: ReflexStance.fmu through fmpy (--fmu, else $REFLEXSTANCE_FMU or target/fmu)")
     parser.add_argument("--out", default="out/experiments", help="directory for the CSV and PNG files")
     parser.add_argument("--kp", type=float, default=None, help="length feedback gain [1/m] (FMU default 50)")
     parser.add_argument("--kv", type=float, default=None, help="velocity feedback gain [s/m] (FMU default 10)")
@@ -537,7 +560,7 @@ def main(argv=None) -> int:
     for item in args.set:
         key, _, value = item.partition("=")
         params[key] = float(value)
-    common = dict(fmu=args.fmu, out=args.out, params=params, kv=args.kv, tau=args.tau)
+    common = dict(fmu=args.fmu, backend=args.backend, out=args.out, params=params, kv=args.kv, tau=args.tau)
     try:
         _run_experiment(args, common)
     except (FmuError, ValueError) as error:

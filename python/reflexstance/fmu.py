@@ -1,4 +1,7 @@
-"""ReflexStance.fmu driven step by step through fmpy's FMU2Slave.
+"""ReflexStance.fmu driven step by step through fmpy's FMU2Slave, and `run`: one scripted
+experiment on the native module (reflexstance._native, the default where it is installed)
+or on the FMU (the path that couples with other FMUs), the same numbers either way
+(tests/python/test_native_experiments.py).
 
 The FMU's inputs M_p [N.m], du_ta, du_sol are `discrete`: the FMU holds the value set
 before fmi2DoStep constant over the whole communication step (zero-order hold). So an input
@@ -192,7 +195,10 @@ class Run:
     params: dict[str, float] = field(default_factory=dict)
     calculated: dict[str, float] = field(default_factory=dict)
     events: list[dict] = field(default_factory=list)  # {time, changes, calculated}
+    #: Start of the communication step in which the body fell [s] (rows after it are NaN).
     fell_at: float | None = None
+    #: Which simulation computed it: "native" (reflexstance._native) or "fmu" (fmpy).
+    backend: str = "fmu"
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.time if name == "time" else self.columns[name]
@@ -216,17 +222,35 @@ class Run:
 InputSignal = np.ndarray | Callable[[np.ndarray], np.ndarray] | float
 
 
-def run(t_end: float, h: float = 1e-3, inputs: Mapping[str, InputSignal] | None = None,
-        params: Mapping[str, float] | None = None, schedule: Sequence[tuple[float, Mapping[str, float]]] = (),
-        outputs: Sequence[str] = OUTPUTS, fmu: str | os.PathLike | None = None,
-        tolerance: float | None = 1e-9, stop_on_fall: bool = True) -> Run:
-    """Simulates [0, t_end] in communication steps of h.
+BACKENDS = ("native", "fmu")
 
-    inputs: name -> one value per step (array of length n = round(t_end / h)), a function of
-    the step start times t_k = k h, or a constant. schedule: (time, {tunable: value}) changes
-    applied before the step that starts at that time (e.g. kp during the run); the FMU
-    re-computes its calculated parameters, recorded in `events` and `Run.calculated`.
-    """
+
+def native_available() -> bool:
+    """Whether the native module is installed (`pip install ./python`); the source tree
+    on sys.path has only the pure-Python package."""
+    try:
+        from . import _native  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def choose_backend(backend: str | None, fmu) -> str:
+    """`backend` as given, else "fmu" when an FMU file is named, else "native" where the
+    module is installed and "fmu" where it is not."""
+    if backend is None:
+        return "fmu" if fmu is not None or not native_available() else "native"
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r}: one of {', '.join(BACKENDS)}")
+    if backend == "native" and fmu is not None:
+        raise ValueError("backend = 'native' runs no FMU: leave fmu unset (or take backend = 'fmu')")
+    return backend
+
+
+def plan(t_end: float, h: float, inputs: Mapping[str, InputSignal] | None,
+         schedule: Sequence[tuple[float, Mapping[str, float]]]) -> tuple[int, dict, dict]:
+    """The steps of `run`: their number n, each input's value per step, and the schedule
+    as {step index: changes}; refuses what is not on the grid or not finite."""
     n = int(round(t_end / h))
     if n < 1 or abs(n * h - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"t_end = {t_end} is not a positive multiple of h = {h}")
@@ -246,7 +270,29 @@ def run(t_end: float, h: float = 1e-3, inputs: Mapping[str, InputSignal] | None 
         if not 0 <= k < n or abs(k * h - t) > 1e-9:
             raise ValueError(f"schedule time {t} is not a communication point in [0, {t_end})")
         changes.setdefault(k, {}).update(change)
+    return n, values, changes
 
+
+def run(t_end: float, h: float = 1e-3, inputs: Mapping[str, InputSignal] | None = None,
+        params: Mapping[str, float] | None = None, schedule: Sequence[tuple[float, Mapping[str, float]]] = (),
+        outputs: Sequence[str] = OUTPUTS, fmu: str | os.PathLike | None = None,
+        tolerance: float | None = 1e-9, stop_on_fall: bool = True, backend: str | None = None) -> Run:
+    """Simulates [0, t_end] in communication steps of h.
+
+    inputs: name -> one value per step (array of length n = round(t_end / h)), a function of
+    the step start times t_k = k h, or a constant. schedule: (time, {tunable: value}) changes
+    applied before the step that starts at that time (e.g. kp during the run); the model
+    re-computes its calculated parameters, recorded in `events` and `Run.calculated`.
+    backend: "native" or "fmu" (see `choose_backend`); both give the same Run.
+    """
+    n, values, changes = plan(t_end, h, inputs, schedule)
+    if choose_backend(backend, fmu) == "native":
+        from .native import run_plan
+        return run_plan(n, h, values, changes, params, outputs, tolerance, stop_on_fall)
+    return _run_fmu(n, h, values, changes, params, outputs, fmu, tolerance, stop_on_fall)
+
+
+def _run_fmu(n, h, values, changes, params, outputs, fmu, tolerance, stop_on_fall) -> Run:
     with StanceFMU(fmu) as slave:
         slave.initialize(tolerance=tolerance, **(params or {}))
         record = list(outputs) + list(values)

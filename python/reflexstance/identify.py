@@ -105,10 +105,24 @@ def fit_decay(time: np.ndarray, y: np.ndarray, t_start: float, t_stop: float, of
         c = q[4] if offset else c0
         return a * np.exp(sig * (t - t0)) * np.cos(om * (t - t0) + ph) + c
 
+    dt = tt - t0
+
+    def jacobian(q):
+        # Exact derivatives of the residual (model - y) / scale: a sweep spends most of its
+        # Python time in these fits, and finite differences cost 4-5 model evaluations each.
+        a, sig, om, ph = q[:4]
+        e = np.exp(sig * dt)
+        cos, sin = np.cos(om * dt + ph), np.sin(om * dt + ph)
+        columns = [e * cos, a * dt * e * cos, -a * dt * e * sin, -a * e * sin]
+        if offset:
+            columns.append(np.ones_like(dt))
+        return np.column_stack(columns) / scale
+
     best = None
     for phi0 in np.linspace(0, 2 * np.pi, 6, endpoint=False):
         q0 = [scale, sigma0, omega0, phi0] + ([c0] if offset else [])
-        sol = least_squares(lambda q: (model(q, tt) - yy) / scale, q0, method="lm", xtol=1e-14, ftol=1e-14)
+        sol = least_squares(lambda q: (model(q, tt) - yy) / scale, q0, jac=jacobian, method="lm", xtol=1e-14,
+                            ftol=1e-14)
         if best is None or sol.cost < best.cost:
             best = sol
     a, sig, om, _ = best.x[:4]

@@ -28,7 +28,9 @@ def reference_model():
     """The module tests/python/stance_jitcdde.py ($REFLEXSTANCE_REFERENCE_MODEL overrides)."""
     path = Path(os.environ.get("REFLEXSTANCE_REFERENCE_MODEL", REPO_ROOT / "tests" / "python" / "stance_jitcdde.py"))
     if not path.is_file():
-        raise FileNotFoundError(f"independent reference model not found at {path}")
+        raise FileNotFoundError(f"independent reference model not found at {path}: the sine, prts and noise "
+                                "experiments compare with tests/python/stance_jitcdde.py of the repository (it needs "
+                                "symengine); set REFLEXSTANCE_REFERENCE_MODEL to that file")
     spec = importlib.util.spec_from_file_location("stance_jitcdde", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("stance_jitcdde", module)

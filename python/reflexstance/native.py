@@ -133,3 +133,182 @@ def roots(start_values: Mapping[str, float] | None = None, count: int = 5) -> np
     conjugate pair (imaginary part >= 0), by decreasing real part."""
     pairs = _native.roots(_start_values(start_values), int(count))
     return np.array([complex(re, im) for re, im in pairs], dtype=np.complex128)
+
+
+def variables() -> list[dict]:
+    """Every variable of the model in value-reference order, as modelDescription.xml
+    declares it: name, causality, variability, unit (SI; "" for dimensionless), start
+    (None for outputs and calculated parameters) and description."""
+    keys = ("name", "causality", "variability", "unit", "start", "description")
+    return [dict(zip(keys, row)) for row in _native.variables()]
+
+
+_STARTS = {row[0]: row[4] for row in _native.variables()}
+
+
+def chart(start_values: Mapping[str, float] | None = None, tau: Sequence[float] | None = None,
+          u: Sequence[float] | None = None, kf: Sequence[float] | None = None, regions: bool = True) -> dict:
+    """The fold and Hopf curves in the (kp, kv) plane, one branch per combination of the
+    delays `tau` [s], co-contractions `u` and force gains `kf` [1/N] (each defaults to the
+    parameter's value), the other parameters from `start_values` (kp and kv are the axes):
+    the dict of `reflex-stance chart --json` (docs/analysis.md), computed in-process.
+    Refused (ValueError) with the command line's reasons."""
+    import json
+
+    def floats(name, values):
+        if values is None:
+            return None
+        if isinstance(values, (int, float)):
+            values = [values]
+        out = [float(v) for v in values]
+        if not out:
+            raise ValueError(f"{name}: an empty list; give at least one value or None")
+        return out
+
+    text = _native.chart(_start_values(start_values), floats("tau", tau), floats("u", u), floats("kf", kf),
+                         bool(regions))
+    return json.loads(text)
+
+
+def run_plan(n: int, h: float, values: dict, changes: dict, params, outputs, tolerance, stop_on_fall):
+    """`reflexstance.fmu.run` on the native simulation: the same steps (t_k = k h), the
+    inputs held over each step as the FMU holds what fmi2SetReal gave it before fmi2DoStep,
+    the scheduled tunables as held input columns, and the same Run (columns, calculated
+    values, events, fell_at), equal to the FMU path's (tests/python/test_native_experiments.py)."""
+    from .fmu import FmuError
+
+    params, outputs, names, start, calculated = _prepared(params, outputs)
+    columns = dict(values)
+    events = []
+    current = dict(params)
+    for name in sorted({name for change in changes.values() for name in change}):
+        if _STARTS.get(name) is None:
+            raise FmuError(f"setting {name}: the model has no parameter or input of that name")
+        column = np.empty(n)
+        value = float(params.get(name, _STARTS[name]))
+        for k in range(n):
+            if k in changes and name in changes[k]:
+                value = float(changes[k][name])
+            column[k] = value
+        columns.setdefault(name, column)
+    for k in sorted(changes):
+        current.update(changes[k])
+        try:
+            after = _calculated(_start_values(current))
+        except ValueError as error:
+            raise FmuError(f"setting {changes[k]}: {error}") from None
+        events.append(dict(time=k * h, changes=dict(changes[k]), calculated=after))
+    time, table = _table(n, h, columns)
+    try:
+        raw, messages = _native.simulate(start, float(n * h), float(h), time, table, names, _tolerance(tolerance), 0.0,
+                                         held_steps=True)
+    except ValueError as error:
+        raise FmuError(str(error)) from None
+    except RuntimeError as error:  # the integration failed: the FMU path discards the step
+        raise FmuError(f"the simulation failed: {error}") from None
+    _warn(messages)
+    return _as_run(_result(raw, names), n, h, values, outputs, params, calculated, events, stop_on_fall)
+
+
+def run_plan_many(n: int, h: float, values: dict, list_of_params, outputs, tolerance, threads: int | None = None):
+    """`run_plan` for experiments that differ only in their parameters, on `threads`
+    threads (all cores when None) with the GIL released; a list in the order given, each
+    item a Run or the FmuError that experiment raises on its own (falls kept, as with
+    stop_on_fall = False)."""
+    from .fmu import FmuError
+
+    outputs = list(outputs)
+    prepared = []
+    for params in list_of_params:
+        try:
+            prepared.append(_prepared(params, outputs))
+        except FmuError as error:
+            prepared.append(error)
+    good = [p for p in prepared if not isinstance(p, FmuError)]
+    time, table = _table(n, h, dict(values))
+    runs = {}
+    if good:
+        names = good[0][2]
+        try:
+            raws, messages = _native.simulate_many([p[3] for p in good], float(n * h), float(h), time, table, names,
+                                                   _tolerance(tolerance), 0.0, threads, held_steps=True)
+        except (ValueError, RuntimeError):
+            raws = None  # one of them failed: run each alone, so that each failure stays its own
+        else:
+            _warn(messages)
+            for p, raw in zip(good, raws):
+                runs[id(p)] = _as_run(_result(raw, names), n, h, values, outputs, p[0], p[4], [], False)
+    results = []
+    for params, p in zip(list_of_params, prepared):
+        if isinstance(p, FmuError):
+            results.append(p)
+        elif id(p) in runs:
+            results.append(runs[id(p)])
+        else:
+            try:
+                results.append(run_plan(n, h, values, {}, params, outputs, tolerance, False))
+            except FmuError as error:
+                results.append(error)
+    return results
+
+
+def _prepared(params, outputs):
+    """(params, outputs, the outputs in the model's order, start values, calculated values)."""
+    from .fmu import FmuError
+
+    params = dict(params or {})
+    outputs = list(outputs)
+    unknown = [name for name in outputs if name not in _VARIABLE_ORDER]
+    if unknown:
+        raise KeyError(f"the model has no variables {unknown}")
+    start = _start_values(params)
+    try:
+        calculated = _calculated(start)
+    except ValueError as error:  # the FMU refuses the same parameter with the same reason
+        raise FmuError(f"setting {params}: {error}") from None
+    return params, outputs, sorted(set(outputs), key=_VARIABLE_ORDER.__getitem__), start, calculated
+
+
+def _tolerance(tolerance):
+    return None if tolerance is None else float(tolerance)
+
+
+def _table(n: int, h: float, columns: dict):
+    """The per-step values as the input table of `_native.simulate`: one row per step start."""
+    table = [(name, np.asarray(column, np.float64).tolist()) for name, column in columns.items()]
+    return ((np.arange(n) * h).tolist() if table else None), table
+
+
+def _as_run(rows, n, h, values, outputs, params, calculated, events, stop_on_fall):
+    """The Run that the FMU path records: rows at t_k = k h, input columns holding the value
+    applied over the step starting there, NaN after a fall and fell_at the start of the
+    step in which it fell."""
+    from .fmu import BodyFell, Run
+
+    record = outputs + list(values)
+    data = np.full((n + 1, len(record)), np.nan)
+    result = Run(time=np.arange(n + 1) * h, columns={}, params=dict(params), calculated=calculated,
+                 events=events, backend="native")
+    grid = rows[:-1] if rows.fell_at is not None else rows
+    for i, name in enumerate(outputs):
+        data[:len(grid), i] = grid[name]
+    filled = min(len(grid), n) if rows.fell_at is not None else n
+    for j, name in enumerate(values):
+        data[:filled, len(outputs) + j] = values[name][:filled]
+    if values:
+        data[n, len(outputs):] = data[n - 1, len(outputs):]
+    if rows.fell_at is not None:
+        fell_step = (len(grid) - 1) * h
+        if stop_on_fall:
+            raise BodyFell(fell_step, f"the body fell at t = {rows.fell_at:.9g} s, in the communication step from "
+                                      f"{fell_step:g} s (|theta| reached theta_fall)")
+        result.fell_at = fell_step
+    result.columns = {name: data[:, i] for i, name in enumerate(record)}
+    return result
+
+
+def _calculated(start: list[tuple[str, float]]) -> dict[str, float]:
+    lambda_re, lambda_im, kp_min, k_ankle, message = _native.stability(start)
+    if message is not None:
+        warnings.warn(message, RuntimeWarning, stacklevel=4)
+    return {"lambda_re": lambda_re, "lambda_im": lambda_im, "kp_min": kp_min, "K_ankle": k_ankle}

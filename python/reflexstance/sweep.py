@@ -1,20 +1,27 @@
-"""(kp, kv, tau) sweeps of pulse experiments through the FMU on Dask (dask.distributed).
+"""(kp, kv, tau) sweeps of pulse experiments: on the native module (the default where it is
+installed), else through the FMU on Dask (dask.distributed).
 
-    PYTHONPATH=python python -m reflexstance.sweep --kp 20,60,100,140 --kv 4,12,20,28 --tau 0.05
-    PYTHONPATH=python python -m reflexstance.sweep --scheduler tcp://scheduler:8786 ...
+    python -m reflexstance.sweep --kp 20,60,100,140 --kv 4,12,20,28 --tau 0.05
+    python -m reflexstance.sweep --backend fmu --scheduler tcp://scheduler:8786 ...
 
-By default a LocalCluster (processes, one thread each); with `scheduler` the same code runs on
-an existing cluster. Nothing has to be pre-installed on the workers but fmpy, numpy and scipy:
-the FMU's bytes are scattered to every worker once (each worker extracts it once), and this
-package is zipped and shipped with Client.upload_file.
+Native, without a scheduler: the experiments of each tau run together in-process on
+`n_workers` threads (`reflexstance.native.run_plan_many`, the GIL released), no Dask needed.
+Native with `scheduler`: one Dask task per experiment, on workers where this package is
+installed with its native module (`pip install ./python`; no code is shipped).
+FMU path (`backend="fmu"`, or an `fmu` given): a LocalCluster (processes, one thread each) by
+default, or the cluster at `scheduler`; nothing has to be pre-installed on the workers but
+fmpy, numpy and scipy: the FMU's bytes are scattered to every worker once (each worker
+extracts it once), and this package is zipped and shipped with Client.upload_file. Both
+paths give the same rows (tests/python/test_native_experiments.py).
 
 Each task is one pulse experiment (`experiments.pulse`, no plot); its row holds peak sway,
-settling time, the fitted decay, the FMU's reported rightmost root, fold gain kp_min, and a
+settling time, the fitted decay, the model's rightmost root, fold gain kp_min, and a
 classification from the *simulation*: `fell` (|theta| reached theta_fall), `clonus` (the
 oscillation in the last 2 s is at least half the peak: sustained or growing), else `settled`.
-The map overlays the analysis' Hopf curves and fold line from `reflex-stance chart --json`
-(target/release/reflex-stance or $REFLEXSTANCE_CLI); without the binary only the fold line
-(from the FMU's kp_min) is drawn and the summary says the Hopf overlay is missing.
+The map overlays the analysis' Hopf curves and fold line: `reflexstance.chart` of the native
+module, else `reflex-stance chart --json` (target/release/reflex-stance or $REFLEXSTANCE_CLI);
+with neither only the fold line (from kp_min) is drawn and the summary says the Hopf overlay
+is missing.
 """
 from __future__ import annotations
 
@@ -49,27 +56,41 @@ def _local_fmu(fmu_bytes: bytes) -> str:
     return _WORKER_FMUS[digest]
 
 
-def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes, amplitude: float = 1.0, duration: float = 0.1,
-               t_end: float = 8.0, h: float = 2e-3) -> dict:
-    """One row; a failure (bad parameters, the FMU refusing) is a row with status
+def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = 1.0,
+               duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, backend: str | None = None) -> dict:
+    """One row, on the FMU given as bytes or, without one, on the native module where it is
+    installed; a failure (bad parameters, the model refusing) is a row with status
     'error: ...' rather than an exception that would stop the whole gather."""
     try:
-        return _pulse_row(kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h)
+        _check_t_end(t_end, duration)
+        if fmu_bytes is not None:
+            path = _local_fmu(fmu_bytes)
+            if backend == "native":
+                raise ValueError("backend = 'native' takes no FMU bytes")
+            backend = "fmu"
+        else:
+            path = None
+        from . import experiments
+        s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
+                              out=None, quiet=True, plot=False)
+        return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
-        row = {c: float("nan") for c in COLUMNS}
-        row.update(kp=kp, kv=kv, tau=tau, status=f"error: {type(e).__name__}: {e}"[:200])
-        return row
+        return error_row(kp, kv, tau, e)
 
 
-def _pulse_row(kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h) -> dict:
-    from . import experiments
+def error_row(kp: float, kv: float, tau: float, error: Exception) -> dict:
+    row = {c: float("nan") for c in COLUMNS}
+    row.update(kp=kp, kv=kv, tau=tau, status=f"error: {type(error).__name__}: {error}"[:200])
+    return row
 
+
+def _check_t_end(t_end: float, duration: float) -> None:
     if t_end < 1.0 + duration + 4.0:
         raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {1.0 + duration} s)")
-    path = _local_fmu(fmu_bytes)
-    with tempfile.TemporaryDirectory() as out:
-        s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, out=out,
-                              quiet=True, plot=False)
+
+
+def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
+    """The sweep's row of one pulse experiment's summary (`experiments.pulse`, `push_summary`)."""
     t, theta = s["run"].time, s["run"]["theta"]
     late = float(np.nanmax(np.abs(theta[t >= t_end - 2.0]))) if s["run"].fell_at is None else float("nan")
     if s["run"].fell_at is not None:
@@ -86,6 +107,57 @@ def _pulse_row(kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h) -> dict:
                 kp_min=calc["kp_min"], K_ankle=calc["K_ankle"], fell_at=s["fell_at"])
 
 
+def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+                threads: int | None = None) -> list[dict]:
+    """The rows of (tau, kp, kv) points in grid order: the simulations of each tau run
+    together on the native module (`run_plan_many`, `threads` threads, theta recorded), and
+    each is summarised as `pulse_task` does. The summaries (a least-squares fit of the free
+    response each, ~40 ms, in Python) are what a big sweep spends its time on: from
+    `PARALLEL_SUMMARIES` experiments on they run in `threads` processes."""
+    from . import experiments, fmu, native
+
+    try:
+        _check_t_end(t_end, duration)
+    except ValueError as e:
+        return [error_row(kp, kv, tau, e) for tau, kp, kv in grid]
+    n, values, _ = fmu.plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    jobs = []
+    for tau in dict.fromkeys(t for t, _, _ in grid):
+        members = [(i, kp, kv) for i, (t, kp, kv) in enumerate(grid) if t == tau]
+        params = [dict(kp=float(kp), kv=float(kv), tau=float(tau)) for _, kp, kv in members]
+        runs = native.run_plan_many(n, h, values, params, ("theta",), 1e-9, threads)
+        jobs += [(i, kp, kv, tau, run) for (i, kp, kv), run in zip(members, runs)]
+    task = (amplitude, duration, t_end, h)
+    workers = threads or os.cpu_count() or 1
+    if workers > 1 and len(jobs) >= PARALLEL_SUMMARIES:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            done = list(pool.map(_summary_row, [job[1:] + (task,) for job in jobs], chunksize=16))
+    else:
+        done = [_summary_row(job[1:] + (task,)) for job in jobs]
+    rows = {job[0]: row for job, row in zip(jobs, done)}
+    return [rows[i] for i in range(len(grid))]
+
+
+#: Sweeps of at least this many experiments summarise them in parallel processes (below it
+#: starting the processes costs more than it saves).
+PARALLEL_SUMMARIES = 64
+
+
+def _summary_row(job) -> dict:
+    kp, kv, tau, run, (amplitude, duration, t_end, h) = job
+    if isinstance(run, Exception):
+        return error_row(kp, kv, tau, run)
+    from . import experiments
+    try:
+        s = experiments.push_summary("pulse", run, amplitude, duration, 1.0, t_end, h,
+                                     dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
+        return row_of(kp, kv, tau, s, t_end)
+    except Exception as e:  # noqa: BLE001 (reported in the table)
+        return error_row(kp, kv, tau, e)
+
+
 def _package_zip() -> Path:
     pkg = Path(__file__).resolve().parent
     path = Path(tempfile.mkdtemp(prefix="reflexstance-pkg-")) / "reflexstance.zip"
@@ -97,8 +169,15 @@ def _package_zip() -> Path:
 
 def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int = 2, fmu=None,
           amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
-          ship_code: bool = True) -> list[dict]:
-    """Runs every (kp, kv, tau) pulse experiment as one Dask task; returns the rows in grid order."""
+          ship_code: bool = True, backend: str | None = None) -> list[dict]:
+    """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order. The
+    backend as `fmu.choose_backend` picks it (native where installed, unless an FMU is given)."""
+    from .fmu import choose_backend
+
+    backend = choose_backend(backend, fmu)
+    grid = [(float(tau), float(kp), float(kv)) for tau, kp, kv in itertools.product(taus, kps, kvs)]
+    if backend == "native" and scheduler is None:
+        return native_rows(grid, amplitude, duration, t_end, h, threads=n_workers)
     from dask.distributed import Client, LocalCluster
 
     cluster = None
@@ -108,14 +187,16 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
     else:
         client = Client(scheduler)
     try:
-        if ship_code:
-            z = _package_zip()
-            client.upload_file(str(z))
-            shutil.rmtree(z.parent, ignore_errors=True)
-        fmu_bytes = client.scatter(fmu_path(fmu).read_bytes(), broadcast=True)
-        grid = list(itertools.product(taus, kps, kvs))
-        futures = [client.submit(pulse_task, float(kp), float(kv), float(tau), fmu_bytes, amplitude, duration,
-                                 t_end, h, pure=False) for tau, kp, kv in grid]
+        if backend == "native":
+            fmu_bytes = None  # the workers' installed package runs it; shipping code would shadow it
+        else:
+            if ship_code:
+                z = _package_zip()
+                client.upload_file(str(z))
+                shutil.rmtree(z.parent, ignore_errors=True)
+            fmu_bytes = client.scatter(fmu_path(fmu).read_bytes(), broadcast=True)
+        futures = [client.submit(pulse_task, kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h, backend,
+                                 pure=False) for tau, kp, kv in grid]
         return client.gather(futures)
     finally:
         client.close()
@@ -133,8 +214,14 @@ def write_rows(rows: list[dict], path: Path) -> Path:
 
 
 def chart_curves(taus) -> dict | None:
-    """`reflex-stance chart --json --tau ...` (the analysis' fold and Hopf curves), or None
-    if the binary is not there."""
+    """The analysis' fold and Hopf curves for these delays: `reflexstance.chart` where the
+    native module is installed, else `reflex-stance chart --json --tau ...`, else None (no
+    binary either)."""
+    from .fmu import native_available
+
+    if native_available():
+        from .native import chart
+        return chart(tau=list(taus), regions=False)
     cli = Path(os.environ.get("REFLEXSTANCE_CLI", REPO_ROOT / "target" / "release" / "reflex-stance"))
     if not cli.is_file():
         return None
@@ -203,17 +290,17 @@ def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/swee
     write_rows(rows, out / "sweep.csv")
     try:
         chart = chart_curves(taus)
-    except (subprocess.SubprocessError, OSError, ValueError) as e:
+    except (subprocess.SubprocessError, OSError, ValueError, RuntimeError) as e:
         chart = None
         if not quiet:
-            print(f"reflex-stance chart failed ({e}); no Hopf overlay")
+            print(f"the chart failed ({e}); no Hopf overlay")
     plot_map(rows, out / "sweep.png", chart)
     if not quiet:
         print(f"{'tau':>6} {'kp':>7} {'kv':>6} {'status':>8} {'peak[deg]':>10} {'settle[s]':>9} {'lambda_re':>10}")
         for r in rows:
             print(f"{r['tau']:6.3f} {r['kp']:7.2f} {r['kv']:6.2f} {r['status']:>8} "
                   f"{math.degrees(r['peak_sway_rad']):10.4f} {r['settling_time_s']:9.3f} {r['lambda_re']:10.4f}")
-        print(f"wrote {out}/sweep.csv, sweep.png" + ("" if chart else " (Hopf overlay missing: no reflex-stance binary)"))
+        print(f"wrote {out}/sweep.csv, sweep.png" + ("" if chart else " (Hopf overlay missing: no native module, no reflex-stance binary)"))
     return dict(rows=rows, chart=chart)
 
 
@@ -226,14 +313,16 @@ def main(argv=None) -> int:
     p.add_argument("--kv", type=floats, default=[5.0, 15.0, 25.0])
     p.add_argument("--tau", type=floats, default=[0.05])
     p.add_argument("--scheduler", default=None, help="address of a running dask scheduler (default: LocalCluster)")
-    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (native: threads)")
     p.add_argument("--amplitude", type=float, default=1.0, help="push [N.m] for 0.1 s at 1 s")
     p.add_argument("--t-end", type=float, default=8.0)
-    p.add_argument("--fmu", default=None)
+    p.add_argument("--fmu", default=None, help="run on this FMU through fmpy (implies --backend fmu)")
+    p.add_argument("--backend", choices=("native", "fmu"), default=None,
+                   help="native (the default where the module is installed) or fmu (fmpy on Dask)")
     p.add_argument("--out", default="out/sweep")
     a = p.parse_args(argv)
     run_sweep(a.kp, a.kv, a.tau, scheduler=a.scheduler, n_workers=a.workers, out=a.out, amplitude=a.amplitude,
-              t_end=a.t_end, fmu=a.fmu)
+              t_end=a.t_end, fmu=a.fmu, backend=a.backend)
     return 0
 
 

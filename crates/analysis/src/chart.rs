@@ -1,12 +1,20 @@
 //! A small chart description and its SVG rendering (plotters, SVG backend only), plus CSV
 //! of the same series, so that every figure is one data structure rendered two ways.
 
+//! The description and its CSV are always built; the SVG rendering only with the `charts`
+//! feature (without it `to_svg` says so), so that a door that draws its own plots (the
+//! Python module, with matplotlib) takes the figures' data without plotters.
+
 use crate::AnalysisError;
+#[cfg(feature = "charts")]
 use plotters::prelude::*;
+#[cfg(feature = "charts")]
 use plotters::series::DashedLineSeries;
+#[cfg(feature = "charts")]
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// Colours of successive series (colour-blind safe, Okabe-Ito).
+#[cfg(feature = "charts")]
 pub const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
@@ -17,8 +25,8 @@ pub const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
-/// Fill colours of regions I-IV (light).
 /// Fill colours: regions I-IV (light), then a darker grey for highlighted areas (Fig. 13).
+#[cfg(feature = "charts")]
 pub const REGION_FILL: [RGBColor; 5] = [
     RGBColor(250, 215, 215),
     RGBColor(250, 235, 215),
@@ -88,6 +96,7 @@ pub struct ChartSpec {
     pub notes: Vec<String>,
 }
 
+#[cfg(feature = "charts")]
 fn chart_error(e: impl std::fmt::Display) -> AnalysisError {
     AnalysisError::Chart(e.to_string())
 }
@@ -106,6 +115,14 @@ impl ChartSpec {
     }
 
     /// The SVG document.
+    #[cfg(not(feature = "charts"))]
+    pub fn to_svg(&self) -> Result<String, AnalysisError> {
+        self.check()?;
+        Err(AnalysisError::Chart(format!("chart `{}`: reflex-analysis was built without its `charts` feature (plotters), so it draws no SVG; its data is in to_csv", self.title)))
+    }
+
+    /// The SVG document.
+    #[cfg(feature = "charts")]
     pub fn to_svg(&self) -> Result<String, AnalysisError> {
         self.check()?;
         let mut svg = String::new();
@@ -138,6 +155,7 @@ impl ChartSpec {
         out
     }
 
+    #[cfg(feature = "charts")]
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, plotters::coord::Shift>) -> Result<(), AnalysisError>
     where
         DB::ErrorType: 'static,
@@ -263,6 +281,7 @@ impl ChartSpec {
     }
 }
 
+#[cfg(feature = "charts")]
 fn split_segments(points: &[(f64, f64)], xr: (f64, f64), yr: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
     // Points far outside (more than one window away) break the line; plotters clips the rest.
     let (wx, wy) = (xr.1 - xr.0, yr.1 - yr.0);

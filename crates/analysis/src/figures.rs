@@ -37,6 +37,42 @@ impl GainChartRequest {
             title: "Fold and Hopf curves".into(),
         }
     }
+
+    /// The most parameter combinations one chart draws (each is a Hopf sweep).
+    pub const MAX_COMBINATIONS: usize = 64;
+
+    /// Refuses a request whose taus, us or kfs make an invalid parameter set with the base,
+    /// or that asks for more than [`Self::MAX_COMBINATIONS`]: the command line's `chart` and
+    /// the Python module's `chart` refuse the same requests with the same reasons.
+    pub fn check(&self) -> Result<(), AnalysisError> {
+        for &tau in &self.taus {
+            Params { tau, ..self.base.clone() }.validate()?;
+        }
+        for &u in &self.us {
+            Params { u, ..self.base.clone() }.validate()?;
+        }
+        for &kf in &self.kfs {
+            Params { kf, ..self.base.clone() }.validate()?;
+        }
+        if self.taus.is_empty() || self.us.is_empty() || self.kfs.is_empty() {
+            return Err(AnalysisError::InvalidInput("a chart needs at least one tau, u and kf".into()));
+        }
+        let combos = self.taus.len() * self.us.len() * self.kfs.len();
+        if combos > Self::MAX_COMBINATIONS {
+            return Err(AnalysisError::InvalidInput(format!("{combos} parameter combinations: at most {}", Self::MAX_COMBINATIONS)));
+        }
+        Ok(())
+    }
+
+    /// The title that says what the chart varies.
+    pub fn default_title(&self) -> String {
+        match (self.taus.len() > 1, self.us.len() > 1, self.kfs.len() > 1) {
+            (true, false, false) => "Influence of the reflex delay on fold and Hopf curves".into(),
+            (false, true, false) => "Influence of co-contraction u on fold and Hopf curves".into(),
+            (false, false, true) => "Influence of force feedback kf on fold and Hopf curves".into(),
+            _ => "Fold and Hopf curves in the reflex gain plane".into(),
+        }
+    }
 }
 
 /// Where a region label was placed and which region it is (checked by classification).

@@ -1,6 +1,6 @@
 //! The paper's analysis beyond what the FMU reports: periodic orbits (ankle clonus) by
 //! orthogonal collocation with their Floquet multipliers and continuation ([`cycles`]), the
-//! paper's figures ([`figures`]) and their SVG charts ([`chart`], feature `charts`).
+//! paper's figures ([`figures`]) and their charts ([`chart`]: data always, SVG with the feature `charts`).
 //!
 //! The linear analysis (characteristic roots, fold and Hopf curves) is `reflex-stability`,
 //! re-exported here whole, so that `reflex_analysis::roots`, `reflex_analysis::hopf`, ...
@@ -8,7 +8,6 @@
 
 pub use reflex_stability::*;
 
-#[cfg(feature = "charts")]
 pub mod chart;
 pub mod cycles;
 pub mod figures;

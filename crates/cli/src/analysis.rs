@@ -188,19 +188,10 @@ pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
     if let Some(k) = list("--kf", options.kf.as_deref())? {
         request.kfs = k;
     }
-    for &tau in &request.taus {
-        Params { tau, ..base.clone() }.validate().map_err(|e| e.to_string())?;
-    }
-    for &u in &request.us {
-        Params { u, ..base.clone() }.validate().map_err(|e| e.to_string())?;
-    }
-    if let Some(&kf) = request.kfs.first() {
-        Params { kf, ..base.clone() }.validate().map_err(|e| e.to_string())?;
-    }
-    let combos = request.taus.len() * request.us.len() * request.kfs.len();
-    if combos > 64 {
-        return Err(format!("{combos} parameter combinations: at most 64"));
-    }
+    request.check().map_err(|e| match e {
+        reflex_analysis::AnalysisError::InvalidInput(reason) => reason,
+        other => other.to_string(),
+    })?;
     request.regions = !options.no_regions;
     let kp_range = range("--kp-range", options.kp_range.as_deref())?;
     let kv_range = range("--kv-range", options.kv_range.as_deref())?;
@@ -212,12 +203,7 @@ pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
         None
     };
     request.window = chart_probe;
-    request.title = match (request.taus.len() > 1, request.us.len() > 1, request.kfs.len() > 1) {
-        (true, false, false) => "Influence of the reflex delay on fold and Hopf curves".into(),
-        (false, true, false) => "Influence of co-contraction u on fold and Hopf curves".into(),
-        (false, false, true) => "Influence of force feedback kf on fold and Hopf curves".into(),
-        _ => "Fold and Hopf curves in the reflex gain plane".into(),
-    };
+    request.title = request.default_title();
     let chart = gain_chart(&request).map_err(|e| e.to_string())?;
     if let Some(path) = options.out.as_ref() {
         chart.spec.write_svg(&PathBuf::from(path)).map_err(|e| e.to_string())?;

@@ -183,6 +183,17 @@ impl InputTable {
         }
     }
 
+    /// Row `k` as the values held over step `k` (held steps: one row per step).
+    fn apply_row(&self, k: usize, inputs: &mut Inputs, params: &mut Params) {
+        for column in &self.columns {
+            let value = column.values[k];
+            match column.target {
+                Target::Input(field) => *field(inputs) = value,
+                Target::Param(field) => *field(params) = value,
+            }
+        }
+    }
+
     fn has_params(&self) -> bool {
         self.columns.iter().any(|c| matches!(c.target, Target::Param(_)))
     }
@@ -204,7 +215,21 @@ pub struct Run {
     pub fell_at: Option<f64>,
 }
 
+/// How the communication points are laid out and the inputs applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stepping {
+    /// fmpy's `simulateCS`: points `start + n interval` cut at the input table's events and
+    /// at the stop time, each step `next - time`, the table interpolated by fmpy's rules
+    /// (and applied in initialization mode).
+    Fmpy,
+    /// `fmi2DoStep(start + k interval, interval)` for k = 0 .. n-1, n = (stop - start) /
+    /// interval, row k of the input table held over step k and none applied before the
+    /// first step: the master loop of `reflexstance.fmu.run` (and of most hand-written ones).
+    HeldSteps,
+}
+
 pub struct Experiment {
+    stepping: Stepping,
     params: Params,
     inputs: Inputs,
     settings: SimulationSettings,
@@ -225,6 +250,7 @@ impl Experiment {
         output: &[String],
         relative_tolerance: Option<f64>,
         start_time: f64,
+        stepping: Stepping,
     ) -> Result<(Experiment, Vec<String>), ExperimentError> {
         let mut warnings = Vec::new();
         if !start_time.is_finite() {
@@ -250,9 +276,19 @@ impl Experiment {
         let mut params = Params::default();
         let mut inputs = Inputs::default();
         apply_start_values(start_values, &mut params, &mut inputs)?;
-        // fmpy sets the input table's values at the start in initialization mode.
-        if let Some(table) = &input {
-            table.apply(start_time, false, &mut inputs, &mut params);
+        match (stepping, &input) {
+            // fmpy sets the input table's values at the start in initialization mode.
+            (Stepping::Fmpy, Some(table)) => table.apply(start_time, false, &mut inputs, &mut params),
+            (Stepping::HeldSteps, Some(table)) => {
+                let steps = held_step_count(start_time, stop_time, output_interval)?;
+                if table.time.len() != steps {
+                    return Err(bad(format!("input: {} rows for {steps} held steps (one row per step)", table.time.len())));
+                }
+            }
+            (_, None) => {}
+        }
+        if stepping == Stepping::HeldSteps {
+            held_step_count(start_time, stop_time, output_interval)?;
         }
         params.validate().map_err(|e| bad(e.to_string()))?;
         let mut columns = Vec::with_capacity(output.len());
@@ -267,7 +303,7 @@ impl Experiment {
             });
         }
         let settings = SimulationSettings { start_time, rtol, ..SimulationSettings::default() };
-        Ok((Experiment { params, inputs, settings, stop_time, output_interval, input, columns }, warnings))
+        Ok((Experiment { stepping, params, inputs, settings, stop_time, output_interval, input, columns }, warnings))
     }
 
     fn row(&self, sim: &mut Simulation, time: f64, calculated: &mut Option<(Params, Reported)>, out: &mut Vec<f64>) {
@@ -296,8 +332,59 @@ impl Experiment {
         }
     }
 
-    /// fmpy's `simulateCS` loop for an FMU that handles variable communication steps.
     pub fn run(&self) -> Result<Run, ExperimentError> {
+        match self.stepping {
+            Stepping::Fmpy => self.run_as_fmpy(),
+            Stepping::HeldSteps => self.run_held_steps(),
+        }
+    }
+
+    /// `Stepping::HeldSteps`: the FMU's target of step k is `start + k interval + interval`,
+    /// as fmi2DoStep computes it from what this master passes.
+    fn run_held_steps(&self) -> Result<Run, ExperimentError> {
+        let refused = |e: SimulationError| match e {
+            SimulationError::Params(_) | SimulationError::DelayTooLarge { .. } | SimulationError::Equilibrium(_) | SimulationError::InputNotFinite { .. } => bad(e.to_string()),
+            other => ExperimentError::Failed(other.to_string()),
+        };
+        let mut sim = Simulation::new(self.params.clone(), self.settings).map_err(refused)?;
+        sim.set_inputs(self.inputs).map_err(refused)?;
+        let start_time = self.settings.start_time;
+        let steps = held_step_count(start_time, self.stop_time, self.output_interval)?;
+        let mut values = Vec::with_capacity((steps + 2) * (self.columns.len() + 1));
+        let mut calculated = None;
+        self.row(&mut sim, start_time, &mut calculated, &mut values);
+        let mut rows = 1;
+        let mut fell_at = None;
+        let mut inputs = self.inputs;
+        let mut params = self.params.clone();
+        for k in 0..steps {
+            let time = start_time + k as f64 * self.output_interval;
+            if let Some(table) = &self.input {
+                table.apply_row(k, &mut inputs, &mut params);
+                if table.has_params() && &params != sim.params() {
+                    sim.set_params(params.clone()).map_err(refused)?;
+                }
+                sim.set_inputs(inputs).map_err(refused)?;
+            }
+            let target = time + self.output_interval;
+            match sim.advance(target) {
+                Ok(()) => self.row(&mut sim, target, &mut calculated, &mut values),
+                Err(SimulationError::Fell { time: fall, .. }) => {
+                    fell_at = Some(fall);
+                    let at = sim.time();
+                    self.row(&mut sim, at, &mut calculated, &mut values);
+                    rows += 1;
+                    break;
+                }
+                Err(other) => return Err(ExperimentError::Failed(format!("at t = {} s: {other}", sim.time()))),
+            }
+            rows += 1;
+        }
+        Ok(Run { values, rows, fell_at })
+    }
+
+    /// fmpy's `simulateCS` loop for an FMU that handles variable communication steps.
+    fn run_as_fmpy(&self) -> Result<Run, ExperimentError> {
         let failed = |e: SimulationError| ExperimentError::Failed(e.to_string());
         let refused = |e: SimulationError| match e {
             SimulationError::Params(_) | SimulationError::DelayTooLarge { .. } | SimulationError::Equilibrium(_) | SimulationError::InputNotFinite { .. } => bad(e.to_string()),
@@ -356,6 +443,17 @@ impl Experiment {
         }
         Ok(Run { values, rows, fell_at })
     }
+}
+
+/// The number of held steps of `interval` from `start` to `stop`: refused unless `stop -
+/// start` is a whole number of them (to 1e-9 relative, as reflexstance.fmu.run checks).
+fn held_step_count(start: f64, stop: f64, interval: f64) -> Result<usize, ExperimentError> {
+    let span = stop - start;
+    let steps = (span / interval).round();
+    if !(steps >= 1.0 && (steps * interval - span).abs() <= 1e-9 * span.abs().max(1.0)) {
+        return Err(bad(format!("held steps: stop_time - start_time = {span} s is not a positive multiple of output_interval = {interval} s")));
+    }
+    Ok(steps as usize)
 }
 
 /// The calculated parameters as the FMU reports them: NaN where the analysis has none.

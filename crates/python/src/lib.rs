@@ -6,11 +6,13 @@
 
 mod experiment;
 
-use experiment::{Experiment, ExperimentError, InputTable, Run};
+use experiment::{Experiment, ExperimentError, InputTable, Run, Stepping};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
+use reflex_analysis::figures::{gain_chart, GainChartRequest};
 use reflex_model::Params;
+use reflex_sim::model_description::{causality_name, variability_name};
 use reflex_stability::{rightmost_roots, ReflexLoop, RootOptions};
 
 fn to_py_err(error: ExperimentError) -> PyErr {
@@ -38,18 +40,21 @@ fn experiment_of(
     output: &[String],
     relative_tolerance: Option<f64>,
     start_time: f64,
+    held_steps: bool,
 ) -> Result<(Experiment, Vec<String>), ExperimentError> {
     let input = match input_time {
         Some(time) => Some(InputTable::new(time, input_columns)?),
         None => None,
     };
-    Experiment::new(start_values, stop_time, output_interval, input, output, relative_tolerance, start_time)
+    let stepping = if held_steps { Stepping::HeldSteps } else { Stepping::Fmpy };
+    Experiment::new(start_values, stop_time, output_interval, input, output, relative_tolerance, start_time, stepping)
 }
 
 /// One experiment: (rows as native-endian f64 bytes, number of rows, fall time or None),
-/// and the warnings (tolerances clamped) in a list.
+/// and the warnings (tolerances clamped) in a list. `held_steps`: `Stepping::HeldSteps`
+/// (reflexstance.fmu.run's master loop) instead of fmpy's.
 #[pyfunction]
-#[pyo3(signature = (start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time))]
+#[pyo3(signature = (start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time, held_steps=false))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -61,9 +66,10 @@ fn simulate<'py>(
     output: Vec<String>,
     relative_tolerance: Option<f64>,
     start_time: f64,
+    held_steps: bool,
 ) -> PyResult<(RunResult<'py>, Vec<String>)> {
     let (experiment, warnings) =
-        experiment_of(&start_values, stop_time, output_interval, input_time, input_columns, &output, relative_tolerance, start_time)
+        experiment_of(&start_values, stop_time, output_interval, input_time, input_columns, &output, relative_tolerance, start_time, held_steps)
             .map_err(to_py_err)?;
     let run = py.detach(|| experiment.run()).map_err(to_py_err)?;
     Ok((as_python(py, run), warnings))
@@ -73,7 +79,7 @@ fn simulate<'py>(
 /// cores when None), results in the order given. Every experiment is checked before any
 /// runs; the first failure (in list order) is raised, with its index.
 #[pyfunction]
-#[pyo3(signature = (list_of_start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time, threads))]
+#[pyo3(signature = (list_of_start_values, stop_time, output_interval, input_time, input_columns, output, relative_tolerance, start_time, threads, held_steps=false))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_many<'py>(
     py: Python<'py>,
@@ -86,6 +92,7 @@ fn simulate_many<'py>(
     relative_tolerance: Option<f64>,
     start_time: f64,
     threads: Option<usize>,
+    held_steps: bool,
 ) -> PyResult<(Vec<RunResult<'py>>, Vec<String>)> {
     let mut experiments = Vec::with_capacity(list_of_start_values.len());
     let mut warnings = Vec::new();
@@ -99,6 +106,7 @@ fn simulate_many<'py>(
             &output,
             relative_tolerance,
             start_time,
+            held_steps,
         )
         .map_err(|e| to_py_err(e.in_experiment(index)))?;
         if index == 0 {
@@ -164,6 +172,37 @@ fn roots(py: Python<'_>, start_values: Vec<(String, f64)>, count: usize) -> PyRe
     .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
+/// The fold and Hopf curves in the (kp, kv) plane for each combination of `taus`, `us` and
+/// `kfs` with the other parameters from `start_values`: the JSON of `reflex-stance chart
+/// --json` (schema in docs/analysis.md). Refused with the command line's reasons.
+#[pyfunction]
+#[pyo3(signature = (start_values, taus, us, kfs, regions))]
+fn chart(py: Python<'_>, start_values: Vec<(String, f64)>, taus: Option<Vec<f64>>, us: Option<Vec<f64>>, kfs: Option<Vec<f64>>, regions: bool) -> PyResult<String> {
+    if start_values.iter().any(|(name, _)| name == "kp" || name == "kv") {
+        return Err(PyValueError::new_err("kp and kv are the chart's axes: give the other parameters only"));
+    }
+    let base = experiment::params_of(&start_values).map_err(to_py_err)?;
+    let mut request = GainChartRequest::new(base);
+    request.taus = taus.unwrap_or(request.taus);
+    request.us = us.unwrap_or(request.us);
+    request.kfs = kfs.unwrap_or(request.kfs);
+    request.regions = regions;
+    request.check().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    request.title = request.default_title();
+    let chart = py.detach(|| gain_chart(&request)).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    serde_json::to_string(&chart).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// Every variable of the model in value-reference order: (name, causality, variability,
+/// unit, start value or None, description), as modelDescription.xml declares them.
+#[pyfunction]
+fn variables() -> Vec<(&'static str, &'static str, &'static str, &'static str, Option<f64>, &'static str)> {
+    reflex_sim::variables::VARIABLES
+        .iter()
+        .map(|v| (v.name, causality_name(v.causality), variability_name(v.variability), v.unit, v.start(), v.description))
+        .collect()
+}
+
 /// The model's variable names in value-reference order (the order of modelDescription.xml,
 /// in which fmpy records the outputs asked for).
 #[pyfunction]
@@ -178,5 +217,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(stability, m)?)?;
     m.add_function(wrap_pyfunction!(roots, m)?)?;
+    m.add_function(wrap_pyfunction!(chart, m)?)?;
+    m.add_function(wrap_pyfunction!(variables, m)?)?;
     Ok(())
 }
