@@ -10,6 +10,13 @@ fn guid_from_model_description(xml: &str) -> Option<String> {
     Some(xml[start..end].to_string())
 }
 
+fn attribute(xml: &str, name: &str) -> Option<String> {
+    let key = format!("{name}=\"");
+    let start = xml.find(&key)? + key.len();
+    let end = start + xml[start..].find('"')?;
+    Some(xml[start..end].to_string())
+}
+
 fn main() {
     let manifest_dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
     let md_path = Path::new(&manifest_dir).join("modelDescription.xml");
@@ -22,6 +29,18 @@ fn main() {
             "{00000000-0000-0000-0000-000000000000}".to_string()
         });
     println!("cargo:rustc-env=REFLEXSTANCE_GUID={guid}");
+
+    // The FMI 3 glue checks the instantiation token of the committed FMI 3 description.
+    let md3_path = Path::new(&manifest_dir).join("modelDescription-fmi3.xml");
+    println!("cargo:rerun-if-changed={}", md3_path.display());
+    let token = std::fs::read_to_string(&md3_path)
+        .ok()
+        .and_then(|xml| attribute(&xml, "instantiationToken"))
+        .unwrap_or_else(|| {
+            println!("cargo:warning=modelDescription-fmi3.xml missing or without instantiationToken: run `reflex-stance model-description-fmi3 > modelDescription-fmi3.xml`");
+            "{00000000-0000-0000-0000-000000000000}".to_string()
+        });
+    println!("cargo:rustc-env=REFLEXSTANCE_FMI3_TOKEN={token}");
 
     // The header compile test (tests/fmi_c_header.rs) asks the cc crate for the compiler
     // of this target.

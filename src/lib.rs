@@ -19,7 +19,10 @@
 //!              reflex-model         equations, parameters, equilibrium, Jacobians
 //! ```
 //!
-//! `fmi2` is the only module with `unsafe` in this package (the command line's importer
+//! [`fmi3`] is the FMI 3.0 Co-Simulation ABI in the same library, on the same engine.
+//!
+//! `fmi2` and `fmi3` are the only modules with `unsafe` in this package (the command line's importer
 //! is the other place).
 
 pub mod fmi2;
+pub mod fmi3;

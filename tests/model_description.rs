@@ -86,3 +86,30 @@ fn derivative_support_is_declared_from_the_table() {
         assert_eq!((by_name(name).unwrap().causality, variability(name)), (Causality::Input, Variability::Continuous), "{name}");
     }
 }
+
+#[test]
+fn committed_fmi3_model_description_is_the_generated_one() {
+    use reflex_sim::model_description3::{generate, generated_token, TIME_VALUE_REFERENCE};
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription-fmi3.xml")).unwrap();
+    assert!(
+        committed == generate(),
+        "modelDescription-fmi3.xml is stale: run `cargo run --release -- model-description-fmi3 > modelDescription-fmi3.xml`"
+    );
+    assert_eq!(reflex_stance::fmi3::TOKEN, generated_token(), "build.rs read a token that the table does not generate");
+    assert_ne!(reflex_stance::fmi3::TOKEN, GUID, "a state blob of one interface must not restore into the other");
+    // time's value reference stays clear of the rows' (their positions).
+    assert!((VARIABLES.len() as u32) < TIME_VALUE_REFERENCE);
+    // Every row, with the same facts as in the FMI 2 description, and nothing but Float64.
+    for v in VARIABLES {
+        let vr = v.value_reference();
+        let line = committed.lines().find(|l| l.contains(&format!("name=\"{}\" valueReference=\"{vr}\"", v.name))).unwrap_or_else(|| panic!("{} missing", v.name));
+        assert!(line.trim_start().starts_with("<Float64 "), "{line}");
+        if !v.unit.is_empty() {
+            assert!(line.contains(&format!("unit=\"{}\"", v.unit)), "{line}");
+        }
+        if let (Some(start), reflex_sim::variables::Binding::Param(_) | reflex_sim::variables::Binding::Input(_)) = (v.start(), v.binding) {
+            let text = line.split("start=\"").nth(1).and_then(|r| r.split('"').next()).unwrap();
+            assert_eq!(text.parse::<f64>().unwrap().to_bits(), start.to_bits(), "{}", v.name);
+        }
+    }
+}

@@ -112,6 +112,21 @@ pub enum FmiError {
     BufferTooSmall { given: usize, needed: usize },
     #[error("internal error (a panic, caught): {0}")]
     Panic(String),
+    /// FMI 3: a typed getter or setter other than Float64 named a variable.
+    #[error("{name} (value reference {vr}) is a Float64 variable, not {type_name}: every variable of this FMU is Float64")]
+    WrongType { name: &'static str, vr: u32, type_name: &'static str },
+    /// FMI 3: `nValues` does not match the value references (every variable is a scalar).
+    #[error("nValues = {given}, but {n_vr} scalar value references need {n_vr} values")]
+    ValueCount { given: usize, n_vr: usize },
+    /// FMI 3: fmi3DoStep after it returned terminateSimulation = true (the body fell).
+    #[error("the body fell at t = {} s and fmi3DoStep returned terminateSimulation = true: the run cannot go on; call fmi3Terminate (or go back with fmi3SetFMUState, or fmi3Reset)", show_number(*.time))]
+    TerminateRequested { time: f64 },
+    /// FMI 3: a call its state machine does not allow (the state named as FMI 3 does).
+    #[error("illegal call sequence in state {state}{hint}")]
+    IllegalCallIn { state: &'static str, hint: &'static str },
+    /// FMI 3: the independent variable `time` cannot be set.
+    #[error("time (value reference {vr}) is the independent variable: only fmi3DoStep advances it")]
+    TimeNotSettable { vr: u32 },
 }
 
 /// A parameter error as the model words it, with the parameter's unit from the variable

@@ -868,19 +868,36 @@ impl Instance {
     }
 
     pub fn snapshot(&self) -> Snapshot {
+        FmuState::new(self.snapshot_data())
+    }
+
+    /// The data a snapshot keeps (the FMI 3 glue wraps it with its own state).
+    pub fn snapshot_data(&self) -> InstanceData {
         let mut data = self.data.clone();
         // A snapshot may be serialized, which keeps the state, not where to read it.
         if let Some(simulation) = data.simulation.as_mut() {
             simulation.settle_state();
         }
-        FmuState::new(data)
+        data
     }
 
     pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {
-        self.data = state.data.clone();
-        self.unavailable_explained = false;
+        self.restore_data(&state.data);
         self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
         Ok(Status::Ok)
+    }
+
+    /// Puts the data of a snapshot back (the logging stays as the importer set it).
+    pub fn restore_data(&mut self, data: &InstanceData) {
+        self.data = data.clone();
+        self.unavailable_explained = false;
+    }
+
+    /// An instance for the FMI 3 glue, which made its own checks of the instantiation
+    /// arguments (instantiation token instead of GUID): the same engine, so that both
+    /// interfaces compute the same numbers.
+    pub fn engine(name: String, logger: Logger, resource_dir: Option<PathBuf>) -> Instance {
+        Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false }
     }
 
     /// fmi2GetRealStatus: only fmi2LastSuccessfulTime is answered.

@@ -73,9 +73,29 @@ impl Category {
     }
 }
 
+/// FMI 3's `fmi3LogMessageCallback` (no instance name, not variadic, status an `int`-sized
+/// enum). Declared here, not in `fmi3::ffi`, so that the one logger serves both interfaces
+/// without this module depending on the FMI 3 glue built on it.
+pub type Fmi3LogMessage = Option<
+    unsafe extern "C" fn(
+        instance_environment: *mut std::os::raw::c_void,
+        status: std::os::raw::c_int,
+        category: fmi2String,
+        message: fmi2String,
+    ),
+>;
+
+/// Where messages go: FMI 2's printf-like callback, or FMI 3's plain one with the glue's
+/// rewording of the shared engine's texts (`fmi2SetReal` is `fmi3SetFloat64` there).
+#[derive(Clone, Copy)]
+enum Sink {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(Fmi3LogMessage, fn(&str) -> String),
+}
+
 /// The importer's logger and which categories it asked for.
 pub struct Logger {
-    callback: fmi2CallbackLogger,
+    sink: Sink,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     enabled: u8,
@@ -96,7 +116,27 @@ impl Logger {
         logging_on: bool,
     ) -> Logger {
         let mut logger = Logger {
-            callback,
+            sink: Sink::Fmi2(callback),
+            environment,
+            instance_name: escape_for_printf(instance_name),
+            enabled: 0,
+        };
+        logger.set_all(logging_on);
+        logger
+    }
+
+    /// A logger for FMI 3's callback. FMI 3 messages are not formats: only `#`, the
+    /// standard's escape for value references (`#12#`), is doubled; `reword` turns the
+    /// shared engine's FMI 2 function names into the FMI 3 ones.
+    pub fn new_fmi3(
+        callback: Fmi3LogMessage,
+        environment: *mut std::os::raw::c_void,
+        instance_name: &str,
+        logging_on: bool,
+        reword: fn(&str) -> String,
+    ) -> Logger {
+        let mut logger = Logger {
+            sink: Sink::Fmi3(callback, reword),
             environment,
             instance_name: escape_for_printf(instance_name),
             enabled: 0,
@@ -166,7 +206,17 @@ impl Logger {
     #[cold]
     #[inline(never)]
     fn send(&self, status: Status, category: Category, message: &str) {
-        let Some(callback) = self.callback else { return };
+        let callback = match self.sink {
+            Sink::Fmi2(Some(callback)) => callback,
+            Sink::Fmi2(None) | Sink::Fmi3(None, _) => return,
+            Sink::Fmi3(Some(callback), reword) => {
+                let text = reword(message).replace('#', "##").replace('\0', "\\0");
+                let text = CString::new(text).expect("NUL bytes were replaced");
+                // SAFETY: as below; FMI 3's callback takes exactly these four arguments.
+                unsafe { callback(self.environment, status as std::os::raw::c_int, category.name().as_ptr(), text.as_ptr()) };
+                return;
+            }
+        };
         let text = escape_for_printf(message);
         let name: fmi2String = self.instance_name.as_ptr();
         // SAFETY: the importer promised a valid logger for the lifetime of the instance;

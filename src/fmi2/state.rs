@@ -59,12 +59,18 @@ impl<D: Serialize> FmuState<D> {
         self.tag == LIVE_TAG
     }
 
-    /// The serialized bytes (cached).
+    /// The serialized bytes (cached), tagged with the FMI 2 GUID.
     pub fn serialized(&self) -> Result<&[u8], BlobError> {
+        self.serialized_tagged(GUID)
+    }
+
+    /// The serialized bytes (cached), tagged with `tag` (one FmuState is only ever
+    /// serialized by the interface that made it, so one cache serves).
+    pub fn serialized_tagged(&self, tag: &str) -> Result<&[u8], BlobError> {
         if let Some(bytes) = self.serialized.get() {
             return Ok(bytes);
         }
-        let bytes = encode(&self.data)?;
+        let bytes = encode_tagged(&self.data, tag)?;
         Ok(self.serialized.get_or_init(|| bytes))
     }
 }
@@ -89,8 +95,8 @@ pub enum BlobError {
     LengthMismatch { declared: u128, actual: usize },
     #[error("checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the bytes were changed")]
     ChecksumMismatch { stored: u32, computed: u32 },
-    #[error("it was saved by a different FMU (GUID '{}', this FMU is {GUID})", super::text::printable(.found))]
-    ForeignGuid { found: String },
+    #[error("it was saved by a different FMU (GUID '{}', this FMU is {expected})", super::text::printable(.found))]
+    ForeignGuid { found: String, expected: &'static str },
     #[error("its payload does not decode: {0}")]
     Payload(String),
     #[error("the state could not be encoded: {0}")]
@@ -102,10 +108,16 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
 }
 
-/// Serializes a snapshot in the current format version.
+/// Serializes a snapshot in the current format version, tagged with the FMI 2 GUID.
 pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
+    encode_tagged(data, GUID)
+}
+
+/// Serializes a snapshot tagged with `tag` (the FMI 2 GUID, or the FMI 3 instantiation
+/// token: a state only restores into the interface that wrote it).
+pub fn encode_tagged<D: Serialize>(data: &D, tag: &str) -> Result<Vec<u8>, BlobError> {
     let payload = postcard::to_allocvec(data).map_err(|e| BlobError::Encode(e.to_string()))?;
-    let guid = GUID.as_bytes();
+    let guid = tag.as_bytes();
     let mut out = Vec::with_capacity(4 + 4 + 4 + guid.len() + 8 + payload.len() + 4);
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -120,6 +132,11 @@ pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
 
 /// Reads a blob written by [`encode`], checking every field before trusting it.
 pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
+    decode_tagged(bytes, GUID)
+}
+
+/// Reads a blob written by [`encode_tagged`] with the same `tag`.
+pub fn decode_tagged<D: DeserializeOwned>(bytes: &[u8], tag: &'static str) -> Result<D, BlobError> {
     let truncated = || BlobError::Truncated { len: bytes.len() };
     let take = |at: usize, n: usize| at.checked_add(n).and_then(|end| bytes.get(at..end)).ok_or_else(truncated);
     let u32_at = |at: usize| take(at, 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
@@ -148,8 +165,8 @@ pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
         return Err(BlobError::ChecksumMismatch { stored, computed });
     }
     let guid = &bytes[12..payload_len_at];
-    if guid != GUID.as_bytes() {
-        return Err(BlobError::ForeignGuid { found: String::from_utf8_lossy(guid).into_owned() });
+    if guid != tag.as_bytes() {
+        return Err(BlobError::ForeignGuid { found: String::from_utf8_lossy(guid).into_owned(), expected: tag });
     }
     let payload = &body[payload_len_at + 8..];
     let (data, rest) = postcard::take_from_bytes::<D>(payload).map_err(|e| BlobError::Payload(e.to_string()))?;

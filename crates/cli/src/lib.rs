@@ -33,6 +33,8 @@ enum Commands {
     Pack(pack_command::PackArgs),
     /// Print modelDescription.xml generated from the variable table
     ModelDescription,
+    /// Print the FMI 3.0 modelDescription.xml (modelDescription-fmi3.xml) from the same table
+    ModelDescriptionFmi3,
     /// Print the model's parameters (name, symbol, unit, default, range) as Markdown
     Parameters,
     Pulse(pulse::PulseArgs),
@@ -68,6 +70,10 @@ pub fn main(args: Vec<String>) -> ExitCode {
         Commands::Pack(options) => pack_command::run_pack(options),
         Commands::ModelDescription => {
             print!("{}", reflex_sim::model_description::generate());
+            Ok(())
+        }
+        Commands::ModelDescriptionFmi3 => {
+            print!("{}", reflex_sim::model_description3::generate());
             Ok(())
         }
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),

@@ -191,3 +191,80 @@ pub fn pack_fmu_with(out: &Path, library: &Path, platform: Platform) -> Result<P
     zip.finish().map_err(|e| format!("zip: {e}"))?;
     Ok(out.to_path_buf())
 }
+
+/// FMI 3.0's platform tuple of the host (`<arch>-<os>`, FMI 3.0 2.5.1.4.1), e.g. x86_64-linux.
+pub fn fmi3_platform_tuple() -> Result<String, String> {
+    let arch = match std::env::consts::ARCH {
+        a @ ("x86_64" | "aarch64" | "x86") => a,
+        other => return Err(format!("FMI 3.0 names no platform tuple for the architecture {other}")),
+    };
+    let os = match std::env::consts::OS {
+        "linux" => "linux",
+        "macos" => "darwin",
+        "windows" => "windows",
+        other => return Err(format!("FMI 3.0 names no platform tuple for the system {other}")),
+    };
+    Ok(format!("{arch}-{os}"))
+}
+
+/// Default location of the FMI 3.0 FMU: `target/fmu/fmi3/ReflexStance.fmu`.
+pub fn default_fmu3_path() -> Result<PathBuf, String> {
+    let fmu2 = default_fmu_path()?;
+    let dir = fmu2.parent().ok_or("no FMU directory")?;
+    Ok(dir.join("fmi3").join(format!("{MODEL_IDENTIFIER}.fmu")))
+}
+
+/// `documentation/index.html` of the FMI 3.0 FMU: the FMI 2 page with what differs first.
+pub fn documentation3_html() -> String {
+    let note = "<p><b>This is the FMI 3.0 Co-Simulation FMU</b> (the same library and numbers as the FMI 2.0 one). \
+The text below names the FMI 2 functions; in FMI 3: <code>fmi3EnterInitializationMode</code> takes the experiment, \
+values are <code>Float64</code> (<code>fmi3GetFloat64</code>, <code>fmi3SetFloat64</code>), output derivatives come from \
+<code>fmi3GetOutputDerivatives</code>, and inputs are held over a step (FMI 3 has no input derivatives). \
+When the body falls, <code>fmi3DoStep</code> returns <code>fmi3OK</code> with <code>terminateSimulation = true</code> and \
+<code>lastSuccessfulTime</code> at the fall; with <code>earlyReturnAllowed</code> it returns there early \
+(<code>earlyReturn = true</code>). Call <code>fmi3Terminate</code> next. The independent variable <code>time</code> (s) \
+has value reference 1000000.</p>\n";
+    documentation_html().replacen("</h1>\n", &format!("</h1>\n{note}"), 1)
+}
+
+/// Writes the FMI 3.0 FMU with the library built next to this executable to `out`.
+pub fn pack_fmu3(out: &Path) -> Result<PathBuf, String> {
+    pack_fmu3_with(out, &shared_library()?, &fmi3_platform_tuple()?)
+}
+
+/// Writes the FMI 3.0 FMU with `library` in `binaries/<tuple>/` to `out`: the same library
+/// as the FMI 2.0 FMU's (it exports both interfaces).
+pub fn pack_fmu3_with(out: &Path, library: &Path, tuple: &str) -> Result<PathBuf, String> {
+    use reflex_sim::model_description3;
+    if model_description3::generated_token() != reflex_stance::fmi3::TOKEN {
+        return Err(format!(
+            "modelDescription-fmi3.xml at the repository root is stale (token {} compiled in, {} generated): \
+             run `cargo run --release -- model-description-fmi3 > modelDescription-fmi3.xml` and rebuild",
+            reflex_stance::fmi3::TOKEN,
+            model_description3::generated_token()
+        ));
+    }
+    let library = std::fs::read(library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", model_description3::generate().as_bytes())?;
+    add(&format!("binaries/{tuple}/{MODEL_IDENTIFIER}{}", std::env::consts::DLL_SUFFIX), &library)?;
+    add("documentation/index.html", documentation3_html().as_bytes())?;
+    let resources = Path::new(RESOURCES_DIR);
+    if resources.is_dir() {
+        for relative in files_under(resources)? {
+            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
+            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
+        }
+    }
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(out.to_path_buf())
+}

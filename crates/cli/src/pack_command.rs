@@ -97,6 +97,11 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
                 None => default_fmu_path()?,
             };
             println!("packed {}", pack_fmu(&out)?.display());
+            // The FMI 3.0 FMU beside it, with the same library (only for the default path:
+            // `-o` names one file).
+            if args.out.is_none() {
+                println!("packed {}", super::pack::pack_fmu3(&super::pack::default_fmu3_path()?)?.display());
+            }
         }
         PackRequest::Portable { out } => {
             let out = match out {

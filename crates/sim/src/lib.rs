@@ -4,8 +4,10 @@
 //!   derivatives, snapshots;
 //! * [`variables`]: the one table of variables (name, causality, unit, start, description),
 //!   which knows no FMI version;
-//! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table.
+//! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table;
+//! * [`model_description3`]: the FMI 3.0 one, from the same table.
 
 pub mod model_description;
+pub mod model_description3;
 pub mod simulation;
 pub mod variables;

@@ -52,7 +52,7 @@ pub fn xml_escape(text: &str) -> String {
 }
 
 /// Formats a start value so that it parses back to the same `f64`.
-fn format_real(value: f64) -> String {
+pub(crate) fn format_real(value: f64) -> String {
     let text = format!("{value:?}");
     text
 }
@@ -64,12 +64,12 @@ fn fnv1a_128(bytes: &[u8]) -> u128 {
     bytes.iter().fold(OFFSET, |hash, &b| (hash ^ b as u128).wrapping_mul(PRIME))
 }
 
-fn guid_of(body: &str) -> String {
+pub(crate) fn guid_of(body: &str) -> String {
     let h = format!("{:032x}", fnv1a_128(body.as_bytes()));
     format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])
 }
 
-fn causality_name(c: Causality) -> &'static str {
+pub(crate) fn causality_name(c: Causality) -> &'static str {
     match c {
         Causality::Parameter => "parameter",
         Causality::CalculatedParameter => "calculatedParameter",
@@ -78,7 +78,7 @@ fn causality_name(c: Causality) -> &'static str {
     }
 }
 
-fn variability_name(v: Variability) -> &'static str {
+pub(crate) fn variability_name(v: Variability) -> &'static str {
     match v {
         Variability::Fixed => "fixed",
         Variability::Tunable => "tunable",
