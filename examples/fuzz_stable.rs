@@ -65,8 +65,59 @@ fn real_blobs() -> Vec<Vec<u8>> {
     blobs
 }
 
+/// Serialized FMI 3 states: just instantiated, initialized, mid-run, after the fall.
+fn real_blobs3() -> Vec<Vec<u8>> {
+    use reflex_stance::fmi3::ffi::*;
+    use reflex_stance::fmi3::*;
+    let log = checks::Log3::default();
+    let c = checks::instance3(&log, "seed3");
+    let mut blobs = Vec::new();
+    unsafe {
+        let mut snapshot = |c| {
+            let mut s: fmi3FMUState = std::ptr::null_mut();
+            fmi3GetFMUState(c, &mut s);
+            let mut size = 0;
+            fmi3SerializedFMUStateSize(c, s, &mut size);
+            let mut bytes = vec![0u8; size];
+            fmi3SerializeFMUState(c, s, bytes.as_mut_ptr(), size);
+            fmi3FreeFMUState(c, &mut s);
+            blobs.push(bytes);
+        };
+        snapshot(c);
+        let vr = |n| reflex_sim::variables::by_name(n).unwrap().value_reference();
+        fmi3SetFloat64(c, [vr("kp"), vr("u")].as_ptr(), 2, [0.0, 0.01].as_ptr(), 2);
+        fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0);
+        fmi3ExitInitializationMode(c);
+        snapshot(c);
+        fmi3SetFloat64(c, &vr("M_p"), 1, &10.0, 1);
+        let (mut e, mut t, mut r, mut last) = (false, false, false, 0.0);
+        for n in 0..20 {
+            fmi3DoStep(c, n as f64 * 0.01, 0.01, false, &mut e, &mut t, &mut r, &mut last);
+        }
+        snapshot(c);
+        let mut n = 20;
+        while !t && n < 1000 {
+            fmi3DoStep(c, last, 0.01, false, &mut e, &mut t, &mut r, &mut last);
+            n += 1;
+        }
+        snapshot(c);
+        fmi3FreeInstance(c);
+    }
+    blobs
+}
+
 fn builtin_seeds(target: &str) -> Vec<Vec<u8>> {
     match target {
+        "deserialize_state3" => {
+            let header = 12 + reflex_stance::fmi3::TOKEN.len() + 8;
+            real_blobs3()
+                .into_iter()
+                .flat_map(|blob| {
+                    let payload = blob[header..blob.len() - 4].to_vec();
+                    [[&[1u8][..], &blob].concat(), [&[0u8][..], &payload].concat()]
+                })
+                .collect()
+        }
         "deserialize_state" => {
             let header = 12 + reflex_stance::fmi2::GUID.len() + 8;
             real_blobs()

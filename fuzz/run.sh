@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Fuzzes the FMU for a bounded time per target: fmi2DeSerializeFMUstate, fmi2Instantiate
+# Fuzzes the FMU for a bounded time per target: fmi2DeSerializeFMUstate and
+# fmi3DeserializeFMUState, fmi2Instantiate
 # strings with fmi2SetReal/GetReal value references, and xml_escape (model description).
 #
 #   fuzz/run.sh [SECONDS_PER_TARGET]   (default 60)
@@ -13,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
-targets=(deserialize_state instantiate_and_set xml_escape)
+targets=(deserialize_state instantiate_and_set xml_escape deserialize_state3)
 
 engine="${FUZZ_ENGINE:-}"
 if [[ -z "$engine" ]]; then

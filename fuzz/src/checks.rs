@@ -13,6 +13,8 @@
 //! * [`instantiate_and_set`]: fmi2Instantiate with arbitrary instance name, GUID and
 //!   resource location, then fmi2SetReal / fmi2GetReal with arbitrary value references and
 //!   values, before and after initialization, and one step.
+//! * [`deserialize_state3`]: the same for fmi3DeserializeFMUState (frame tagged with the
+//!   FMI 3 instantiation token), restored, read with fmi3GetFloat64 and stepped.
 //! * [`xml_escape`]: the escaping that model-description (and documentation) generation
 //!   uses, on arbitrary text: the result must be well-formed XML attribute text that reads
 //!   back as the input.
@@ -27,8 +29,12 @@ use reflex_sim::variables::VARIABLES;
 use std::ptr::{null, null_mut};
 
 /// The targets by name (the names of the libFuzzer targets and of `fuzz/regressions/*`).
-pub const TARGETS: [(&str, fn(&[u8])); 3] =
-    [("deserialize_state", deserialize_state), ("instantiate_and_set", instantiate_and_set), ("xml_escape", xml_escape)];
+pub const TARGETS: [(&str, fn(&[u8])); 4] = [
+    ("deserialize_state", deserialize_state),
+    ("instantiate_and_set", instantiate_and_set),
+    ("xml_escape", xml_escape),
+    ("deserialize_state3", deserialize_state3),
+];
 
 /// What every message must be: no caught panic, and a safe printf format (every `%` doubled).
 fn check_log(log: &Log) {
@@ -310,5 +316,101 @@ pub fn model_description_attributes_are_well_formed() {
         if i % 2 == 1 {
             read_attribute(chunk).unwrap_or_else(|e| panic!("attribute value {chunk:?}: {e}"));
         }
+    }
+}
+
+/// Wraps `payload` in a valid frame tagged with the FMI 3 instantiation token.
+pub fn framed3(payload: &[u8]) -> Vec<u8> {
+    use reflex_stance::fmi3::TOKEN;
+    let mut blob = reflex_stance::fmi2::state::MAGIC.to_vec();
+    blob.extend_from_slice(&reflex_stance::fmi2::state::FORMAT_VERSION.to_le_bytes());
+    blob.extend_from_slice(&(TOKEN.len() as u32).to_le_bytes());
+    blob.extend_from_slice(TOKEN.as_bytes());
+    blob.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    blob.extend_from_slice(payload);
+    let crc = reflex_stance::fmi2::state::crc32(&blob);
+    blob.extend_from_slice(&crc.to_le_bytes());
+    blob
+}
+
+#[derive(Default)]
+pub struct Log3(std::sync::Mutex<Vec<(i32, String)>>);
+
+unsafe extern "C" fn record3(env: *mut std::os::raw::c_void, status: i32, _category: *const std::os::raw::c_char, message: *const std::os::raw::c_char) {
+    let log = &*(env as *const Log3);
+    log.0.lock().unwrap().push((status, std::ffi::CStr::from_ptr(message).to_string_lossy().into_owned()));
+}
+
+/// An FMI 3 instance logging into `log`.
+pub fn instance3(log: &Log3, name: &str) -> reflex_stance::fmi3::ffi::fmi3Instance {
+    let name = c_bytes(name.as_bytes());
+    let token = c_bytes(reflex_stance::fmi3::TOKEN.as_bytes());
+    let env = log as *const Log3 as *mut std::os::raw::c_void;
+    let c = unsafe {
+        reflex_stance::fmi3::fmi3InstantiateCoSimulation(name.as_ptr().cast(), token.as_ptr().cast(), null(), false, true, false, true, null(), 0, env, Some(record3), None)
+    };
+    assert!(!c.is_null());
+    c
+}
+
+/// First byte even: the rest is a payload put into a valid FMI 3 frame. Odd: as it is.
+pub fn deserialize_state3(data: &[u8]) {
+    use reflex_stance::fmi3::ffi::*;
+    use reflex_stance::fmi3::*;
+    let Some((&mode, rest)) = data.split_first() else { return };
+    let blob = if mode % 2 == 0 { framed3(rest) } else { rest.to_vec() };
+    let decoded = reflex_stance::fmi2::state::decode_tagged::<reflex_stance::fmi3::instance::Data>(&blob, TOKEN);
+    let log = Log3::default();
+    let c = instance3(&log, "fuzz3");
+    unsafe {
+        let mut state: fmi3FMUState = null_mut();
+        let status = fmi3DeserializeFMUState(c, if blob.is_empty() { null() } else { blob.as_ptr() }, blob.len(), &mut state);
+        let consistent = decoded.as_ref().map(|d| d.check_consistent().is_ok()).unwrap_or(false);
+        assert_eq!(status == fmi3Status::fmi3OK, consistent, "fmi3DeserializeFMUState and decode disagree: {status:?}");
+        if status == fmi3Status::fmi3OK {
+            assert!(!state.is_null());
+            assert_eq!(fmi3SetFMUState(c, state), fmi3Status::fmi3OK);
+            let read = |c| {
+                for variable in VARIABLES {
+                    let vr = variable.value_reference();
+                    let mut value = f64::NAN;
+                    let status = fmi3GetFloat64(c, &vr, 1, &mut value, 1);
+                    let unavailable = status == fmi3Status::fmi3Warning && value.is_nan() && is_calculated(vr);
+                    if status <= fmi3Status::fmi3Warning && !unavailable {
+                        assert!(value.is_finite(), "fmi3GetFloat64({}) gave {value} with {status:?}", variable.name);
+                    }
+                }
+            };
+            read(c);
+            let time = (*(c as *const reflex_stance::fmi3::instance::Instance)).engine.data.time;
+            let (mut e, mut t, mut r, mut last) = (false, false, false, f64::NAN);
+            if fmi3DoStep(c, time, 1e-3, false, &mut e, &mut t, &mut r, &mut last) == fmi3Status::fmi3OK {
+                assert!(last.is_finite() && !e, "fmi3DoStep: lastSuccessfulTime {last}, eventHandlingNeeded {e}");
+            }
+            read(c);
+            // Whatever the state now, its serialized form is accepted again.
+            let mut again: fmi3FMUState = null_mut();
+            if fmi3GetFMUState(c, &mut again) == fmi3Status::fmi3OK {
+                let mut size = 0usize;
+                if fmi3SerializedFMUStateSize(c, again, &mut size) == fmi3Status::fmi3OK {
+                    let mut bytes = vec![0u8; size];
+                    assert_eq!(fmi3SerializeFMUState(c, again, bytes.as_mut_ptr(), size), fmi3Status::fmi3OK);
+                    let mut back: fmi3FMUState = null_mut();
+                    assert_eq!(fmi3DeserializeFMUState(c, bytes.as_ptr(), size, &mut back), fmi3Status::fmi3OK, "a state this FMU serialized is refused");
+                    fmi3FreeFMUState(c, &mut back);
+                }
+                fmi3FreeFMUState(c, &mut again);
+            }
+            assert_eq!(fmi3FreeFMUState(c, &mut state), fmi3Status::fmi3OK);
+        } else {
+            assert!(state.is_null(), "a refused blob gave a state");
+            let entries = log.0.lock().unwrap().clone();
+            assert!(entries.iter().any(|(s, m)| *s == 3 && m.contains("refused")), "refused without a reason: {entries:?}");
+        }
+        for (status, message) in log.0.lock().unwrap().iter() {
+            let panicked = message.split_once(": ").is_some_and(|(_, rest)| rest.starts_with("internal error (a panic, caught)"));
+            assert!(!panicked, "the FMU panicked: {status} {message}");
+        }
+        fmi3FreeInstance(c);
     }
 }
