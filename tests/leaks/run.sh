@@ -44,4 +44,28 @@ for run in "instantiate $INSTANTIATE" "lifecycle $LIFECYCLE" "state $STATE" "thr
     echo "== $1 x $2: $verdict ($(( $(date +%s) - start )) s under valgrind)"
     grep -E "ERROR SUMMARY|definitely lost|indirectly lost|possibly lost|still reachable|All heap blocks|total heap usage" "$log" | sed 's/^==[0-9]*== /   /'
 done
+
+# The FMI 3.0 FMU (same library, the fmi3* functions): lifecycles with a fall (early
+# return) and a state round trip through bytes, and threads at once, each bit-identical
+# to the single-threaded run (tests/leaks/driver3.c).
+fmu3=target/fmu/fmi3/ReflexStance.fmu
+mkdir -p "$work/fmi3" && (cd "$work/fmi3" && unzip -q "$OLDPWD/$fmu3")
+token=$(grep -o 'instantiationToken="[^"]*"' "$work/fmi3/modelDescription.xml" | cut -d'"' -f2)
+vr3() { grep -o "name=\"$1\" valueReference=\"[0-9]*\"" "$work/fmi3/modelDescription.xml" | grep -o '[0-9]*"$' | tr -d '"'; }
+gcc -std=c11 -O1 -g -Wall -Werror -D_POSIX_C_SOURCE=200809L tests/leaks/driver3.c -o "$work/driver3" -ldl -lpthread
+for run in "lifecycle ${LIFECYCLE3:-30}" "threads $THREADS"; do
+    set -- $run
+    log="$work/valgrind3-$1.log"
+    start=$(date +%s)
+    if valgrind --tool=memcheck --leak-check=full --show-leak-kinds=definite,indirect,possible \
+        --errors-for-leak-kinds=definite,indirect,possible --error-exitcode=99 --log-file="$log" \
+        "$work/driver3" "$work/fmi3/binaries/x86_64-linux/ReflexStance.so" "$token" "$(vr3 M_p)" "$(vr3 theta)" "$1" "$2"; then
+        verdict=ok
+    else
+        verdict=FAILED; status=1
+        cat "$log"
+    fi
+    echo "== fmi3 $1 x $2: $verdict ($(( $(date +%s) - start )) s under valgrind)"
+    grep -E "ERROR SUMMARY|definitely lost|indirectly lost|possibly lost|All heap blocks|total heap usage" "$log" | sed 's/^==[0-9]*== /   /'
+done
 exit $status
