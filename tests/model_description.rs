@@ -104,8 +104,15 @@ fn committed_fmi3_model_description_is_the_generated_one() {
         let vr = v.value_reference();
         let line = committed.lines().find(|l| l.contains(&format!("name=\"{}\" valueReference=\"{vr}\"", v.name))).unwrap_or_else(|| panic!("{} missing", v.name));
         assert!(line.trim_start().starts_with("<Float64 "), "{line}");
-        if !v.unit.is_empty() {
-            assert!(line.contains(&format!("unit=\"{}\"", v.unit)), "{line}");
+        // The unit comes with the declared type, which must say the table's unit.
+        match reflex_sim::model_description3::type_name(v.unit, v.display_unit) {
+            Some(name) => {
+                assert!(line.contains(&format!("declaredType=\"{name}\"")), "{line}");
+                let display = if v.display_unit.is_empty() { String::new() } else { format!(" displayUnit=\"{}\"", v.display_unit) };
+                let declared = format!("<Float64Type name=\"{name}\" unit=\"{}\"{display}/>", v.unit);
+                assert!(committed.contains(&declared), "{declared} missing");
+            }
+            None => assert!(!line.contains("declaredType") && !line.contains("unit="), "{line}"),
         }
         if let (Some(start), reflex_sim::variables::Binding::Param(_) | reflex_sim::variables::Binding::Input(_)) = (v.start(), v.binding) {
             let text = line.split("start=\"").nth(1).and_then(|r| r.split('"').next()).unwrap();

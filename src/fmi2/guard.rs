@@ -21,7 +21,8 @@ use std::any::Any;
 use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-fn panic_message(payload: &(dyn Any + Send)) -> String {
+/// The text of a caught panic (shared with the FMI 3 guard).
+pub(crate) fn panic_message(payload: &(dyn Any + Send)) -> String {
     if let Some(text) = payload.downcast_ref::<&str>() {
         (*text).to_string()
     } else if let Some(text) = payload.downcast_ref::<String>() {

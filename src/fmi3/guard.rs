@@ -9,20 +9,9 @@ use super::ffi::*;
 use super::instance::{self, Arguments, Data, Instance, InstantiateError, Snapshot, LIVE_TAG};
 use super::table::{Function, State};
 use crate::fmi2::error::{FmiError, Status};
-use crate::fmi2::guard::{c_string, slice, slice_mut};
+use crate::fmi2::guard::{c_string, panic_message, slice, slice_mut};
 use crate::fmi2::state::{decode_tagged, BlobError, FmuState};
-use std::any::Any;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-
-fn panic_message(payload: &(dyn Any + Send)) -> String {
-    if let Some(text) = payload.downcast_ref::<&str>() {
-        (*text).to_string()
-    } else if let Some(text) = payload.downcast_ref::<String>() {
-        text.clone()
-    } else {
-        "a panic without a message".to_string()
-    }
-}
 
 pub fn to_c(status: Status) -> fmi3Status {
     match status {

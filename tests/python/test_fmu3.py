@@ -62,10 +62,12 @@ def test_same_variables_as_the_fmi2_fmu(fmu_path, md3):
         assert b.type == "Float64", name
         assert (a.valueReference, a.causality, a.variability, a.initial, a.description) == \
                (b.valueReference, b.causality, b.variability, b.initial, b.description), name
-        assert (a.unit, a.displayUnit) == (b.unit, b.displayUnit), name
+        # FMI 3: the unit and display unit come with the variable's declared type.
+        t = b.declaredType
+        assert (a.unit, a.displayUnit) == ((t.unit, t.displayUnit) if t else (None, None)), name
         assert a.start == b.start, name
     time = [v for v in md3.modelVariables if v.causality == "independent"]
-    assert [(v.name, v.unit) for v in time] == [("time", "s")]
+    assert [(v.name, v.declaredType.unit) for v in time] == [("time", "s")]
     cs = md3.coSimulation
     assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert cs.maxOutputDerivativeOrder == 2 and md2.coSimulation.maxOutputDerivativeOrder == 2

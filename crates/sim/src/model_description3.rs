@@ -35,6 +35,31 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 
 const TOKEN_PLACEHOLDER: &str = "@TOKEN@";
 
+/// The `<Float64Type>` that carries a unit and display unit, or None for a dimensionless
+/// variable. FMI 3.0 allows `unit` on the variable itself too; declared types are used
+/// because importers read them (the Reference FMUs do the same) and at least one, rust-fmi
+/// 0.8, reads units only there.
+pub fn type_name(unit: &str, display_unit: &str) -> Option<String> {
+    match (unit, display_unit) {
+        ("", _) => None,
+        (unit, "") => Some(unit.to_string()),
+        (unit, display) => Some(format!("{unit} shown in {display}")),
+    }
+}
+
+/// The declared types: one per (unit, display unit) pair in use, in order of first use.
+fn type_definitions() -> Vec<(String, &'static str, &'static str)> {
+    let mut types: Vec<(String, &str, &str)> = vec![("s".to_string(), "s", "")];
+    for v in VARIABLES {
+        if let Some(name) = type_name(v.unit, v.display_unit) {
+            if !types.iter().any(|(n, _, _)| *n == name) {
+                types.push((name, v.unit, v.display_unit));
+            }
+        }
+    }
+    types
+}
+
 fn float64_variable(out: &mut String, v: &Variable) {
     let vr = v.value_reference();
     let _ = write!(
@@ -48,11 +73,8 @@ fn float64_variable(out: &mut String, v: &Variable) {
     if matches!(v.causality, Causality::CalculatedParameter | Causality::Output) {
         out.push_str(" initial=\"calculated\"");
     }
-    if !v.unit.is_empty() {
-        let _ = write!(out, " unit=\"{}\"", xml_escape(v.unit));
-    }
-    if !v.display_unit.is_empty() {
-        let _ = write!(out, " displayUnit=\"{}\"", xml_escape(v.display_unit));
+    if let Some(name) = type_name(v.unit, v.display_unit) {
+        let _ = write!(out, " declaredType=\"{}\"", xml_escape(&name));
     }
     if let (Some(start), Binding::Param(_) | Binding::Input(_)) = (v.start(), v.binding) {
         let _ = write!(out, " start=\"{}\"", format_real(start));
@@ -94,7 +116,15 @@ fn document(token: &str) -> String {
         }
         out.push_str("    </Unit>\n");
     }
-    out.push_str("  </UnitDefinitions>\n\n  <LogCategories>\n");
+    out.push_str("  </UnitDefinitions>\n\n  <TypeDefinitions>\n");
+    for (name, unit, display) in type_definitions() {
+        let _ = write!(out, "    <Float64Type name=\"{}\" unit=\"{}\"", xml_escape(&name), xml_escape(unit));
+        if !display.is_empty() {
+            let _ = write!(out, " displayUnit=\"{}\"", xml_escape(display));
+        }
+        out.push_str("/>\n");
+    }
+    out.push_str("  </TypeDefinitions>\n\n  <LogCategories>\n");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));
     }
@@ -105,7 +135,7 @@ fn document(token: &str) -> String {
     out.push_str("  <ModelVariables>\n");
     let _ = writeln!(
         out,
-        "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" description=\"Simulation time\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>"
+        "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" description=\"Simulation time\" causality=\"independent\" variability=\"continuous\" declaredType=\"s\"/>"
     );
     for v in VARIABLES {
         float64_variable(&mut out, v);
