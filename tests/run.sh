@@ -28,6 +28,14 @@ echo "== valgrind: leaks and invalid accesses of the packed FMU"
 command -v valgrind >/dev/null || { apt-get update -qq && apt-get install -y -qq valgrind >/dev/null; }
 bash tests/leaks/run.sh
 
+echo "== a second FMI 3.0 importer: the Rust fmi crate (rust-fmi) on the packed FMI 3 FMU"
+# fmi-sys writes its bindings with bindgen, which loads libclang; gcc's stddef.h stands in
+# for clang's own headers. Its own workspace and target dir (tests/fmi3_importer/Cargo.toml).
+ldconfig -p | grep -q 'libclang[-.0-9]*so' || { apt-get update -qq && apt-get install -y -qq libclang1 >/dev/null; }
+BINDGEN_EXTRA_CLANG_ARGS="-I$(dirname "$(gcc -print-file-name=include/stddef.h)")" CARGO_TARGET_DIR=target/fmi3-importer \
+    cargo run --release --quiet --manifest-path tests/fmi3_importer/Cargo.toml -- \
+    target/fmu/fmi3/ReflexStance.fmu resources/reference/pulse_kp50_kv10.csv
+
 echo "== Python tests on the packed FMU"
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest tests/python -q
 
