@@ -254,8 +254,9 @@ def test_other_types_are_refused_with_the_reason(md3, unzip3):
 # A second, independent FMI 3 importer: fmu-manipulation-toolbox (PyPI, Renault). Its checker
 # reads the FMI 3.0 schema and rules; its container's C runtime (container.so, in the wheel)
 # loads ReflexStance.so from binaries/x86_64-linux and drives it through the FMI 3.0 C API,
-# while fmpy only talks to the (FMI 2.0) container. (The Rust `fmi` crate's importer needs
-# libclang at build time and libcosimpy 0.0.6 refuses FMI 3: "Unsupported FMI version".)
+# while fmpy only talks to the (FMI 2.0) container. A third, the Rust `fmi` crate, is
+# tests/fmi3_importer (run by tests/run.sh). libcosimpy 0.0.6 refuses FMI 3 ("Unsupported
+# FMI version").
 
 def test_fmutool_checks_the_fmi3_fmu(fmu3_path):
     from test_fmu_second_importer import toolbox
