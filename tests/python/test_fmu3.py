@@ -306,3 +306,44 @@ def test_container_runtime_drives_the_fmi3_fmu(fmu3_path, tmp_path):
                           start_values=dict(case.params), input=rows, output=["theta"])
     n = min(len(direct), len(res))
     assert np.max(np.abs(direct["theta"][:n] - res[theta][:n])) < 1e-12 * peak
+
+
+def test_state_continues_bit_for_bit_in_another_process(md3, unzip3, tmp_path):
+    """Serialized here, restored in a fresh Python process (the blob holds no pointers)."""
+    import subprocess
+    import sys
+    outs = [vr(md3, n) for n in OUTPUTS]
+    m_p = vr(md3, "M_p")
+    a = slave3(md3, unzip3, "here")
+    a.enterInitializationMode(startTime=0.0)
+    a.exitInitializationMode()
+    for k in range(300):
+        a.setFloat64([m_p], [10.0 if 100 <= k < 200 else 0.0])
+        a.doStep(k * H, H)
+    state = a.getFMUState()
+    (tmp_path / "state.bin").write_bytes(a.serializeFMUState(state))
+    here = []
+    for k in range(300, 800):
+        a.doStep(k * H, H)
+        here.append(a.getFloat64(outs))
+    a.freeFMUState(state)
+    a.freeInstance()
+    script = f"""
+import sys, numpy as np
+from fmpy.fmi3 import FMU3Slave
+s = FMU3Slave(guid={md3.guid!r}, unzipDirectory={str(unzip3)!r}, modelIdentifier="ReflexStance", instanceName="there")
+s.instantiate()
+st = s.deserializeFMUState(open({str(tmp_path / 'state.bin')!r}, 'rb').read())
+s.setFMUState(st)
+rows = []
+for k in range(300, 800):
+    s.doStep(k * {H!r}, {H!r})
+    rows.append(s.getFloat64({outs!r}))
+np.save({str(tmp_path / 'there.npy')!r}, np.array(rows))
+s.freeFMUState(st)
+s.freeInstance()
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    there = np.load(tmp_path / "there.npy")
+    assert np.array_equal(np.array(here).view(np.uint64), there.view(np.uint64))
