@@ -71,6 +71,7 @@ fn conclude(instance: &mut Instance, function: Function, result: Result<Status, 
 ///
 /// # Safety
 /// The strings are NULL or NUL-terminated; `log_message` is valid for the instance's life.
+#[allow(clippy::too_many_arguments)]
 pub unsafe fn instantiate_guarded(
     name: fmi3String,
     token: fmi3String,

@@ -1,7 +1,8 @@
 //! `pack`: builds `target/fmu/ReflexStance.fmu` from the release cdylib next to this
 //! executable (in the platform folder of the host: [`super::platform`]), the generated
 //! modelDescription.xml, the repository's `resources/` and a generated
-//! `documentation/index.html`. The `pack` command and its modes (`--portable`, `--merge`, `--cross-check`) are in
+//! `documentation/index.html`; beside it the FMI 3.0 FMU `target/fmu/fmi3/ReflexStance.fmu`
+//! with the same library ([`pack_fmu3`]). The `pack` command and its modes (`--portable`, `--merge`, `--cross-check`) are in
 //! [`super::pack_command`].
 
 use super::platform::{cargo_library_file_name, host_platform, Platform};

@@ -8,7 +8,8 @@ use reflex_sim::model_description::MODEL_IDENTIFIER;
 use std::path::PathBuf;
 
 const USAGE: &str = "reflex-stance pack [-o PATH]
-         the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu
+         the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu,
+         and (without -o) the FMI 3.0 FMU target/fmu/fmi3/ReflexStance.fmu (binaries/x86_64-linux|...)
        reflex-stance pack --portable [-o PATH]
          Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
          cargo-zigbuild and zig (installed from PyPI into a cache if missing),
