@@ -8,7 +8,8 @@ use reflex_sim::model_description::MODEL_IDENTIFIER;
 use std::path::PathBuf;
 
 const USAGE: &str = "reflex-stance pack [-o PATH]
-         the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu
+         the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu,
+         and (without -o) the FMI 3.0 FMU target/fmu/fmi3/ReflexStance.fmu (binaries/x86_64-linux|...)
        reflex-stance pack --portable [-o PATH]
          Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
          cargo-zigbuild and zig (installed from PyPI into a cache if missing),
@@ -97,6 +98,11 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
                 None => default_fmu_path()?,
             };
             println!("packed {}", pack_fmu(&out)?.display());
+            // The FMI 3.0 FMU beside it, with the same library (only for the default path:
+            // `-o` names one file).
+            if args.out.is_none() {
+                println!("packed {}", super::pack::pack_fmu3(&super::pack::default_fmu3_path()?)?.display());
+            }
         }
         PackRequest::Portable { out } => {
             let out = match out {

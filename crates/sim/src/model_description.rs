@@ -52,7 +52,7 @@ pub fn xml_escape(text: &str) -> String {
 }
 
 /// Formats a start value so that it parses back to the same `f64`.
-fn format_real(value: f64) -> String {
+pub(crate) fn format_real(value: f64) -> String {
     let text = format!("{value:?}");
     text
 }
@@ -64,7 +64,7 @@ fn fnv1a_128(bytes: &[u8]) -> u128 {
     bytes.iter().fold(OFFSET, |hash, &b| (hash ^ b as u128).wrapping_mul(PRIME))
 }
 
-fn guid_of(body: &str) -> String {
+pub(crate) fn guid_of(body: &str) -> String {
     let h = format!("{:032x}", fnv1a_128(body.as_bytes()));
     format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])
 }
