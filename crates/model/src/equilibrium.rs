@@ -57,13 +57,28 @@ impl Equilibrium {
 
 const SCAN_POINTS: usize = 512;
 
+/// One muscle at rest (isometric, `Fv = 1`) at a fixed ankle angle with the reflexes
+/// seeing that angle and zero velocity: [`StanceModel::isometric_rest`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MuscleRest {
+    /// Activation, equal to its clipped excitation, [-].
+    pub activation: f64,
+    /// CE length normalised on l_m0, [-].
+    pub l_ce_normalised: f64,
+    /// SE force (one leg), \[N\].
+    pub force: f64,
+}
+
 impl StanceModel {
-    fn equilibrium_residual(&self, l: Dual64) -> Dual64 {
+    /// `g(l)` of the module text for `muscle` at the fixed angle `theta`: the length reflex
+    /// `s kp r theta` joins the drive (the velocity reflex is zero at rest). At `theta = 0`
+    /// the reflex term is not added at all, so the upright equilibrium keeps its bits.
+    fn equilibrium_residual(&self, muscle: Muscle, theta: f64, l: Dual64) -> Dual64 {
         let p = &self.params;
-        let zero = Dual64::from(0.0);
-        let spring = self.se_spring(Muscle::Soleus, l, zero);
+        let spring = self.se_spring(muscle, l, Dual64::from(theta));
         let a_needed = spring / (self.force_length(l) * self.c.c5);
         let drive = spring * p.kf + p.u;
+        let drive = if theta == 0.0 { drive } else { drive + muscle.stretch_sign() * p.kp * self.c.c16 * theta };
         let a_clipped = if drive.re < p.a_min {
             Dual64::from(p.a_min)
         } else if drive.re > 1.0 {
@@ -76,11 +91,28 @@ impl StanceModel {
 
     /// The upright equilibrium for the current `u` and `kf`.
     pub fn equilibrium(&self) -> Result<Equilibrium, EquilibriumError> {
-        let l_slack = 1.0 - self.c.c1;
-        if l_slack <= 0.0 {
+        let rest = self.isometric_rest(Muscle::Soleus, 0.0)?;
+        Ok(Equilibrium {
+            activation: rest.activation,
+            l_ce_normalised: rest.l_ce_normalised,
+            l_ce: rest.l_ce_normalised * self.params.l_m0,
+            force: rest.force,
+        })
+    }
+
+    /// `muscle` at rest at the fixed ankle angle `theta` [rad], its reflexes seeing `theta`
+    /// and zero velocity through a constant history (the ankle actuator's initial state).
+    /// At `theta = 0` both muscles rest at the upright equilibrium.
+    pub fn isometric_rest(&self, muscle: Muscle, theta: f64) -> Result<MuscleRest, EquilibriumError> {
+        // The tendon is taut below this CE length (the SE stretch of rhs.rs is positive).
+        let l_slack = if theta == 0.0 { 1.0 - self.c.c1 } else { 1.0 - self.c.c1 + muscle.stretch_sign() * self.c.c9 * theta / self.c.c8 };
+        if 1.0 - self.c.c1 <= 0.0 {
             return Err(EquilibriumError::NoRoom);
         }
-        let g = |l: f64| self.equilibrium_residual(Dual64::from(l).derivative());
+        if l_slack <= 0.0 {
+            return Err(EquilibriumError::NoRoot { u: self.params.u, kf: self.params.kf, l_slack });
+        }
+        let g = |l: f64| self.equilibrium_residual(muscle, theta, Dual64::from(l).derivative());
         let no_root = EquilibriumError::NoRoot { u: self.params.u, kf: self.params.kf, l_slack };
 
         // Scan from the slack end towards l = 0 for the first sign change.
@@ -130,13 +162,9 @@ impl StanceModel {
             return Err(no_root);
         }
         let p = &self.params;
-        let spring = self.se_spring(Muscle::Soleus, l, 0.0);
-        let activation = (p.u + p.kf * spring).clamp(p.a_min, 1.0);
-        Ok(Equilibrium {
-            activation,
-            l_ce_normalised: l,
-            l_ce: l * p.l_m0,
-            force: spring,
-        })
+        let spring = self.se_spring(muscle, l, theta);
+        let drive = p.u + p.kf * spring;
+        let drive = if theta == 0.0 { drive } else { drive + muscle.stretch_sign() * p.kp * self.c.c16 * theta };
+        Ok(MuscleRest { activation: drive.clamp(p.a_min, 1.0), l_ce_normalised: l, force: spring })
     }
 }

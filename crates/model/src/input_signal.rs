@@ -36,7 +36,20 @@
 //! a communication point at which nothing changed.
 
 use super::rhs::Inputs;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+
+/// A set of four real inputs that a master sets by value and derivatives: the stance
+/// model's [`Inputs`] and the ankle actuator's [`super::actuator::JointInputs`]. The
+/// polynomial rules below are the same for both.
+pub trait InputSet: Copy + Default + PartialEq + std::fmt::Debug + Serialize + DeserializeOwned + 'static {
+    /// The four inputs, in their stored order.
+    const FIELDS: [fn(&mut Self) -> &mut f64; 4];
+}
+
+impl InputSet for Inputs {
+    const FIELDS: [InputField; 4] = INPUT_FIELDS;
+}
 
 /// Highest input derivative order the polynomial carries (and fmi2SetRealInputDerivatives
 /// accepts).
@@ -44,21 +57,22 @@ pub const MAX_INPUT_DERIVATIVE_ORDER: usize = 2;
 
 /// All inputs as Taylor polynomials about a common anchor time.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct InputSignal {
+#[serde(bound = "I: InputSet")]
+pub struct InputSignal<I = Inputs> {
     /// The time the coefficients are taken at, \[s\].
     anchor: f64,
     /// `u(t_a)`.
-    value: Inputs,
+    value: I,
     /// `d^k u / dt^k (t_a)` for `k = 1, 2` (units of the input per s^k).
-    derivatives: [Inputs; MAX_INPUT_DERIVATIVE_ORDER],
+    derivatives: [I; MAX_INPUT_DERIVATIVE_ORDER],
     /// Per input (in [`INPUT_FIELDS`] order), the communication point at which a
     /// derivative of it was last set, so that fmi2SetReal at that same point keeps them.
     derivatives_set_at: [Option<f64>; 4],
 }
 
-impl Default for InputSignal {
+impl<I: InputSet> Default for InputSignal<I> {
     fn default() -> Self {
-        InputSignal::held(0.0, Inputs::default())
+        InputSignal::held(0.0, I::default())
     }
 }
 
@@ -70,17 +84,20 @@ pub type InputField = fn(&mut Inputs) -> &mut f64;
 /// The inputs, for loops over them.
 pub const INPUT_FIELDS: [InputField; 4] = [|i| &mut i.m_p, |i| &mut i.m_ext, |i| &mut i.du_ta, |i| &mut i.du_sol];
 
-/// The position of the input an accessor picks, in [`INPUT_FIELDS`] order (read off a
+/// The position of the input an accessor picks, in [`InputSet::FIELDS`] order (read off a
 /// probe holding each input's position as its value).
-fn index_of(field: InputField) -> usize {
-    let mut probe = Inputs { m_p: 0.0, m_ext: 1.0, du_ta: 2.0, du_sol: 3.0 };
+fn index_of<I: InputSet>(field: fn(&mut I) -> &mut f64) -> usize {
+    let mut probe = I::default();
+    for (position, each) in I::FIELDS.iter().enumerate() {
+        *each(&mut probe) = position as f64;
+    }
     *field(&mut probe) as usize
 }
 
-impl InputSignal {
+impl<I: InputSet> InputSignal<I> {
     /// Inputs held at `value` from `anchor` on.
-    pub fn held(anchor: f64, value: Inputs) -> Self {
-        InputSignal { anchor, value, derivatives: [Inputs::default(); MAX_INPUT_DERIVATIVE_ORDER], derivatives_set_at: NEVER }
+    pub fn held(anchor: f64, value: I) -> Self {
+        InputSignal { anchor, value, derivatives: [I::default(); MAX_INPUT_DERIVATIVE_ORDER], derivatives_set_at: NEVER }
     }
 
     pub fn anchor(&self) -> f64 {
@@ -88,11 +105,11 @@ impl InputSignal {
     }
 
     /// `d^order u / dt^order` at `t`, `order = 0..=2` (higher orders are zero).
-    pub fn derivative_at(&self, order: usize, t: f64) -> Inputs {
+    pub fn derivative_at(&self, order: usize, t: f64) -> I {
         let dt = t - self.anchor;
         let (mut u0, [mut d1, mut d2]) = (self.value, self.derivatives);
-        let mut out = Inputs::default();
-        for field in INPUT_FIELDS {
+        let mut out = I::default();
+        for field in I::FIELDS {
             let (u, u1, u2) = (*field(&mut u0), *field(&mut d1), *field(&mut d2));
             *field(&mut out) = match order {
                 0 => u + dt * (u1 + 0.5 * dt * u2),
@@ -105,7 +122,7 @@ impl InputSignal {
     }
 
     /// The inputs at `t`.
-    pub fn at(&self, t: f64) -> Inputs {
+    pub fn at(&self, t: f64) -> I {
         if let Some(value) = self.held_value() {
             return value;
         }
@@ -115,12 +132,12 @@ impl InputSignal {
     /// Whether every derivative is zero (the inputs are constant).
     #[inline]
     pub fn is_held(&self) -> bool {
-        self.derivatives.iter().all(|d| *d == Inputs::default())
+        self.derivatives.iter().all(|d| *d == I::default())
     }
 
     /// The constant value if the inputs are held (every derivative zero).
     #[inline]
-    pub fn held_value(&self) -> Option<Inputs> {
+    pub fn held_value(&self) -> Option<I> {
         self.is_held().then_some(self.value)
     }
 
@@ -146,7 +163,7 @@ impl InputSignal {
     }
 
     /// fmi2SetReal of one input at the communication point `t` (see the module text).
-    pub fn set_value(&mut self, field: InputField, t: f64, value: f64) {
+    pub fn set_value(&mut self, field: fn(&mut I) -> &mut f64, t: f64, value: f64) {
         *self = self.reanchored(t);
         *field(&mut self.value) = value;
         if self.derivatives_set_at[index_of(field)] != Some(t) {
@@ -158,7 +175,7 @@ impl InputSignal {
 
     /// fmi2SetRealInputDerivatives of one input at `t`: `order` must be `1..=2` (checked
     /// by the caller, which reports the error).
-    pub fn set_derivative(&mut self, field: InputField, t: f64, order: usize, value: f64) {
+    pub fn set_derivative(&mut self, field: fn(&mut I) -> &mut f64, t: f64, order: usize, value: f64) {
         debug_assert!((1..=MAX_INPUT_DERIVATIVE_ORDER).contains(&order));
         *self = self.reanchored(t);
         *field(&mut self.derivatives[order - 1]) = value;
@@ -167,7 +184,7 @@ impl InputSignal {
 
     /// Whether `other` is a different function of time from `self` from `t` on, or has
     /// different derivatives there: a change the solver must not step across.
-    pub fn differs_at(&self, other: &InputSignal, t: f64) -> bool {
+    pub fn differs_at(&self, other: &InputSignal<I>, t: f64) -> bool {
         // Held inputs (the per-step case of a zero-order-hold master) are constants: no
         // polynomials to re-expand.
         if self.is_held() && other.is_held() {
@@ -179,7 +196,10 @@ impl InputSignal {
 
     /// Whether every coefficient is finite.
     pub fn is_finite(&self) -> bool {
-        let finite = |i: &Inputs| i.m_p.is_finite() && i.m_ext.is_finite() && i.du_ta.is_finite() && i.du_sol.is_finite();
+        let finite = |i: &I| {
+            let mut i = *i;
+            I::FIELDS.iter().all(|field| field(&mut i).is_finite())
+        };
         self.anchor.is_finite() && finite(&self.value) && self.derivatives.iter().all(finite)
     }
 }
@@ -193,12 +213,12 @@ mod tests {
 
     #[test]
     fn the_accessors_are_told_apart() {
-        assert_eq!(INPUT_FIELDS.map(index_of), [0, 1, 2, 3]);
+        assert_eq!(INPUT_FIELDS.map(index_of::<Inputs>), [0, 1, 2, 3]);
     }
 
     #[test]
     fn a_value_without_derivatives_is_held() {
-        let mut s = InputSignal::default();
+        let mut s = InputSignal::<Inputs>::default();
         s.set_value(M_P, 1.0, 3.0);
         assert_eq!(s.at(1.0).m_p, 3.0);
         assert_eq!(s.at(7.5).m_p, 3.0);
@@ -207,7 +227,7 @@ mod tests {
 
     #[test]
     fn derivatives_give_the_taylor_polynomial_about_the_point_they_were_set() {
-        let mut s = InputSignal::default();
+        let mut s = InputSignal::<Inputs>::default();
         s.set_value(M_P, 2.0, 1.0);
         s.set_derivative(M_P, 2.0, 1, 0.5);
         s.set_derivative(M_P, 2.0, 2, -4.0);
@@ -222,10 +242,10 @@ mod tests {
 
     #[test]
     fn call_order_within_a_point_does_not_matter() {
-        let mut a = InputSignal::default();
+        let mut a = InputSignal::<Inputs>::default();
         a.set_value(M_P, 1.0, 2.0);
         a.set_derivative(M_P, 1.0, 1, 3.0);
-        let mut b = InputSignal::default();
+        let mut b = InputSignal::<Inputs>::default();
         b.set_derivative(M_P, 1.0, 1, 3.0);
         b.set_value(M_P, 1.0, 2.0);
         assert!(!a.differs_at(&b, 1.0));
@@ -234,7 +254,7 @@ mod tests {
 
     #[test]
     fn a_value_set_at_a_later_point_resets_only_that_inputs_derivatives() {
-        let mut s = InputSignal::default();
+        let mut s = InputSignal::<Inputs>::default();
         s.set_derivative(M_P, 0.0, 1, 2.0);
         s.set_derivative(DU_TA, 0.0, 1, 0.1);
         s.set_value(M_P, 1.0, 10.0);
@@ -244,7 +264,7 @@ mod tests {
 
     #[test]
     fn a_derivative_set_alone_keeps_the_value_continuous() {
-        let mut s = InputSignal::default();
+        let mut s = InputSignal::<Inputs>::default();
         s.set_derivative(M_P, 0.0, 1, 2.0); // 2 t
         s.set_derivative(M_P, 1.0, 1, -1.0); // 2 - (t - 1)
         assert_eq!(s.at(1.0).m_p, 2.0);
@@ -253,7 +273,7 @@ mod tests {
 
     #[test]
     fn reanchoring_is_the_same_function_and_a_change_is_seen() {
-        let mut s = InputSignal::default();
+        let mut s = InputSignal::<Inputs>::default();
         s.set_value(M_P, 0.0, 1.0);
         s.set_derivative(M_P, 0.0, 1, 0.25);
         s.set_derivative(M_P, 0.0, 2, 0.5);

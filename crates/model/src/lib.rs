@@ -2,6 +2,7 @@
 //! soleus) with delayed reflex feedback of muscle length, velocity and force
 //! (Verdaasdonk et al., Appendix A). Pure equations: no FMI, no integrator.
 
+pub mod actuator;
 pub mod equilibrium;
 pub mod elementary;
 pub mod input_signal;
@@ -10,8 +11,9 @@ pub mod params;
 pub mod rhs;
 pub mod time_derivatives;
 
-pub use equilibrium::{Equilibrium, EquilibriumError};
-pub use input_signal::{InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
+pub use actuator::{AnkleActuator, JointInputs};
+pub use equilibrium::{Equilibrium, EquilibriumError, MuscleRest};
+pub use input_signal::{InputSet, InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
 pub use linearization::Linearization;
 pub use params::{parameter, show_number, Constants, ParamError, ParamSpec, Params, Range, PARAMETERS};
 pub use rhs::{Inputs, Muscle, MuscleSwitches, Scalar, StanceModel, N_STATES};
