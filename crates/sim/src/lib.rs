@@ -6,6 +6,7 @@
 //!   which knows no FMI version;
 //! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table.
 
+pub mod ankle;
 pub mod model_description;
 pub mod simulation;
 pub mod variables;

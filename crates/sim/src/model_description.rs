@@ -6,6 +6,7 @@
 //! from that file into `reflex_stance::fmi2::GUID`, which `fmi2Instantiate` checks.
 
 use crate::variables::{Binding, Causality, Variability, Variable, UNITS, VARIABLES};
+use reflex_model::InputSet;
 use std::fmt::Write;
 
 /// The standard's log categories (FMI 2.0.4, section 2.2.4), for `<LogCategories>` in
@@ -87,8 +88,7 @@ fn variability_name(v: Variability) -> &'static str {
     }
 }
 
-fn scalar_variable(out: &mut String, v: &Variable) {
-    let vr = v.value_reference();
+fn scalar_variable<I: InputSet>(out: &mut String, vr: usize, v: &Variable<I>) {
     let _ = write!(
         out,
         "    <!-- {vr} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
@@ -117,25 +117,48 @@ fn scalar_variable(out: &mut String, v: &Variable) {
     out.push_str("/>\n    </ScalarVariable>\n");
 }
 
+/// What tells one FMU's modelDescription.xml from another's: the stance model's
+/// ([`STANCE`]) and the ankle actuator's (`crate::ankle::DESCRIPTION`) share the generator.
+pub struct Description<I: 'static> {
+    pub model_identifier: &'static str,
+    /// The `description` attribute.
+    pub text: &'static str,
+    pub variables: &'static [Variable<I>],
+}
+
+/// The stance FMU's.
+pub const STANCE: Description<reflex_model::Inputs> = Description {
+    model_identifier: MODEL_IDENTIFIER,
+    text: "Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)",
+    variables: VARIABLES,
+};
+
 fn document(guid: &str) -> String {
+    document_of(&STANCE, guid)
+}
+
+fn document_of<I: InputSet>(description: &Description<I>, guid: &str) -> String {
+    let model_identifier = description.model_identifier;
+    let variables = description.variables;
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = write!(
         out,
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  guid=\"{guid}\"\n  \
-         description=\"Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)\"\n  \
+        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{model_identifier}\"\n  guid=\"{guid}\"\n  \
+         description=\"{}\"\n  \
          version=\"{}\"\n  generationTool=\"reflex-stance {}\"\n  variableNamingConvention=\"flat\"\n  numberOfEventIndicators=\"0\">\n\n",
+        xml_escape(description.text),
         env!("CARGO_PKG_VERSION"),
         env!("CARGO_PKG_VERSION"),
     );
     let _ = write!(
         out,
-        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
+        "  <CoSimulation\n    modelIdentifier=\"{model_identifier}\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
          canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
          canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"\n    \
          canInterpolateInputs=\"{}\"\n    maxOutputDerivativeOrder=\"{}\"/>\n\n",
-        crate::variables::can_interpolate_inputs(),
-        crate::variables::max_output_derivative_order(),
+        crate::variables::can_interpolate_inputs_of(variables),
+        crate::variables::max_output_derivative_order_of(variables),
     );
     out.push_str("  <UnitDefinitions>\n");
     for unit in UNITS {
@@ -160,21 +183,26 @@ fn document(guid: &str) -> String {
         "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-5\" stepSize=\"0.001\"/>\n\n",
     );
     out.push_str("  <ModelVariables>\n");
-    for v in VARIABLES {
-        scalar_variable(&mut out, v);
+    for (vr, v) in variables.iter().enumerate() {
+        scalar_variable(&mut out, vr, v);
     }
     out.push_str("  </ModelVariables>\n\n  <ModelStructure>\n    <Outputs>\n");
-    // Co-simulation outputs are functions of the state only: no direct feedthrough.
-    for v in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
-        let _ = writeln!(out, "      <Unknown index=\"{}\" dependencies=\"\"/>", v.value_reference() + 1);
+    // Co-simulation outputs are functions of the state, and of the inputs each row names
+    // (the ankle actuator's forces depend on the joint angle at once): the stance model's
+    // have no direct feedthrough.
+    let index_of = |name: &str| variables.iter().position(|v| v.name == name).expect("a dependency is a variable of the table") + 1;
+    for (vr, v) in variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
+        let dependencies: Vec<String> = v.depends_on.iter().map(|name| index_of(name).to_string()).collect();
+        let _ = writeln!(out, "      <Unknown index=\"{}\" dependencies=\"{}\"/>", vr + 1, dependencies.join(" "));
     }
     out.push_str("    </Outputs>\n    <InitialUnknowns>\n");
     // In initialization they depend on the parameters: left as "all knowns".
-    for v in VARIABLES
+    for (vr, _) in variables
         .iter()
-        .filter(|v| matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
+        .enumerate()
+        .filter(|(_, v)| matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
     {
-        let _ = writeln!(out, "      <Unknown index=\"{}\"/>", v.value_reference() + 1);
+        let _ = writeln!(out, "      <Unknown index=\"{}\"/>", vr + 1);
     }
     out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
     out
@@ -189,4 +217,14 @@ pub fn generate() -> String {
 /// The GUID `generate()` writes.
 pub fn generated_guid() -> String {
     guid_of(&document(GUID_PLACEHOLDER))
+}
+
+/// The complete modelDescription.xml of any FMU of this workspace.
+pub fn generate_for<I: InputSet>(description: &Description<I>) -> String {
+    document_of(description, &guid_for(description))
+}
+
+/// The GUID [`generate_for`] writes.
+pub fn guid_for<I: InputSet>(description: &Description<I>) -> String {
+    guid_of(&document_of(description, GUID_PLACEHOLDER))
 }

@@ -22,7 +22,7 @@
 //! A fall (|theta| >= theta_fall) is reported at the crossing on the dense output (found by
 //! bisection; the solver is rolled back there), not at the end of the step that found it.
 
-mod derivatives;
+pub(crate) mod derivatives;
 mod point;
 pub use derivatives::MAX_OUTPUT_DERIVATIVE_ORDER;
 use point::{Changes, CommunicationPoint};
@@ -189,7 +189,7 @@ pub struct Simulation {
     outputs: Option<Reported>,
 }
 
-fn solver_options(rtol: f64) -> SolverOptions {
+pub(crate) fn solver_options(rtol: f64) -> SolverOptions {
     // A Jacobian serves up to 20 accepted steps (the solver's default is 8): measured on
     // the 60 s benchmark (BENCHMARKS.md), 20 halves the Jacobian evaluations at the
     // reference gains and in the clonus case for the same or smaller error; much older
@@ -228,7 +228,7 @@ pub const REFERENCE_SWAY: f64 = 1e-3;
 /// The motion caused by a sway `s`, to first order: `omega ~ s sqrt(c13)` (the
 /// gravitational time scale), CE lengths `~ s r / l_m0` (the tendon takes up the rest),
 /// activations `~ s r (kp + kv sqrt(c13))` (the reflex), at least `a_min`.
-fn error_scales(params: &Params, centre: [f64; N_STATES]) -> ErrorScales<N_STATES> {
+pub(crate) fn error_scales(params: &Params, centre: [f64; N_STATES]) -> ErrorScales<N_STATES> {
     let sway = REFERENCE_SWAY;
     let rate = params.constants().c13.abs().sqrt();
     let length = sway * params.r / params.l_m0;

@@ -6,6 +6,7 @@
 
 use reflex_model::params::{ParamSpec, Params, PARAMETERS};
 use reflex_model::rhs::{Inputs, A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
+use reflex_model::InputSet;
 
 /// FMI causality of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,13 +32,21 @@ pub enum Variability {
 
 pub use crate::simulation::Reported;
 
-/// Where a variable's value lives.
-#[derive(Clone, Copy)]
-pub enum Binding {
+/// Where a variable's value lives. `I` is the model's input set: the stance model's
+/// [`Inputs`], the ankle actuator's [`reflex_model::JointInputs`].
+pub enum Binding<I = Inputs> {
     Param(fn(&mut Params) -> &mut f64),
-    Input(fn(&mut Inputs) -> &mut f64),
+    Input(fn(&mut I) -> &mut f64),
     Reported(fn(&Reported) -> f64),
 }
+
+// Written out: derived, they would require `I: Clone`, which the function pointers do not need.
+impl<I> Clone for Binding<I> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<I> Copy for Binding<I> {}
 
 /// An output that is a component of the model's state: `x[index]`, times `l_m0` for the
 /// CE lengths (normalised on l_m0 in the state, reported in m). Such outputs are read
@@ -59,9 +68,8 @@ impl StateComponent {
     }
 }
 
-/// One row of the table.
-#[derive(Clone, Copy)]
-pub struct Variable {
+/// One row of a table (`I`: as for [`Binding`]).
+pub struct Variable<I: 'static = Inputs> {
     pub name: &'static str,
     pub causality: Causality,
     pub variability: Variability,
@@ -69,7 +77,7 @@ pub struct Variable {
     pub unit: &'static str,
     pub display_unit: &'static str,
     pub description: &'static str,
-    pub binding: Binding,
+    pub binding: Binding<I>,
     /// Highest time derivative supported: for an input, the highest order
     /// fmi2SetRealInputDerivatives accepts; for an output, the highest order
     /// fmi2GetRealOutputDerivatives provides; 0 for all others. `canInterpolateInputs` and
@@ -78,19 +86,32 @@ pub struct Variable {
     /// For an output that is a state component, which one; `None` for all others (the
     /// outputs computed from the muscle forces among them).
     pub state_component: Option<StateComponent>,
+    /// For an output, the inputs (by name) it depends on directly, at the same
+    /// communication point (ModelStructure `dependencies`); empty for all others.
+    pub depends_on: &'static [&'static str],
 }
+
+impl<I> Clone for Variable<I> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<I> Copy for Variable<I> {}
 
 impl Variable {
     /// Value reference of this row.
     pub fn value_reference(&self) -> u32 {
         VARIABLES.iter().position(|v| v.name == self.name).expect("row is in the table") as u32
     }
+}
 
-    /// Start value for parameters and inputs, from [`Params::default`] and [`Inputs::default`].
+impl<I: InputSet> Variable<I> {
+    /// Start value for parameters and inputs, from [`Params::default`] and the input set's
+    /// default.
     pub fn start(&self) -> Option<f64> {
         match self.binding {
             Binding::Param(field) => Some(*field(&mut Params::default())),
-            Binding::Input(field) => Some(*field(&mut Inputs::default())),
+            Binding::Input(field) => Some(*field(&mut I::default())),
             Binding::Reported(_) => None,
         }
     }
@@ -107,13 +128,23 @@ impl Variable {
 
 /// Whether some input accepts derivatives (`canInterpolateInputs`).
 pub fn can_interpolate_inputs() -> bool {
-    VARIABLES.iter().any(|v| v.causality == Causality::Input && v.derivative_order > 0)
+    can_interpolate_inputs_of(VARIABLES)
+}
+
+/// [`can_interpolate_inputs`] of any table.
+pub fn can_interpolate_inputs_of<I>(table: &[Variable<I>]) -> bool {
+    table.iter().any(|v| v.causality == Causality::Input && v.derivative_order > 0)
 }
 
 /// The highest output derivative order provided (`maxOutputDerivativeOrder`). The standard
 /// has one number for all outputs, so every output provides it (a test checks).
 pub fn max_output_derivative_order() -> usize {
-    VARIABLES.iter().filter(|v| v.causality == Causality::Output).map(|v| v.derivative_order).max().unwrap_or(0)
+    max_output_derivative_order_of(VARIABLES)
+}
+
+/// [`max_output_derivative_order`] of any table.
+pub fn max_output_derivative_order_of<I>(table: &[Variable<I>]) -> usize {
+    table.iter().filter(|v| v.causality == Causality::Output).map(|v| v.derivative_order).max().unwrap_or(0)
 }
 
 /// A unit: name, SI base exponents (kg, m, s, rad), and display units `(name, factor)`
@@ -164,6 +195,7 @@ macro_rules! input {
                 _ => 0,
             },
             state_component: None,
+            depends_on: &[],
         }
     };
 }
@@ -174,6 +206,9 @@ macro_rules! reported {
         reported!($name, $field, $causality, $var, $unit, $display, $desc, None)
     };
     ($name:literal, $field:ident, $causality:ident, $var:ident, $unit:literal, $display:literal, $desc:literal, $state:expr) => {
+        reported!($name, $field, $causality, $var, $unit, $display, $desc, $state, &[])
+    };
+    ($name:literal, $field:ident, $causality:ident, $var:ident, $unit:literal, $display:literal, $desc:literal, $state:expr, $depends:expr) => {
         Variable {
             name: $name,
             causality: Causality::$causality,
@@ -189,12 +224,14 @@ macro_rules! reported {
                 _ => 0,
             },
             state_component: $state,
+            depends_on: $depends,
         }
     };
 }
+pub(crate) use {input, reported};
 
 /// A parameter's row, from its one declaration in [`reflex_model::PARAMETERS`].
-const fn parameter_row(spec: &ParamSpec) -> Variable {
+pub(crate) const fn parameter_row<I>(spec: &ParamSpec) -> Variable<I> {
     Variable {
         name: spec.name,
         causality: Causality::Parameter,
@@ -205,6 +242,7 @@ const fn parameter_row(spec: &ParamSpec) -> Variable {
         binding: Binding::Param(spec.field),
         derivative_order: 0,
         state_component: None,
+        depends_on: &[],
     }
 }
 

@@ -18,7 +18,7 @@ pub const MAX_OUTPUT_DERIVATIVE_ORDER: usize = 2;
 /// `[theta, omega, a_ta, a_sol, l_ce_ta, l_ce_sol, F_ta, F_sol, M_mus]`, the same
 /// expressions as the values reported (the muscle moment from the forces just computed:
 /// the bits of `StanceModel::muscle_moment`, half the exp).
-pub(super) fn outputs_of<T: Scalar>(model: &StanceModel, x: &[T; N_STATES]) -> [T; 9] {
+pub(crate) fn outputs_of<T: Scalar>(model: &StanceModel, x: &[T; N_STATES]) -> [T; 9] {
     let l_m0 = model.params.l_m0;
     let f_ta = model.se_force(Muscle::TibialisAnterior, x);
     let f_sol = model.se_force(Muscle::Soleus, x);
@@ -26,7 +26,7 @@ pub(super) fn outputs_of<T: Scalar>(model: &StanceModel, x: &[T; N_STATES]) -> [
     [x[THETA], x[OMEGA], x[A_TA], x[A_SOL], x[L_TA] * l_m0, x[L_SOL] * l_m0, f_ta, f_sol, m_mus]
 }
 
-pub(super) fn as_reported(v: [f64; 9]) -> Reported {
+pub(crate) fn as_reported(v: [f64; 9]) -> Reported {
     let [theta, omega, a_ta, a_sol, l_ce_ta, l_ce_sol, f_ta, f_sol, m_mus] = v;
     Reported { theta, omega, a_ta, a_sol, l_ce_ta, l_ce_sol, f_ta, f_sol, m_mus, ..Reported::default() }
 }
