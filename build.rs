@@ -22,6 +22,17 @@ fn main() {
             "{00000000-0000-0000-0000-000000000000}".to_string()
         });
     println!("cargo:rustc-env=REFLEXSTANCE_GUID={guid}");
+    // The ankle actuator (ReflexAnkle.fmu), hosted by the same library.
+    let ankle_path = Path::new(&manifest_dir).join("modelDescription-ReflexAnkle.xml");
+    println!("cargo:rerun-if-changed={}", ankle_path.display());
+    let ankle_guid = std::fs::read_to_string(&ankle_path)
+        .ok()
+        .and_then(|xml| guid_from_model_description(&xml))
+        .unwrap_or_else(|| {
+            println!("cargo:warning=modelDescription-ReflexAnkle.xml missing or without guid: run `reflex-stance model-description --ankle > modelDescription-ReflexAnkle.xml`");
+            "{00000000-0000-0000-0000-000000000001}".to_string()
+        });
+    println!("cargo:rustc-env=REFLEXANKLE_GUID={ankle_guid}");
 
     // The header compile test (tests/fmi_c_header.rs) asks the cc crate for the compiler
     // of this target.

@@ -86,3 +86,14 @@ fn derivative_support_is_declared_from_the_table() {
         assert_eq!((by_name(name).unwrap().causality, variability(name)), (Causality::Input, Variability::Continuous), "{name}");
     }
 }
+
+#[test]
+fn committed_ankle_model_description_is_the_generated_one() {
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription-ReflexAnkle.xml")).unwrap();
+    assert!(
+        committed == reflex_sim::model_description::generate_for(&reflex_sim::ankle::DESCRIPTION),
+        "modelDescription-ReflexAnkle.xml is stale: run `cargo run --release -- model-description --ankle > modelDescription-ReflexAnkle.xml`"
+    );
+    assert_eq!(reflex_stance::fmi2::ANKLE_GUID, reflex_sim::model_description::guid_for(&reflex_sim::ankle::DESCRIPTION));
+    assert_ne!(reflex_stance::fmi2::ANKLE_GUID, reflex_stance::fmi2::GUID);
+}

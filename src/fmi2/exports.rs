@@ -10,7 +10,8 @@
 use super::error::{FmiError, Status};
 use super::ffi::*;
 use super::guard::*;
-use super::instance::{status_not_available, Instance};
+use super::instance::status_not_available;
+use crate::on_instance;
 use super::table::Function as F;
 
 /// Always "default" (the types of `fmi2TypesPlatform.h`).
@@ -27,7 +28,7 @@ pub unsafe extern "C" fn fmi2GetVersion() -> *const ::std::os::raw::c_char {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, loggingOn: fmi2Boolean, nCategories: usize, categories: *const fmi2String) -> fmi2Status {
-    guard(c, F::SetDebugLogging, |i| i.set_debug_logging(loggingOn != fmi2False, &strings(categories, nCategories)?))
+    on_instance!(c, F::SetDebugLogging, |i| i.set_debug_logging(loggingOn != fmi2False, &strings(categories, nCategories)?))
 }
 
 #[no_mangle]
@@ -42,149 +43,149 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(c: fmi2Component, toleranceDefined: fmi2Boolean, tolerance: fmi2Real, startTime: fmi2Real, stopTimeDefined: fmi2Boolean, stopTime: fmi2Real) -> fmi2Status {
-    guard(c, F::SetupExperiment, |i| i.setup_experiment((toleranceDefined != fmi2False).then_some(tolerance), startTime, (stopTimeDefined != fmi2False).then_some(stopTime)))
+    on_instance!(c, F::SetupExperiment, |i| i.setup_experiment((toleranceDefined != fmi2False).then_some(tolerance), startTime, (stopTimeDefined != fmi2False).then_some(stopTime)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    guard(c, F::EnterInitializationMode, Instance::enter_initialization_mode)
+    on_instance!(c, F::EnterInitializationMode, |i| i.enter_initialization_mode())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    guard(c, F::ExitInitializationMode, Instance::exit_initialization_mode)
+    on_instance!(c, F::ExitInitializationMode, |i| i.exit_initialization_mode())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    guard(c, F::Terminate, Instance::terminate)
+    on_instance!(c, F::Terminate, |i| i.terminate())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    guard(c, F::Reset, Instance::reset)
+    on_instance!(c, F::Reset, |i| i.reset())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
-    guard(c, F::GetReal, |i| i.get_real(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
+    on_instance!(c, F::GetReal, |i| i.get_real(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Integer) -> fmi2Status {
-    guard(c, F::GetInteger, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
+    on_instance!(c, F::GetInteger, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Boolean) -> fmi2Status {
-    guard(c, F::GetBoolean, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
+    on_instance!(c, F::GetBoolean, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2String) -> fmi2Status {
-    guard(c, F::GetString, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
+    on_instance!(c, F::GetString, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice_mut(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Real) -> fmi2Status {
-    guard(c, F::SetReal, |i| i.set_real(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
+    on_instance!(c, F::SetReal, |i| i.set_real(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Integer) -> fmi2Status {
-    guard(c, F::SetInteger, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
+    on_instance!(c, F::SetInteger, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Boolean) -> fmi2Status {
-    guard(c, F::SetBoolean, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
+    on_instance!(c, F::SetBoolean, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2String) -> fmi2Status {
-    guard(c, F::SetString, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
+    on_instance!(c, F::SetString, |i| i.no_variables_of_type(slice(vr, nvr, "vr[]")?, slice(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, F::GetFMUstate, |i| store_state(out(FMUstate, "FMUstate")?, i.snapshot()))
+    on_instance!(c, F::GetFMUstate, |i| store_state(out(FMUstate, "FMUstate")?, i.snapshot()))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
-    guard(c, F::SetFMUstate, |i| i.restore(state_ref(FMUstate)?))
+    on_instance!(c, F::SetFMUstate, |i| i.restore(state_ref(FMUstate)?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, F::FreeFMUstate, |_| free_state(out(FMUstate, "FMUstate")?))
+    on_instance!(c, F::FreeFMUstate, |_| free_state::<Model>(out(FMUstate, "FMUstate")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status {
-    guard(c, F::SerializedFMUstateSize, |_| serialized_size(FMUstate, out(size, "size")?))
+    on_instance!(c, F::SerializedFMUstateSize, |_| serialized_size::<Model>(FMUstate, out(size, "size")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate, serializedState: *mut fmi2Byte, size: usize) -> fmi2Status {
-    guard(c, F::SerializeFMUstate, |_| serialize(FMUstate, serializedState, size))
+    on_instance!(c, F::SerializeFMUstate, |_| serialize::<Model>(FMUstate, serializedState, size))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, serializedState: *const fmi2Byte, size: usize, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, F::DeSerializeFMUstate, |_| deserialize(serializedState, size, out(FMUstate, "FMUstate")?))
+    on_instance!(c, F::DeSerializeFMUstate, |_| deserialize::<Model>(serializedState, size, out(FMUstate, "FMUstate")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, vUnknown_ref: *const fmi2ValueReference, nUnknown: usize, vKnown_ref: *const fmi2ValueReference, nKnown: usize, dvKnown: *const fmi2Real, dvUnknown: *mut fmi2Real) -> fmi2Status {
-    guard(c, F::GetDirectionalDerivative, |_| unsupported("providesDirectionalDerivative is false: this FMU provides no directional derivatives", (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)))
+    on_instance!(c, F::GetDirectionalDerivative, |_| unsupported("providesDirectionalDerivative is false: this FMU provides no directional derivatives", (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, order: *const fmi2Integer, value: *const fmi2Real) -> fmi2Status {
-    guard(c, F::SetRealInputDerivatives, |i| i.set_real_input_derivatives(slice(vr, nvr, "vr[]")?, slice(order, nvr, "order[]")?, slice(value, nvr, "value[]")?))
+    on_instance!(c, F::SetRealInputDerivatives, |i| i.set_real_input_derivatives(slice(vr, nvr, "vr[]")?, slice(order, nvr, "order[]")?, slice(value, nvr, "value[]")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, order: *const fmi2Integer, value: *mut fmi2Real) -> fmi2Status {
-    guard(c, F::GetRealOutputDerivatives, |i| i.get_real_output_derivatives(slice(vr, nvr, "vr[]")?, slice(order, nvr, "order[]")?, slice_mut(value, nvr, "value[]")?))
+    on_instance!(c, F::GetRealOutputDerivatives, |i| i.get_real_output_derivatives(slice(vr, nvr, "vr[]")?, slice(order, nvr, "order[]")?, slice_mut(value, nvr, "value[]")?))
 }
 
 /// `noSetFMUStatePriorToCurrentPoint` is not used: the history kept is the same either way.
 #[no_mangle]
 #[allow(unused_variables)]
 pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, currentCommunicationPoint: fmi2Real, communicationStepSize: fmi2Real, noSetFMUStatePriorToCurrentPoint: fmi2Boolean) -> fmi2Status {
-    guard(c, F::DoStep, |i| i.do_step(currentCommunicationPoint, communicationStepSize))
+    on_instance!(c, F::DoStep, |i| i.do_step(currentCommunicationPoint, communicationStepSize))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    guard(c, F::CancelStep, |_| unsupported("fmi2DoStep never returns fmi2Pending: there is no step to cancel", ()))
+    on_instance!(c, F::CancelStep, |_| unsupported("fmi2DoStep never returns fmi2Pending: there is no step to cancel", ()))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    guard(c, F::GetStatus, |_| out(value, "value").and(Err(status_not_available(F::GetStatus, s))))
+    on_instance!(c, F::GetStatus, |_| out(value, "value").and(Err(status_not_available(F::GetStatus, s))))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
-    guard(c, F::GetRealStatus, |i| i.real_status(s, out(value, "value")?))
+    on_instance!(c, F::GetRealStatus, |i| i.real_status(s, out(value, "value")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Integer) -> fmi2Status {
-    guard(c, F::GetIntegerStatus, |_| out(value, "value").and(Err(status_not_available(F::GetIntegerStatus, s))))
+    on_instance!(c, F::GetIntegerStatus, |_| out(value, "value").and(Err(status_not_available(F::GetIntegerStatus, s))))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
-    guard(c, F::GetBooleanStatus, |i| i.boolean_status(s, out(value, "value")?))
+    on_instance!(c, F::GetBooleanStatus, |i| i.boolean_status(s, out(value, "value")?))
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
-    guard(c, F::GetStringStatus, |_| out(value, "value").and(Err(status_not_available(F::GetStringStatus, s))))
+    on_instance!(c, F::GetStringStatus, |_| out(value, "value").and(Err(status_not_available(F::GetStringStatus, s))))
 }
 
 /// A capability this FMU does not declare; the arguments are deliberately unused.

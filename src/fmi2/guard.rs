@@ -14,8 +14,9 @@
 
 use super::error::{FmiError, InstantiateError, Status};
 use super::ffi::*;
-use super::instance::{self, Instance, LIVE_TAG};
+use super::instance::{self, Hosted, Instance};
 use super::instance::{InstanceData, Snapshot};
+use reflex_sim::ankle::AnkleSimulation;
 use super::table::Function;
 use std::any::Any;
 use std::ffi::CStr;
@@ -39,17 +40,17 @@ fn panic_message(payload: &(dyn Any + Send)) -> String {
 // the choice changed from build to build and with it the benchmark's instruction count
 // (see BENCHMARKS.md, 'Figures formerly quoted in code comments').
 #[inline(always)]
-pub unsafe fn guard(
+pub unsafe fn guard<S: Hosted>(
     c: fmi2Component,
     function: Function,
-    work: impl FnOnce(&mut Instance) -> Result<Status, FmiError>,
+    work: impl FnOnce(&mut Instance<S>) -> Result<Status, FmiError>,
 ) -> fmi2Status {
     if c.is_null() {
         // No instance, so no logger to say why.
         return fmi2Status::fmi2Error;
     }
-    let instance = &mut *(c as *mut Instance);
-    if instance.tag != LIVE_TAG {
+    let instance = &mut *(c as *mut Instance<S>);
+    if instance.tag != S::LIVE_TAG {
         return fmi2Status::fmi2Error;
     }
     // The error leaves catch_unwind boxed: its result passes through memory, and copying a
@@ -76,7 +77,7 @@ pub unsafe fn guard(
 /// The single exit of a failure: log, move the state machine, hand back the status.
 #[cold]
 #[inline(never)]
-fn conclude(instance: &mut Instance, function: Function, result: Result<Status, FmiError>) -> fmi2Status {
+fn conclude<S: Hosted>(instance: &mut Instance<S>, function: Function, result: Result<Status, FmiError>) -> fmi2Status {
     match result {
         Ok(status) => status.to_c(),
         Err(error) => {
@@ -111,7 +112,7 @@ pub unsafe fn instantiate_guarded(
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let name = c_string(instance_name);
         match instance::instantiate(name, fmu_type, c_string(guid), c_string(resource_location), &callbacks, logging_on != 0) {
-            Ok(instance) => Box::into_raw(instance) as fmi2Component,
+            Ok(instance) => instance,
             Err((logger, error)) => {
                 logger.log(Status::Error, &format!("fmi2Instantiate: {error}"));
                 std::ptr::null_mut()
@@ -133,9 +134,47 @@ pub unsafe fn instantiate_guarded(
 /// # Safety
 /// As for [`guard`]; `c` is not used afterwards.
 pub unsafe fn free_instance(c: fmi2Component) {
-    if guard(c, Function::FreeInstance, |_| Ok(Status::Ok)) == fmi2Status::fmi2OK {
-        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(c as *mut Instance))));
+    if hosts_ankle(c) {
+        free_instance_of::<AnkleSimulation>(c)
+    } else {
+        free_instance_of::<reflex_sim::simulation::Simulation>(c)
     }
+}
+
+unsafe fn free_instance_of<S: Hosted>(c: fmi2Component) {
+    if guard::<S>(c, Function::FreeInstance, |_| Ok(Status::Ok)) == fmi2Status::fmi2OK {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(c as *mut Instance<S>))));
+    }
+}
+
+/// Whether `c` is a live ankle-actuator instance (its first word, the tag of
+/// `#[repr(C)] Instance`, says so); everything else goes the stance model's way, whose
+/// guard refuses NULL and anything without its tag.
+///
+/// # Safety
+/// `c` is NULL or a component returned by fmi2Instantiate and not yet freed.
+#[inline(always)]
+pub unsafe fn hosts_ankle(c: fmi2Component) -> bool {
+    !c.is_null() && *(c as *const u64) == <AnkleSimulation as Hosted>::LIVE_TAG
+}
+
+/// Runs an export's work on the instance behind `c` with the model it was instantiated
+/// with: the body is written once and compiled for each hosted model, where `Model` names
+/// it (for the FMU-state functions, whose states are typed by model).
+#[macro_export]
+#[doc(hidden)]
+macro_rules! on_instance {
+    ($c:expr, $function:expr, |$i:tt| $body:expr) => {{
+        if $crate::fmi2::guard::hosts_ankle($c) {
+            #[allow(dead_code)]
+            type Model = reflex_sim::ankle::AnkleSimulation;
+            $crate::fmi2::guard::guard::<Model>($c, $function, |$i: &mut $crate::fmi2::instance::Instance<Model>| $body)
+        } else {
+            #[allow(dead_code)]
+            type Model = reflex_sim::simulation::Simulation;
+            $crate::fmi2::guard::guard::<Model>($c, $function, |$i: &mut $crate::fmi2::instance::Instance<Model>| $body)
+        }
+    }};
 }
 
 /// A C string as Rust text (invalid UTF-8 replaced), or None for NULL.
@@ -206,9 +245,17 @@ pub unsafe fn strings(ptr: *const fmi2String, n: usize) -> Result<Vec<String>, F
 ///
 /// # Safety
 /// `state` is NULL or a state from fmi2GetFMUstate / fmi2DeSerializeFMUstate not yet freed.
-pub unsafe fn state_ref<'a>(state: fmi2FMUstate) -> Result<&'a mut Snapshot, FmiError> {
-    let state = (state as *mut Snapshot).as_mut().ok_or(FmiError::NullArgument { argument: "FMUstate" })?;
-    if !state.is_live() {
+pub unsafe fn state_ref<'a, S: Hosted>(state: fmi2FMUstate) -> Result<&'a mut Snapshot<S>, FmiError> {
+    if state.is_null() {
+        return Err(FmiError::NullArgument { argument: "FMUstate" });
+    }
+    // The tag is read before the state is taken as one of model S: a state of the other
+    // model (another layout) is refused by it.
+    if *(state as *const u64) != S::STATE_TAG {
+        return Err(FmiError::ForeignState("was not made by this FMU or was already freed"));
+    }
+    let state = &mut *(state as *mut Snapshot<S>);
+    if !state.is_live(S::STATE_TAG) {
         return Err(FmiError::ForeignState("was not made by this FMU or was already freed"));
     }
     Ok(state)
@@ -219,11 +266,11 @@ pub unsafe fn state_ref<'a>(state: fmi2FMUstate) -> Result<&'a mut Snapshot, Fmi
 ///
 /// # Safety
 /// `*slot` is NULL or a live state of this FMU.
-pub unsafe fn store_state(slot: &mut fmi2FMUstate, state: Snapshot) -> Result<Status, FmiError> {
+pub unsafe fn store_state<S: Hosted>(slot: &mut fmi2FMUstate, state: Snapshot<S>) -> Result<Status, FmiError> {
     if slot.is_null() {
         *slot = Box::into_raw(Box::new(state)) as fmi2FMUstate;
     } else {
-        *state_ref(*slot)? = state;
+        *state_ref::<S>(*slot)? = state;
     }
     Ok(Status::Ok)
 }
@@ -232,10 +279,10 @@ pub unsafe fn store_state(slot: &mut fmi2FMUstate, state: Snapshot) -> Result<St
 ///
 /// # Safety
 /// `*slot` is NULL or a live state of this FMU.
-pub unsafe fn free_state(slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
+pub unsafe fn free_state<S: Hosted>(slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
     if !slot.is_null() {
-        state_ref(*slot)?;
-        drop(Box::from_raw(*slot as *mut Snapshot));
+        state_ref::<S>(*slot)?;
+        drop(Box::from_raw(*slot as *mut Snapshot<S>));
         *slot = std::ptr::null_mut();
     }
     Ok(Status::Ok)
@@ -245,8 +292,8 @@ pub unsafe fn free_state(slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
 ///
 /// # Safety
 /// As for [`state_ref`].
-pub unsafe fn serialized_size(state: fmi2FMUstate, size: &mut usize) -> Result<Status, FmiError> {
-    *size = state_ref(state)?.serialized().map_err(FmiError::BadSerializedState)?.len();
+pub unsafe fn serialized_size<S: Hosted>(state: fmi2FMUstate, size: &mut usize) -> Result<Status, FmiError> {
+    *size = state_ref::<S>(state)?.serialized().map_err(FmiError::BadSerializedState)?.len();
     Ok(Status::Ok)
 }
 
@@ -254,8 +301,8 @@ pub unsafe fn serialized_size(state: fmi2FMUstate, size: &mut usize) -> Result<S
 ///
 /// # Safety
 /// As for [`state_ref`]; `buffer` points to `size` writable bytes.
-pub unsafe fn serialize(state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize) -> Result<Status, FmiError> {
-    let bytes = state_ref(state)?.serialized().map_err(FmiError::BadSerializedState)?;
+pub unsafe fn serialize<S: Hosted>(state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize) -> Result<Status, FmiError> {
+    let bytes = state_ref::<S>(state)?.serialized().map_err(FmiError::BadSerializedState)?;
     if size < bytes.len() {
         return Err(FmiError::BufferTooSmall { given: size, needed: bytes.len() });
     }
@@ -268,12 +315,12 @@ pub unsafe fn serialize(state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize)
 ///
 /// # Safety
 /// `bytes` points to `size` bytes; `*slot` is NULL or a live state of this FMU.
-pub unsafe fn deserialize(bytes: *const fmi2Byte, size: usize, slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
+pub unsafe fn deserialize<S: Hosted>(bytes: *const fmi2Byte, size: usize, slot: &mut fmi2FMUstate) -> Result<Status, FmiError> {
     let bytes = slice(bytes as *const u8, size, "serializedState[]")?;
-    let data = super::state::decode::<InstanceData>(bytes).map_err(FmiError::BadSerializedState)?;
+    let data = super::state::decode_for::<InstanceData<S>>(bytes, S::GUID).map_err(FmiError::BadSerializedState)?;
     data.check_consistent()
         .map_err(|reason| FmiError::BadSerializedState(super::state::BlobError::Payload(reason)))?;
-    store_state(slot, Snapshot::new(data))
+    store_state::<S>(slot, Snapshot::new(data, S::GUID, S::STATE_TAG))
 }
 
 #[cfg(test)]
@@ -295,7 +342,7 @@ mod tests {
     fn a_panic_in_the_work_is_caught_logged_and_an_error() {
         let log = RecordingLog::default();
         let c = instance(&log);
-        let status = unsafe { guard(c, Function::SetReal, |_| panic!("boom {}", 42)) };
+        let status = unsafe { guard::<reflex_sim::simulation::Simulation>(c, Function::SetReal, |_| panic!("boom {}", 42)) };
         assert_eq!(status, fmi2Status::fmi2Error);
         let entries: Vec<_> = log.entries().into_iter().map(|e| (e.status, e.message)).collect();
         assert_eq!(entries, vec![(fmi2Status::fmi2Error, "fmi2SetReal: internal error (a panic, caught): boom 42".to_string())]);
@@ -310,7 +357,7 @@ mod tests {
         assert_eq!(Status::Error.rise(Status::Warning), Status::Error);
         let log = RecordingLog::default();
         let c = instance(&log);
-        let status = unsafe { guard(c, Function::SetReal, |_| Err(FmiError::UnknownValueReference { vr: 9 })) };
+        let status = unsafe { guard::<reflex_sim::simulation::Simulation>(c, Function::SetReal, |_| Err(FmiError::UnknownValueReference { vr: 9 })) };
         assert_eq!(status, fmi2Status::fmi2Error);
         assert_eq!(unsafe { (*(c as *mut Instance)).data.state }, State::Instantiated);
         unsafe { free_instance(c) };

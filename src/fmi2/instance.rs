@@ -25,19 +25,45 @@
 //!   kept for calls that are wrong. Outputs of the simulation state are never NaN.
 
 use super::error::{FmiError, InstantiateError, Status};
-use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
+use super::ffi::{fmi2Boolean, fmi2CallbackFunctions, fmi2Component, fmi2False, fmi2StatusKind, fmi2True, fmi2Type};
 use super::logger::{printable, Category, Logger};
 use super::state::FmuState;
 
-/// The snapshot behind an `fmi2FMUstate` of this FMU.
-pub type Snapshot = FmuState<InstanceData>;
+/// The snapshot behind an `fmi2FMUstate` of an instance of model `S`.
+pub type Snapshot<S = Simulation> = FmuState<InstanceData<S>>;
 use super::table::{Function, State};
 use reflex_stability::StabilityReport;
-use reflex_model::{show_number, InputSignal, Inputs, ParamError, Params};
-use reflex_sim::simulation::{
-    initial_outputs, Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, honoured_tolerance,
-};
-use reflex_sim::variables::{by_value_reference, Binding, Causality, Reported, Variable};
+use reflex_model::{show_number, InputSignal, ParamError, Params};
+use reflex_sim::ankle::AnkleSimulation;
+use reflex_sim::cosimulation::CoSimulation;
+use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings, DEFAULT_MAX_DELAY, DEFAULT_RTOL, honoured_tolerance};
+use reflex_sim::variables::{Binding, Causality, Reported, Variable};
+
+/// A model this library hosts: the stance model (ReflexStance.fmu) and the ankle actuator
+/// (ReflexAnkle.fmu) share every line of the FMI glue, generic over this. One binary
+/// serves both FMUs (packed under each modelIdentifier); fmi2Instantiate picks the model
+/// by the GUID, and each instance and FMU state carries its model's tag, so a component or
+/// state of one model handed to a function expecting the other is refused.
+pub trait Hosted: CoSimulation {
+    /// The GUID of the model's committed modelDescription.xml.
+    const GUID: &'static str;
+    /// Marks a live instance of this model (the first field of [`Instance`]).
+    const LIVE_TAG: u64;
+    /// Marks a live FMU state of this model.
+    const STATE_TAG: u64;
+}
+
+impl Hosted for Simulation {
+    const GUID: &'static str = super::GUID;
+    const LIVE_TAG: u64 = LIVE_TAG;
+    const STATE_TAG: u64 = super::state::LIVE_TAG;
+}
+
+impl Hosted for AnkleSimulation {
+    const GUID: &'static str = super::ANKLE_GUID;
+    const LIVE_TAG: u64 = 0x5241_4e4b_496e_7374;
+    const STATE_TAG: u64 = 0x5241_4e4b_6c69_7665;
+}
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -86,14 +112,15 @@ struct CachedReport {
 
 /// Everything an FMU state captures (see [`super::state`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct InstanceData {
+#[serde(bound = "S: Hosted")]
+pub struct InstanceData<S: Hosted = Simulation> {
     pub state: State,
     pub experiment: Experiment,
     /// Parameters before initialization (afterwards the simulation holds them).
     pending_params: Params,
     /// Inputs (values and derivatives) before initialization.
-    pending_inputs: InputSignal,
-    simulation: Option<Simulation>,
+    pending_inputs: InputSignal<S::Inputs>,
+    simulation: Option<S>,
     /// Largest tau this instance allocates history for, \[s\].
     max_delay: f64,
     /// Time of the instance: start time, then the end of the last successful step, \[s\].
@@ -105,8 +132,8 @@ pub struct InstanceData {
     report: Option<CachedReport>,
 }
 
-impl InstanceData {
-    fn new() -> InstanceData {
+impl<S: Hosted> InstanceData<S> {
+    fn new() -> InstanceData<S> {
         InstanceData {
             state: State::Instantiated,
             experiment: Experiment::default(),
@@ -148,20 +175,22 @@ impl InstanceData {
 /// Marks a live instance (best effort against a stale or foreign `fmi2Component`).
 pub(crate) const LIVE_TAG: u64 = 0x5253_5449_6e73_7421;
 
-pub struct Instance {
+/// `repr(C)`: the tag comes first, where the exports read it to tell the models apart.
+#[repr(C)]
+pub struct Instance<S: Hosted = Simulation> {
     pub(crate) tag: u64,
     pub name: String,
     pub logger: Logger,
     /// The directory fmuResourceLocation names (the model needs no resources).
     pub resource_dir: Option<PathBuf>,
-    pub data: InstanceData,
+    pub data: InstanceData<S>,
     /// Whether an unavailable calculated parameter of the cached report was explained in
     /// the log: the first explanation is sent whatever the logging settings (a NaN is never
     /// handed back without a word), later ones only where logStatusWarning is on.
     unavailable_explained: bool,
 }
 
-impl Drop for Instance {
+impl<S: Hosted> Drop for Instance<S> {
     fn drop(&mut self) {
         self.tag = 0;
     }
@@ -259,7 +288,7 @@ pub fn instantiate(
     resource_location: Option<String>,
     callbacks: &fmi2CallbackFunctions,
     logging_on: bool,
-) -> Result<Box<Instance>, (Logger, InstantiateError)> {
+) -> Result<fmi2Component, (Logger, InstantiateError)> {
     let logger = Logger::new(callbacks.logger, callbacks.componentEnvironment, name.as_deref().unwrap_or("?"), logging_on);
     let Some(name) = name.filter(|n| !n.is_empty()) else {
         return Err((logger, InstantiateError::MissingInstanceName));
@@ -270,7 +299,7 @@ pub fn instantiate(
     let Some(guid) = guid else {
         return Err((logger, InstantiateError::MissingGuid));
     };
-    if guid != super::GUID {
+    if guid != super::GUID && guid != super::ANKLE_GUID {
         return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: super::GUID }));
     }
     let location = resource_location.unwrap_or_default();
@@ -286,19 +315,32 @@ pub fn instantiate(
         }
         Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
-    let instance = Box::new(Instance { tag: LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
-    instance.logger.event(|| format!("fmi2Instantiate: instance '{}' of GUID {guid} created", printable(&instance.name)));
-    Ok(instance)
+    fn build<S: Hosted>(name: String, logger: Logger, resource_dir: Option<PathBuf>, guid: &str) -> fmi2Component {
+        let instance = Box::new(Instance::<S> { tag: S::LIVE_TAG, name, logger, resource_dir, data: InstanceData::new(), unavailable_explained: false });
+        instance.logger.event(|| format!("fmi2Instantiate: instance '{}' of {} (GUID {guid}) created", printable(&instance.name), S::MODEL_IDENTIFIER));
+        Box::into_raw(instance) as fmi2Component
+    }
+    Ok(if guid == super::ANKLE_GUID {
+        build::<AnkleSimulation>(name, logger, resource_dir, &guid)
+    } else {
+        build::<Simulation>(name, logger, resource_dir, &guid)
+    })
 }
 
 /// Whether `variable` is an output computed from the muscle forces (`Simulation::outputs`)
 /// rather than a state component (`Simulation::state_outputs`).
-fn is_force_output(variable: &Variable) -> bool {
+fn is_force_output<I>(variable: &Variable<I>) -> bool {
     variable.causality == Causality::Output && variable.state_component.is_none()
 }
 
-fn lookup(vr: u32) -> Result<&'static Variable, FmiError> {
-    by_value_reference(vr).ok_or(FmiError::UnknownValueReference { vr })
+fn lookup<S: Hosted>(vr: u32) -> Result<&'static Variable<S::Inputs>, FmiError> {
+    by_value_reference::<S>(vr).ok_or(FmiError::UnknownValueReference { vr })
+}
+
+/// The row of model `S`'s table with value reference `vr`.
+#[inline]
+fn by_value_reference<S: Hosted>(vr: u32) -> Option<&'static Variable<S::Inputs>> {
+    S::variables().get(vr as usize)
 }
 
 fn param_error_name(error: &ParamError) -> &'static str {
@@ -327,12 +369,12 @@ fn describe_experiment(experiment: &Experiment) -> String {
 }
 
 /// "kp = 50 1/m, kv = 10 s/m" for the values of a fmi2SetReal call.
-fn assignments(vrs: &[u32], values: &[f64]) -> String {
+fn assignments<S: Hosted>(vrs: &[u32], values: &[f64]) -> String {
     let assigned: Vec<String> = vrs
         .iter()
         .zip(values)
         .filter_map(|(&vr, &value)| {
-            let variable = by_value_reference(vr)?;
+            let variable = by_value_reference::<S>(vr)?;
             let unit = if variable.unit.is_empty() { String::new() } else { format!(" {}", variable.unit) };
             Some(format!("{} = {}{unit}", variable.name, show_number(value)))
         })
@@ -357,19 +399,19 @@ pub fn same_time(given: f64, expected: f64) -> bool {
     (given - expected).abs() <= tolerance
 }
 
-impl Instance {
+impl<S: Hosted> Instance<S> {
     /// Parameters in force: the simulation's once it exists, the pending ones before.
     fn params(&self) -> &Params {
-        self.data.simulation.as_ref().map(Simulation::params).unwrap_or(&self.data.pending_params)
+        self.data.simulation.as_ref().map(S::params).unwrap_or(&self.data.pending_params)
     }
 
     /// The inputs as functions of time: the simulation's, or the pending ones.
-    fn input_signal(&self) -> InputSignal {
+    fn input_signal(&self) -> InputSignal<S::Inputs> {
         self.data.simulation.as_ref().map(|s| *s.input_signal()).unwrap_or(self.data.pending_inputs)
     }
 
     /// The inputs now (before initialization: as given for the start).
-    fn inputs(&self) -> Inputs {
+    fn inputs(&self) -> S::Inputs {
         match &self.data.simulation {
             Some(simulation) => simulation.inputs(),
             None => self.data.pending_inputs.at(self.data.pending_inputs.anchor()),
@@ -380,13 +422,13 @@ impl Instance {
     /// instance time once simulating; before, "the start", whatever fmi2SetupExperiment
     /// says later (the pending signal's own anchor, relabelled to the start time by
     /// fmi2ExitInitializationMode).
-    fn input_time(&self, signal: &InputSignal, after_init: bool) -> f64 {
+    fn input_time(&self, signal: &InputSignal<S::Inputs>, after_init: bool) -> f64 {
         if after_init && self.data.simulation.is_some() { self.data.time } else { signal.anchor() }
     }
 
     /// Hands a new input signal to the simulation (after initialization) or keeps it as
     /// pending.
-    fn replace_inputs(&mut self, signal: InputSignal, after_init: bool) -> Result<(), FmiError> {
+    fn replace_inputs(&mut self, signal: InputSignal<S::Inputs>, after_init: bool) -> Result<(), FmiError> {
         match self.data.simulation.as_mut().filter(|_| after_init) {
             Some(simulation) => simulation.set_input_signal(signal).map_err(|e| FmiError::InvalidExperiment(e.to_string())),
             None => {
@@ -457,9 +499,7 @@ impl Instance {
             rtol: experiment.tolerance.unwrap_or(DEFAULT_RTOL),
             max_delay: self.data.max_delay,
         };
-        let mut simulation =
-            Simulation::new(self.data.pending_params.clone(), settings).map_err(FmiError::Initialization)?;
-        simulation.set_input_signal(self.data.pending_inputs.started_at(experiment.start_time)).map_err(FmiError::Initialization)?;
+        let simulation = S::start(self.data.pending_params.clone(), settings, self.data.pending_inputs).map_err(FmiError::Initialization)?;
         self.data.simulation = Some(simulation);
         self.data.time = experiment.start_time;
         self.data.last_successful_time = experiment.start_time;
@@ -488,7 +528,7 @@ impl Instance {
         match self.data.simulation.as_mut() {
             Some(simulation) if !forces => Ok(simulation.state_outputs()),
             Some(simulation) => Ok(simulation.outputs()),
-            None => initial_outputs(&self.data.pending_params)
+            None => S::initial_outputs(&self.data.pending_params, &self.data.pending_inputs)
                 .map_err(|e| FmiError::OutputUnavailable { name, reason: e.to_string() }),
         }
     }
@@ -503,10 +543,8 @@ impl Instance {
             Some(report) => report.result.clone(),
             None => {
                 params.validate().map_err(|e| FmiError::Analysis { name, reason: e.to_string() })?;
-                let computed = match &self.data.simulation {
-                    Some(simulation) => simulation.stability(),
-                    None => reflex_stability::stability_report(&params),
-                };
+                // Simulation::stability of the stance model: the report of its parameters.
+                let computed = reflex_stability::stability_report(&params);
                 let result = computed.map(ReportValues::from).map_err(|e| e.to_string());
                 self.data.report = Some(CachedReport { params, result: result.clone() });
                 self.unavailable_explained = false;
@@ -552,7 +590,7 @@ impl Instance {
         // communication step ended inside a solver step.
         if let Some(simulation) = self.data.simulation.as_ref() {
             let l_m0 = simulation.params().l_m0;
-            let all_read = vrs.iter().zip(values.iter_mut()).all(|(&vr, slot)| match by_value_reference(vr) {
+            let all_read = vrs.iter().zip(values.iter_mut()).all(|(&vr, slot)| match by_value_reference::<S>(vr) {
                 Some(Variable { state_component: Some(component), .. }) => {
                     let value = component.in_si(simulation.state_component(component.index), l_m0);
                     *slot = value;
@@ -568,7 +606,7 @@ impl Instance {
     }
 
     /// The error for an output that is not a finite number.
-    fn not_finite(&self, variable: &Variable, value: f64) -> FmiError {
+    fn not_finite(&self, variable: &Variable<S::Inputs>, value: f64) -> FmiError {
         FmiError::OutputNotFinite { name: variable.name, value }
     }
 
@@ -589,7 +627,7 @@ impl Instance {
         let mut unavailable: [&'static str; 4] = [""; 4];
         let mut n_unavailable = 0;
         for (&vr, slot) in vrs.iter().zip(values.iter_mut()) {
-            let variable = lookup(vr)?;
+            let variable = lookup::<S>(vr)?;
             let value = match variable.binding {
                 Binding::Param(field) => *field(params.get_or_insert_with(|| self.params().clone())),
                 Binding::Input(field) => *field(&mut inputs),
@@ -650,12 +688,12 @@ impl Instance {
                 let mut current = held;
                 // Each value compared where it is read (writing it into a copy and comparing
                 // the copies made the CPU wait for the store: BENCHMARKS.md, 'Third round').
-                let unchanged = vrs.iter().zip(values).all(|(&vr, &value)| match by_value_reference(vr) {
+                let unchanged = vrs.iter().zip(values).all(|(&vr, &value)| match by_value_reference::<S>(vr) {
                     Some(Variable { binding: Binding::Input(field), .. }) => *field(&mut current) == value,
                     _ => false,
                 });
                 if unchanged {
-                    self.logger.event(|| format!("fmi2SetReal: {} (unchanged)", assignments(vrs, values)));
+                    self.logger.event(|| format!("fmi2SetReal: {} (unchanged)", assignments::<S>(vrs, values)));
                     return Ok(Status::Ok);
                 }
             }
@@ -673,9 +711,9 @@ impl Instance {
         let (mut params_changed, mut inputs_changed) = (false, false);
         // The names of the variables set, looked up again only for messages and checks
         // (no allocation per call).
-        let names = || vrs.iter().filter_map(|&vr| by_value_reference(vr).map(|v| v.name));
+        let names = || vrs.iter().filter_map(|&vr| by_value_reference::<S>(vr).map(|v| v.name));
         for (&vr, &value) in vrs.iter().zip(values) {
-            let variable = lookup(vr)?;
+            let variable = lookup::<S>(vr)?;
             if !value.is_finite() {
                 return Err(FmiError::NotFinite { name: variable.name, value });
             }
@@ -724,7 +762,7 @@ impl Instance {
         if inputs_changed {
             self.replace_inputs(inputs, after_init)?;
         }
-        self.logger.event(|| format!("fmi2SetReal: {}", assignments(vrs, values)));
+        self.logger.event(|| format!("fmi2SetReal: {}", assignments::<S>(vrs, values)));
         Ok(Status::Ok)
     }
 
@@ -738,7 +776,7 @@ impl Instance {
         let mut inputs = self.input_signal();
         let now = self.input_time(&inputs, after_init);
         for ((&vr, &order), &value) in vrs.iter().zip(orders).zip(values) {
-            let variable = lookup(vr)?;
+            let variable = lookup::<S>(vr)?;
             let Binding::Input(field) = variable.binding else {
                 return Err(FmiError::NoDerivatives { name: variable.name, vr, what: "is not an input: only inputs take derivatives" });
             };
@@ -765,7 +803,7 @@ impl Instance {
                 .zip(orders)
                 .zip(values)
                 .filter_map(|((&vr, &order), &value)| {
-                    let variable = by_value_reference(vr)?;
+                    let variable = by_value_reference::<S>(vr)?;
                     let unit = per_second_to_the(variable.unit, order as usize);
                     Some(format!("derivative of order {order} of {} = {} {unit}", variable.name, show_number(value)))
                 })
@@ -782,7 +820,7 @@ impl Instance {
     pub fn get_real_output_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &mut [f64]) -> Result<Status, FmiError> {
         let mut derivatives = None;
         for ((&vr, &order), slot) in vrs.iter().zip(orders).zip(values.iter_mut()) {
-            let variable = lookup(vr)?;
+            let variable = lookup::<S>(vr)?;
             let (Causality::Output, Binding::Reported(field)) = (variable.causality, variable.binding) else {
                 return Err(FmiError::NoDerivatives { name: variable.name, vr, what: "is not an output: only outputs have derivatives to get" });
             };
@@ -867,16 +905,16 @@ impl Instance {
         }
     }
 
-    pub fn snapshot(&self) -> Snapshot {
+    pub fn snapshot(&self) -> Snapshot<S> {
         let mut data = self.data.clone();
         // A snapshot may be serialized, which keeps the state, not where to read it.
         if let Some(simulation) = data.simulation.as_mut() {
             simulation.settle_state();
         }
-        FmuState::new(data)
+        FmuState::new(data, S::GUID, S::STATE_TAG)
     }
 
-    pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {
+    pub fn restore(&mut self, state: &Snapshot<S>) -> Result<Status, FmiError> {
         self.data = state.data.clone();
         self.unavailable_explained = false;
         self.logger.event(|| format!("fmi2SetFMUstate: restored to t = {} s in state {}", self.data.time, self.data.state));
@@ -925,6 +963,7 @@ pub fn status_not_available(function: Function, kind: fmi2StatusKind) -> FmiErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use reflex_model::Inputs;
     use reflex_sim::variables::VARIABLES;
 
     /// The table's state components are what the outputs report (from the state-only

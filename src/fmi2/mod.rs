@@ -50,5 +50,9 @@ pub use table::{Function, State};
 /// refuses any other, and a serialized FMU state carries it.
 pub const GUID: &str = env!("REFLEXSTANCE_GUID");
 
+/// The GUID of the committed modelDescription-ReflexAnkle.xml (the ankle actuator, which
+/// this library also hosts: [`instance::Hosted`]).
+pub const ANKLE_GUID: &str = env!("REFLEXANKLE_GUID");
+
 /// The C header cbindgen generated from [`exports`] for this build.
 pub const C_HEADER: &str = include_str!(concat!(env!("OUT_DIR"), "/ReflexStance.h"));

@@ -37,13 +37,19 @@ pub const MAGIC: [u8; 4] = *b"RSTS";
 /// Taylor polynomials. 3: the solver's per-state error weights.
 pub const FORMAT_VERSION: u32 = 3;
 
-/// Marks a live `FmuState` so that a pointer from elsewhere is (most likely) recognised.
-/// A best effort only: a pointer the FMU never handed out cannot be checked safely.
-const LIVE_TAG: u64 = 0x5253_5453_6c69_7665;
+/// Marks a live `FmuState` of the stance model so that a pointer from elsewhere is (most
+/// likely) recognised. A best effort only: a pointer the FMU never handed out cannot be
+/// checked safely. Each hosted model has its own (`instance::Hosted::STATE_TAG`).
+pub(crate) const LIVE_TAG: u64 = 0x5253_5453_6c69_7665;
 
-/// What an `fmi2FMUstate` points to: a snapshot `data` of an instance.
+/// What an `fmi2FMUstate` points to: a snapshot `data` of an instance. `repr(C)`: the tag
+/// comes first, where the guard reads it before knowing the model.
+#[repr(C)]
 pub struct FmuState<D> {
     tag: u64,
+    /// The tag it is live with, and the GUID its serialized form carries: its model's.
+    live_tag: u64,
+    guid: &'static str,
     pub data: D,
     /// The serialized form, computed once by fmi2SerializedFMUstateSize and reused by
     /// fmi2SerializeFMUstate.
@@ -51,12 +57,13 @@ pub struct FmuState<D> {
 }
 
 impl<D: Serialize> FmuState<D> {
-    pub fn new(data: D) -> FmuState<D> {
-        FmuState { tag: LIVE_TAG, data, serialized: std::cell::OnceCell::new() }
+    pub fn new(data: D, guid: &'static str, live_tag: u64) -> FmuState<D> {
+        FmuState { tag: live_tag, live_tag, guid, data, serialized: std::cell::OnceCell::new() }
     }
 
-    pub fn is_live(&self) -> bool {
-        self.tag == LIVE_TAG
+    /// Whether this is a live state of the model whose states carry `live_tag`.
+    pub fn is_live(&self, live_tag: u64) -> bool {
+        self.tag == live_tag && self.live_tag == live_tag
     }
 
     /// The serialized bytes (cached).
@@ -64,7 +71,7 @@ impl<D: Serialize> FmuState<D> {
         if let Some(bytes) = self.serialized.get() {
             return Ok(bytes);
         }
-        let bytes = encode(&self.data)?;
+        let bytes = encode_for(&self.data, self.guid)?;
         Ok(self.serialized.get_or_init(|| bytes))
     }
 }
@@ -89,8 +96,8 @@ pub enum BlobError {
     LengthMismatch { declared: u128, actual: usize },
     #[error("checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the bytes were changed")]
     ChecksumMismatch { stored: u32, computed: u32 },
-    #[error("it was saved by a different FMU (GUID '{}', this FMU is {GUID})", super::text::printable(.found))]
-    ForeignGuid { found: String },
+    #[error("it was saved by a different FMU (GUID '{}', this FMU is {expected})", super::text::printable(.found))]
+    ForeignGuid { found: String, expected: &'static str },
     #[error("its payload does not decode: {0}")]
     Payload(String),
     #[error("the state could not be encoded: {0}")]
@@ -102,10 +109,15 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
 }
 
-/// Serializes a snapshot in the current format version.
+/// Serializes a snapshot of the stance model in the current format version.
 pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
+    encode_for(data, GUID)
+}
+
+/// Serializes a snapshot of the model with GUID `guid`.
+pub fn encode_for<D: Serialize>(data: &D, guid: &str) -> Result<Vec<u8>, BlobError> {
     let payload = postcard::to_allocvec(data).map_err(|e| BlobError::Encode(e.to_string()))?;
-    let guid = GUID.as_bytes();
+    let guid = guid.as_bytes();
     let mut out = Vec::with_capacity(4 + 4 + 4 + guid.len() + 8 + payload.len() + 4);
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -120,6 +132,11 @@ pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
 
 /// Reads a blob written by [`encode`], checking every field before trusting it.
 pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
+    decode_for(bytes, GUID)
+}
+
+/// Reads a blob of the model with GUID `expected` written by [`encode_for`].
+pub fn decode_for<D: DeserializeOwned>(bytes: &[u8], expected: &'static str) -> Result<D, BlobError> {
     let truncated = || BlobError::Truncated { len: bytes.len() };
     let take = |at: usize, n: usize| at.checked_add(n).and_then(|end| bytes.get(at..end)).ok_or_else(truncated);
     let u32_at = |at: usize| take(at, 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
@@ -148,8 +165,8 @@ pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
         return Err(BlobError::ChecksumMismatch { stored, computed });
     }
     let guid = &bytes[12..payload_len_at];
-    if guid != GUID.as_bytes() {
-        return Err(BlobError::ForeignGuid { found: String::from_utf8_lossy(guid).into_owned() });
+    if guid != expected.as_bytes() {
+        return Err(BlobError::ForeignGuid { found: String::from_utf8_lossy(guid).into_owned(), expected });
     }
     let payload = &body[payload_len_at + 8..];
     let (data, rest) = postcard::take_from_bytes::<D>(payload).map_err(|e| BlobError::Payload(e.to_string()))?;

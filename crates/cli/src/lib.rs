@@ -32,7 +32,11 @@ struct Cli {
 enum Commands {
     Pack(pack_command::PackArgs),
     /// Print modelDescription.xml generated from the variable table
-    ModelDescription,
+    ModelDescription {
+        /// The ankle actuator's (ReflexAnkle.fmu; committed as modelDescription-ReflexAnkle.xml)
+        #[arg(long)]
+        ankle: bool,
+    },
     /// Print the model's parameters (name, symbol, unit, default, range) as Markdown
     Parameters,
     Pulse(pulse::PulseArgs),
@@ -66,8 +70,12 @@ pub fn main(args: Vec<String>) -> ExitCode {
     };
     let result = match &cli.command {
         Commands::Pack(options) => pack_command::run_pack(options),
-        Commands::ModelDescription => {
+        Commands::ModelDescription { ankle: false } => {
             print!("{}", reflex_sim::model_description::generate());
+            Ok(())
+        }
+        Commands::ModelDescription { ankle: true } => {
+            print!("{}", reflex_sim::model_description::generate_for(&reflex_sim::ankle::DESCRIPTION));
             Ok(())
         }
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),

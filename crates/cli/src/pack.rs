@@ -191,3 +191,73 @@ pub fn pack_fmu_with(out: &Path, library: &Path, platform: Platform) -> Result<P
     zip.finish().map_err(|e| format!("zip: {e}"))?;
     Ok(out.to_path_buf())
 }
+
+/// Writes ReflexAnkle.fmu (the ankle actuator: reflex_sim::ankle) to `out` with the library
+/// built next to this executable: the same binary as ReflexStance.fmu's, under the ankle's
+/// modelIdentifier (the library picks the model by the GUID at fmi2Instantiate).
+pub fn pack_ankle_fmu(out: &Path) -> Result<PathBuf, String> {
+    let description = &reflex_sim::ankle::DESCRIPTION;
+    let xml = model_description::generate_for(description);
+    if model_description::guid_for(description) != reflex_stance::fmi2::ANKLE_GUID {
+        return Err(format!(
+            "modelDescription-ReflexAnkle.xml at the repository root is stale (GUID {} compiled in, {} generated): \
+             run `cargo run --release -- model-description --ankle > modelDescription-ReflexAnkle.xml` and rebuild",
+            reflex_stance::fmi2::ANKLE_GUID,
+            model_description::guid_for(description)
+        ));
+    }
+    let library = shared_library()?;
+    let library = std::fs::read(&library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", xml.as_bytes())?;
+    add(&host_platform()?.binary_path(description.model_identifier), &library)?;
+    add("documentation/index.html", ankle_documentation_html().as_bytes())?;
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(out.to_path_buf())
+}
+
+/// ReflexAnkle.fmu's `documentation/index.html`: the coupling contract and the variables.
+fn ankle_documentation_html() -> String {
+    let mut rows = String::new();
+    for v in reflex_sim::ankle::VARIABLES {
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{:?}</td><td>{:?}</td><td>{}</td><td>{}</td></tr>\n",
+            xml_escape(v.name),
+            v.causality,
+            v.variability,
+            xml_escape(if v.unit.is_empty() { "1" } else { v.unit }),
+            xml_escape(v.description)
+        ));
+    }
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>ReflexAnkle</title></head><body>
+<h1>ReflexAnkle {version}</h1>
+<p>The tibialis anterior and soleus of both legs with activation and contraction dynamics and
+delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al., Appendix A; the
+same model code as ReflexStance.fmu, without the pendulum), as an actuator for another body model.
+Connect the body's ankle angle to <code>theta</code> (rad, forward positive) and its angular
+velocity to <code>omega</code> (rad/s), and apply <code>M_mus</code> (N.m, both legs, positive tilts
+forward) to the body's ankle joint. <code>M_mus</code>, <code>F_ta</code>, <code>F_sol</code> depend
+directly on <code>theta</code> (the tendons): read them after setting <code>theta</code> at a
+communication point. Set the first and second derivatives of <code>theta</code> and <code>omega</code>
+(fmi2SetRealInputDerivatives) to let the FMU follow the body within a step: the coupling error then
+falls as the square (or faster) of the step instead of linearly. The delayed reflexes see the inputs
+as received (held or polynomial, piece by piece), kept in the FMU state. At initialization each
+muscle is at isometric rest at the initial <code>theta</code>; before the start the inputs are
+constant. See docs/coupling.md of the repository.</p>
+<table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>description</th></tr>
+{rows}</table></body></html>
+"#,
+        version = env!("CARGO_PKG_VERSION"),
+    )
+}

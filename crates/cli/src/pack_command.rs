@@ -97,6 +97,9 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
                 None => default_fmu_path()?,
             };
             println!("packed {}", pack_fmu(&out)?.display());
+            // The ankle actuator, from the same library, beside it.
+            let ankle = out.with_file_name(format!("{}.fmu", reflex_sim::ankle::MODEL_IDENTIFIER));
+            println!("packed {}", super::pack::pack_ankle_fmu(&ankle)?.display());
         }
         PackRequest::Portable { out } => {
             let out = match out {

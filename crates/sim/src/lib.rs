@@ -7,6 +7,7 @@
 //! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table.
 
 pub mod ankle;
+pub mod cosimulation;
 pub mod model_description;
 pub mod simulation;
 pub mod variables;
