@@ -72,17 +72,19 @@ def test_its_variables_are_the_muscles_not_the_body(ankle_fmu, model_description
     assert depends["M_mus"] == ["theta"] and depends["F_sol"] == ["theta"] and depends["a_sol"] == []
 
 
-def spring(l_ce, theta, sign, p):
-    """The SE spring of docs/model.md (one leg) from the CE length [m] and the angle [rad]:
-    F = F_max (exp(se_sh (l_m0 - l_t - l_ce + sign r theta) / (se_xm l_m0)) - 1) / (exp(se_sh) - 1),
-    clipped at 0 (the active cap c10 a Fl is far above it here)."""
+def spring(l_ce, a, theta, sign, p):
+    """The SE force of docs/model.md (one leg) from the CE length [m], the activation and the
+    angle [rad]: the spring F_max (exp(se_sh (l_m0 - l_t - l_ce + sign r theta) / (se_xm l_m0)) - 1)
+    / (exp(se_sh) - 1), capped by the active force F_max mv_ml a Fl and clipped at 0."""
     stretch = (p["l_m0"] - p["l_t"] - l_ce + sign * p["r"] * theta) / (p["se_xm"] * p["l_m0"])
-    return max(0.0, p["F_max"] * math.expm1(p["se_sh"] * stretch) / math.expm1(p["se_sh"]))
+    passive = p["F_max"] * math.expm1(p["se_sh"] * stretch) / math.expm1(p["se_sh"])
+    fl = math.exp(-((l_ce / p["l_m0"] - p["l_ce0"]) / p["l_cesh"]) ** 2)
+    return max(0.0, min(p["F_max"] * p["mv_ml"] * a * fl, passive))
 
 
 def test_the_moment_answers_a_new_angle_at_once(ankle_fmu):
     with StanceFMU(ankle_fmu, name="feedthrough") as ankle:
-        names = ["r", "l_m0", "l_t", "F_max", "se_sh", "se_xm", "n_legs"]
+        names = ["r", "l_m0", "l_t", "F_max", "se_sh", "se_xm", "n_legs", "l_ce0", "l_cesh", "mv_ml"]
         ankle.initialize(tolerance=1e-10)
         p = dict(zip(names, ankle.get(*names)))
         assert ankle.get("M_mus") == [0.0]
@@ -90,8 +92,8 @@ def test_the_moment_answers_a_new_angle_at_once(ankle_fmu):
             ankle.step(k * 1e-3, 1e-3)
         for theta in (0.01, -0.02):
             ankle.set(theta=theta)
-            m, l_ta, l_sol = ankle.get("M_mus", "l_ce_ta", "l_ce_sol")
-            expected = p["n_legs"] * p["r"] * (spring(l_ta, theta, -1, p) - spring(l_sol, theta, 1, p))
+            m, l_ta, l_sol, a_ta, a_sol = ankle.get("M_mus", "l_ce_ta", "l_ce_sol", "a_ta", "a_sol")
+            expected = p["n_legs"] * p["r"] * (spring(l_ta, a_ta, theta, -1, p) - spring(l_sol, a_sol, theta, 1, p))
             assert m == pytest.approx(expected, rel=1e-12), theta
             assert -math.copysign(1, theta) * m > 10.0  # the tendons resist the lean
         # After the reflex delay the activations follow the angle held since.
