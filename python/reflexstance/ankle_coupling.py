@@ -260,3 +260,67 @@ def orders(steps, errors) -> list[float]:
 def fitted_order(steps, errors) -> float:
     """Least-squares slope of log(error) against log(h)."""
     return float(np.polyfit(np.log(steps), np.log(errors), 1)[0])
+
+
+def report(stance_fmu: str | Path, ankle_fmu: str | Path, png: str | Path, work: str | Path,
+           steps=(1e-3, 5e-4, 2e-4, 1e-4), push: Push = Push(), t_end: float = 1.5) -> str:
+    """The convergence table (Markdown) of docs/coupling.md and its figure: `python -m
+    reflexstance.ankle_coupling` (see `main`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pendulum = build_pendulum(work)
+    ref = reference(stance_fmu, push, t_end)
+    ssp = write_ssp(Path(work) / "pendulum_ankle.ssp", ankle_fmu, pendulum, push, t_end)
+    masters = {
+        "fmpy, held inputs": lambda h: master(ankle_fmu, pendulum, push, t_end, h, False),
+        "fmpy, Taylor inputs (order 2)": lambda h: master(ankle_fmu, pendulum, push, t_end, h, True),
+        "libcosim, fixed step (held)": lambda h: simulate_libcosim(ssp, t_end, h),
+    }
+    errors, first = {}, {}
+    for name, run in masters.items():
+        runs = [run(h) for h in steps]
+        first[name] = runs[0]
+        errors[name] = [error(r, ref) for r in runs]
+    lines = ["| h [ms] | " + " | ".join(masters) + " |", "|---|" + "---|" * len(masters)]
+    for i, h in enumerate(steps):
+        lines.append(f"| {h * 1e3:g} | " + " | ".join(f"{errors[n][i]:.2e}" for n in masters) + " |")
+    lines.append("| fitted order | " + " | ".join(f"{fitted_order(steps, errors[n]):.2f}" for n in masters) + " |")
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    ax1.plot(ref.time, np.degrees(ref.theta), "k", lw=2.5, label="ReflexStance.fmu (reference)")
+    for name, style in zip(masters, ("C0--", "C1:", "C2-.")):
+        r = first[name]
+        ax1.plot(r.time, np.degrees(r.theta), style, lw=1.2, label=f"{name}, h = {steps[0] * 1e3:g} ms")
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("theta [deg]")
+    ax1.set_title(f"push {push.amplitude:g} N.m at {push.onset:g} s for {push.duration * 1e3:g} ms")
+    ax1.legend(fontsize=8)
+    for name, marker in zip(masters, "oso"):
+        ax2.loglog(np.array(steps) * 1e3, errors[name], marker + "-", label=name)
+    ax2.set_xlabel("communication step h [ms]")
+    ax2.set_ylabel("max |theta - theta_ref| / max |theta_ref|")
+    ax2.set_title("coupled vs ReflexStance.fmu")
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    return "\n".join(lines)
+
+
+def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="ReflexAnkle coupled with a pythonfmu pendulum: convergence table and figure")
+    parser.add_argument("--stance", default="target/fmu/ReflexStance.fmu")
+    parser.add_argument("--ankle", default="target/fmu/ReflexAnkle.fmu")
+    parser.add_argument("--png", default="docs/img/ankle_coupling.png")
+    parser.add_argument("--work", default="target/fmu")
+    args = parser.parse_args()
+    print(report(args.stance, args.ankle, args.png, args.work))
+
+
+if __name__ == "__main__":
+    main()
