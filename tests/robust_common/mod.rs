@@ -26,6 +26,14 @@ pub struct Fmu {
     pub c: fmi2Component,
     pub log: Box<Log>,
     freed: bool,
+    /// An instance of the ankle actuator (ReflexAnkle.fmu) rather than of the stance model:
+    /// its variables are looked up in the actuator's table.
+    pub ankle: bool,
+}
+
+/// The value reference of the ankle actuator's variable `name`.
+pub fn ankle_vr(name: &str) -> u32 {
+    reflex_sim::ankle::VARIABLES.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("no ankle variable {name}")) as u32
 }
 
 impl Drop for Fmu {
@@ -43,14 +51,24 @@ impl Fmu {
 
     /// With `loggingOn` as given (event messages only when it is true).
     pub fn with_logging(name: &str, logging_on: bool) -> Fmu {
+        Fmu::of_model(name, logging_on, false)
+    }
+
+    /// An instance of ReflexAnkle.fmu (the same library, the ankle's GUID).
+    pub fn ankle(name: &str) -> Fmu {
+        Fmu::of_model(name, false, true)
+    }
+
+    fn of_model(name: &str, logging_on: bool, ankle: bool) -> Fmu {
         let log = Box::new(Log::default());
         let functions = log.callbacks();
-        let (name, guid) = (CString::new(name).unwrap(), CString::new(GUID).unwrap());
+        let guid = if ankle { reflex_stance::fmi2::ANKLE_GUID } else { GUID };
+        let (name, guid) = (CString::new(name).unwrap(), CString::new(guid).unwrap());
         let c = unsafe {
             fmi2Instantiate(name.as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, fmi2False, logging_on as fmi2Boolean)
         };
         assert!(!c.is_null(), "fmi2Instantiate failed: {:?}", log.entries());
-        Fmu { c, log, freed: false }
+        Fmu { c, log, freed: false, ankle }
     }
 
     /// fmi2FreeInstance now (it must log nothing).
@@ -72,16 +90,24 @@ impl Fmu {
     /// The state name the instance is in, read from the instance itself (to prove that a
     /// test reached the state it means to test, not to decide what is legal).
     pub fn state_name(&self) -> &'static str {
+        if self.ankle {
+            return unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance<reflex_sim::ankle::AnkleSimulation>)).data.state.name() };
+        }
         unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance)).data.state.name() }
     }
 
+    /// The value reference of `name` in this instance's model.
+    pub fn vr_of(&self, name: &str) -> u32 {
+        if self.ankle { ankle_vr(name) } else { vr(name) }
+    }
+
     pub fn set(&self, name: &str, value: f64) -> fmi2Status {
-        unsafe { fmi2SetReal(self.c, &vr(name), 1, &value) }
+        unsafe { fmi2SetReal(self.c, &self.vr_of(name), 1, &value) }
     }
 
     pub fn try_get(&self, name: &str) -> (fmi2Status, f64) {
         let mut value = f64::NAN;
-        let status = unsafe { fmi2GetReal(self.c, &vr(name), 1, &mut value) };
+        let status = unsafe { fmi2GetReal(self.c, &self.vr_of(name), 1, &mut value) };
         (status, value)
     }
 
