@@ -210,3 +210,41 @@ def test_instances_of_both_fmus_share_a_process(ankle_fmu, fmu_path):
     finally:
         for f in (a, b, stance):
             f.free()
+
+
+# ---------------------------------------------------------------- beyond the paper: two segments
+
+@pytest.fixture(scope="module")
+def double_pendulum(tmp_path_factory):
+    from reflexstance import two_segment
+    return two_segment.build(tmp_path_factory.mktemp("double_pendulum"))
+
+
+def two_segment_run(ankle_fmu, body, hip, force, tmp_path, t_end=5.0):
+    from fmpy.ssp.ssd import read_ssd
+    from reflexstance import two_segment
+
+    push = dict(push_force=force, push_onset=0.5, push_duration=0.1)
+    ssp = two_segment.write_ssp(tmp_path / "two_segment.ssp", ankle_fmu, body, push, {}, hip, t_end)
+    read_ssd(str(ssp), validate=True)  # SSP 1.0 schema
+    return two_segment.simulate(ssp, t_end)
+
+
+def window(r, a, b):
+    keep = (r.time >= a) & (r.time < b)
+    return max(np.max(np.abs(r.theta_ankle[keep])), np.max(np.abs(r.theta_hip[keep])))
+
+
+def test_two_reflex_ankles_hold_a_two_segment_body_in_fmpys_ssp_master(ankle_fmu, double_pendulum, tmp_path):
+    from reflexstance import two_segment
+
+    quiet = two_segment_run(ankle_fmu, double_pendulum, two_segment.HIP_PARAMETERS, 0.0, tmp_path, t_end=2.0)
+    assert np.all(quiet.theta_ankle == 0.0) and np.all(quiet.theta_hip == 0.0) and np.all(quiet.m_hip == 0.0)
+    pushed = two_segment_run(ankle_fmu, double_pendulum, two_segment.HIP_PARAMETERS, 40.0, tmp_path)
+    peak = window(pushed, 0.0, 5.0)
+    assert math.radians(0.2) < peak < math.radians(2.0)  # measured 0.52 deg (hip)
+    assert window(pushed, 4.0, 5.0) < 0.05 * peak  # decays (measured 1.4 % of the peak)
+    # The hip's own gains matter: with three times the velocity gain the hip loop oscillates
+    # and grows (the ankle's gains at the hip fail sooner still).
+    unstable = two_segment_run(ankle_fmu, double_pendulum, two_segment.HIP_UNSTABLE, 40.0, tmp_path)
+    assert window(unstable, 2.0, 2.6) > 2 * peak
