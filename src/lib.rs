@@ -19,6 +19,10 @@
 //!              reflex-model         equations, parameters, equilibrium, Jacobians
 //! ```
 //!
+//! The same library is also ReflexAnkle.fmu's: the muscles and reflexes without the pendulum,
+//! an actuator for another body model (docs/coupling.md; [`fmi2`] says how one binary hosts
+//! both).
+//!
 //! `fmi2` is the only module with `unsafe` in this package (the command line's importer
 //! is the other place).
 

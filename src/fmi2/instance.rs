@@ -1,4 +1,6 @@
-//! One FMU instance: what fmi2Instantiate returns as `fmi2Component`.
+//! One FMU instance: what fmi2Instantiate returns as `fmi2Component`, of either hosted
+//! model ([`Hosted`]: the stance model or the ankle actuator; the code below is the same for
+//! both, the model-specific facts come from its simulation and variable table).
 //!
 //! No global state: everything an instance needs is here, so any number of instances run
 //! side by side in one process and in parallel threads (each instance used by one thread

@@ -28,7 +28,18 @@
 //! `fmi2FunctionTypes.h`.
 //!
 //! Value references, names and all other facts of the variables come from
-//! [`reflex_sim::variables`]; nothing here repeats them.
+//! [`reflex_sim::variables`] (and the ankle actuator's table, [`reflex_sim::ankle`]); nothing
+//! here repeats them.
+//!
+//! # Two models, one library
+//! The same binary is packed as ReflexStance.fmu and as ReflexAnkle.fmu (issue 16: the
+//! muscles and reflexes alone, an actuator for another body model). Everything in this module
+//! is generic over the model ([`instance::Hosted`], a [`reflex_sim::cosimulation::CoSimulation`]
+//! with its GUID and tags): fmi2Instantiate picks the model by the GUID it is given, each
+//! instance and FMU state carries its model's tag in its first word, and every export reads
+//! it to run its (one) body for that model. A component or state of one model handed to
+//! the other's functions is refused like a foreign pointer; a serialized state names its
+//! model's GUID. The stance model's numbers and speed are unchanged (BENCHMARKS.md).
 
 pub mod error;
 pub mod exports;

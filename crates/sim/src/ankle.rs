@@ -206,10 +206,11 @@ impl AnkleSimulation {
             *(spec.field)(&mut fixed_part) = (spec.value)(&self.params);
         }
         if fixed_part != self.params {
+            let names: Vec<&str> = PARAMETERS.iter().filter(|spec| spec.tunable).map(|spec| spec.name).collect();
             return Err(SimulationError::Params(ParamError::OutOfRange {
                 name: "fixed parameter",
                 value: f64::NAN,
-                expected: "only u, kp, kv, kf are tunable after initialization".into(),
+                expected: format!("only {} are tunable after initialization", names.join(", ")),
             }));
         }
         if params != self.params {

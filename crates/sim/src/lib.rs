@@ -4,7 +4,10 @@
 //!   derivatives, snapshots;
 //! * [`variables`]: the one table of variables (name, causality, unit, start, description),
 //!   which knows no FMI version;
-//! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table.
+//! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table;
+//! * [`ankle`]: the ankle actuator (ReflexAnkle.fmu): the muscles driven by a body model's
+//!   joint angle and velocity, its simulation and its own table (from the same parameters);
+//! * [`cosimulation`]: the interface both simulations present to the FMI glue.
 
 pub mod ankle;
 pub mod cosimulation;
