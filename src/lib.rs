@@ -19,7 +19,10 @@
 //!              reflex-model         equations, parameters, equilibrium, Jacobians
 //! ```
 //!
-//! [`fmi3`] is the FMI 3.0 Co-Simulation ABI in the same library, on the same engine.
+//! [`fmi3`] is the FMI 3.0 Co-Simulation ABI in the same library, on the same engine. The
+//! same library is also ReflexAnkle.fmu's: the muscles and reflexes without the pendulum,
+//! an actuator for another body model (docs/coupling.md; [`fmi2`] says how one binary hosts
+//! both).
 //!
 //! `fmi2` and `fmi3` are the only modules with `unsafe` in this package (the command line's importer
 //! is the other place).

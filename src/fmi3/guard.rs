@@ -10,7 +10,7 @@ use super::instance::{self, Arguments, Data, Instance, InstantiateError, Snapsho
 use super::table::{Function, State};
 use crate::fmi2::error::{FmiError, Status};
 use crate::fmi2::guard::{c_string, panic_message, slice, slice_mut};
-use crate::fmi2::state::{decode_tagged, BlobError, FmuState};
+use crate::fmi2::state::{decode_for, BlobError, FmuState};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pub fn to_c(status: Status) -> fmi3Status {
@@ -134,7 +134,7 @@ pub unsafe fn free_instance(c: fmi3Instance) {
 /// `state` is NULL or a state from fmi3GetFMUState / fmi3DeserializeFMUState not yet freed.
 pub unsafe fn state_ref<'a>(state: fmi3FMUState) -> Result<&'a mut Snapshot, FmiError> {
     let state = (state as *mut Snapshot).as_mut().ok_or(FmiError::NullArgument { argument: "FMUState" })?;
-    if !state.is_live() {
+    if !state.is_live(super::STATE_TAG) {
         return Err(FmiError::ForeignState("was not made by this FMU or was already freed"));
     }
     Ok(state)
@@ -168,14 +168,14 @@ pub unsafe fn free_state(slot: &mut fmi3FMUState) -> Result<Status, FmiError> {
 /// # Safety
 /// As for [`state_ref`].
 pub unsafe fn serialized_size(state: fmi3FMUState, size: &mut usize) -> Result<Status, FmiError> {
-    *size = state_ref(state)?.serialized_tagged(super::TOKEN).map_err(FmiError::BadSerializedState)?.len();
+    *size = state_ref(state)?.serialized().map_err(FmiError::BadSerializedState)?.len();
     Ok(Status::Ok)
 }
 
 /// # Safety
 /// As for [`state_ref`]; `buffer` points to `size` writable bytes.
 pub unsafe fn serialize(state: fmi3FMUState, buffer: *mut fmi3Byte, size: usize) -> Result<Status, FmiError> {
-    let bytes = state_ref(state)?.serialized_tagged(super::TOKEN).map_err(FmiError::BadSerializedState)?;
+    let bytes = state_ref(state)?.serialized().map_err(FmiError::BadSerializedState)?;
     if size < bytes.len() {
         return Err(FmiError::BufferTooSmall { given: size, needed: bytes.len() });
     }
@@ -189,7 +189,7 @@ pub unsafe fn serialize(state: fmi3FMUState, buffer: *mut fmi3Byte, size: usize)
 /// `bytes` points to `size` bytes; `*slot` is NULL or a live state of this FMU.
 pub unsafe fn deserialize(bytes: *const fmi3Byte, size: usize, slot: &mut fmi3FMUState) -> Result<Status, FmiError> {
     let bytes = slice(bytes, size, "serializedState[]")?;
-    let data = decode_tagged::<Data>(bytes, super::TOKEN).map_err(FmiError::BadSerializedState)?;
+    let data = decode_for::<Data>(bytes, super::TOKEN).map_err(FmiError::BadSerializedState)?;
     data.check_consistent().map_err(|reason| FmiError::BadSerializedState(BlobError::Payload(reason)))?;
-    store_state(slot, FmuState::new(data))
+    store_state(slot, FmuState::new(data, super::TOKEN, super::STATE_TAG))
 }

@@ -274,7 +274,7 @@ impl Instance {
     }
 
     pub fn snapshot(&self) -> Snapshot {
-        FmuState::new(Data { state: self.state, engine: self.engine.snapshot_data() })
+        FmuState::new(Data { state: self.state, engine: self.engine.snapshot_data() }, super::TOKEN, super::STATE_TAG)
     }
 
     pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {

@@ -42,3 +42,7 @@ pub use table::{Function, State};
 /// The instantiation token of the committed modelDescription-fmi3.xml, read by build.rs:
 /// fmi3InstantiateCoSimulation refuses any other, and a serialized FMU state carries it.
 pub const TOKEN: &str = env!("REFLEXSTANCE_FMI3_TOKEN");
+
+/// Marks a live FMI 3 FMU state (`fmi3FMUState`), distinct from the FMI 2 states' tags, so
+/// that a state of one interface handed to the other is refused, not misread.
+pub(crate) const STATE_TAG: u64 = 0x5253_4633_6c69_7665;

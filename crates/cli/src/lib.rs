@@ -32,7 +32,11 @@ struct Cli {
 enum Commands {
     Pack(pack_command::PackArgs),
     /// Print modelDescription.xml generated from the variable table
-    ModelDescription,
+    ModelDescription {
+        /// The ankle actuator's (ReflexAnkle.fmu; committed as modelDescription-ReflexAnkle.xml)
+        #[arg(long)]
+        ankle: bool,
+    },
     /// Print the FMI 3.0 modelDescription.xml (modelDescription-fmi3.xml) from the same table
     ModelDescriptionFmi3,
     /// Print the model's parameters (name, symbol, unit, default, range) as Markdown
@@ -68,12 +72,16 @@ pub fn main(args: Vec<String>) -> ExitCode {
     };
     let result = match &cli.command {
         Commands::Pack(options) => pack_command::run_pack(options),
-        Commands::ModelDescription => {
+        Commands::ModelDescription { ankle: false } => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
         }
         Commands::ModelDescriptionFmi3 => {
             print!("{}", reflex_sim::model_description3::generate());
+            Ok(())
+        }
+        Commands::ModelDescription { ankle: true } => {
+            print!("{}", reflex_sim::model_description::generate_for(&reflex_sim::ankle::DESCRIPTION));
             Ok(())
         }
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),

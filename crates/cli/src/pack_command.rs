@@ -103,6 +103,9 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
             if args.out.is_none() {
                 println!("packed {}", super::pack::pack_fmu3(&super::pack::default_fmu3_path()?)?.display());
             }
+            // The ankle actuator, from the same library, beside it.
+            let ankle = out.with_file_name(format!("{}.fmu", reflex_sim::ankle::MODEL_IDENTIFIER));
+            println!("packed {}", super::pack::pack_ankle_fmu(&ankle)?.display());
         }
         PackRequest::Portable { out } => {
             let out = match out {

@@ -5,8 +5,13 @@
 //! * [`variables`]: the one table of variables (name, causality, unit, start, description),
 //!   which knows no FMI version;
 //! * [`model_description`]: the FMI 2.0 `modelDescription.xml` generated from that table;
-//! * [`model_description3`]: the FMI 3.0 one, from the same table.
+//! * [`ankle`]: the ankle actuator (ReflexAnkle.fmu): the muscles driven by a body model's
+//!   joint angle and velocity, its simulation and its own table (from the same parameters);
+//! * [`model_description3`]: the FMI 3.0 one, from the same table;
+//! * [`cosimulation`]: the interface both simulations present to the FMI glue.
 
+pub mod ankle;
+pub mod cosimulation;
 pub mod model_description;
 pub mod model_description3;
 pub mod simulation;
