@@ -119,6 +119,9 @@ fn committed_fmi3_model_description_is_the_generated_one() {
             assert_eq!(text.parse::<f64>().unwrap().to_bits(), start.to_bits(), "{}", v.name);
         }
     }
+}
+
+#[test]
 fn committed_ankle_model_description_is_the_generated_one() {
     let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription-ReflexAnkle.xml")).unwrap();
     assert!(

@@ -359,7 +359,7 @@ pub fn deserialize_state3(data: &[u8]) {
     use reflex_stance::fmi3::*;
     let Some((&mode, rest)) = data.split_first() else { return };
     let blob = if mode % 2 == 0 { framed3(rest) } else { rest.to_vec() };
-    let decoded = reflex_stance::fmi2::state::decode_tagged::<reflex_stance::fmi3::instance::Data>(&blob, TOKEN);
+    let decoded = reflex_stance::fmi2::state::decode_for::<reflex_stance::fmi3::instance::Data>(&blob, TOKEN);
     let log = Log3::default();
     let c = instance3(&log, "fuzz3");
     unsafe {

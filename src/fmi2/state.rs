@@ -66,14 +66,8 @@ impl<D: Serialize> FmuState<D> {
         self.tag == live_tag && self.live_tag == live_tag
     }
 
-    /// The serialized bytes (cached), tagged with the FMI 2 GUID.
+    /// The serialized bytes (cached).
     pub fn serialized(&self) -> Result<&[u8], BlobError> {
-        self.serialized_tagged(GUID)
-    }
-
-    /// The serialized bytes (cached), tagged with `tag` (one FmuState is only ever
-    /// serialized by the interface that made it, so one cache serves).
-    pub fn serialized_tagged(&self, tag: &str) -> Result<&[u8], BlobError> {
         if let Some(bytes) = self.serialized.get() {
             return Ok(bytes);
         }

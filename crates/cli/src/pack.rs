@@ -246,6 +246,30 @@ pub fn pack_fmu3_with(out: &Path, library: &Path, tuple: &str) -> Result<PathBuf
         ));
     }
     let library = std::fs::read(library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", model_description3::generate().as_bytes())?;
+    add(&format!("binaries/{tuple}/{MODEL_IDENTIFIER}{}", std::env::consts::DLL_SUFFIX), &library)?;
+    add("documentation/index.html", documentation3_html().as_bytes())?;
+    let resources = Path::new(RESOURCES_DIR);
+    if resources.is_dir() {
+        for relative in files_under(resources)? {
+            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
+            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
+        }
+    }
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(out.to_path_buf())
+}
+
 /// Writes ReflexAnkle.fmu (the ankle actuator: reflex_sim::ankle) to `out` with the library
 /// built next to this executable: the same binary as ReflexStance.fmu's, under the ankle's
 /// modelIdentifier (the library picks the model by the GUID at fmi2Instantiate).
@@ -272,19 +296,6 @@ pub fn pack_ankle_fmu(out: &Path) -> Result<PathBuf, String> {
         zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
         zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
     };
-    add("modelDescription.xml", model_description3::generate().as_bytes())?;
-    add(&format!("binaries/{tuple}/{MODEL_IDENTIFIER}{}", std::env::consts::DLL_SUFFIX), &library)?;
-    add("documentation/index.html", documentation3_html().as_bytes())?;
-    let resources = Path::new(RESOURCES_DIR);
-    if resources.is_dir() {
-        for relative in files_under(resources)? {
-            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
-            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
-        }
-    }
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(out.to_path_buf())
-}
     add("modelDescription.xml", xml.as_bytes())?;
     add(&host_platform()?.binary_path(description.model_identifier), &library)?;
     add("documentation/index.html", ankle_documentation_html().as_bytes())?;
