@@ -111,6 +111,47 @@ def simulate(ssp: str | Path, t_end: float, h: float = 1e-3) -> Response:
                     res["ankle.M_mus"], res["hip.M_mus"])
 
 
+def simulate_libcosim(ssp: str | Path, t_end: float, h: float = 1e-3) -> Response:
+    """The same SSP file through libcosim's fixed-step algorithm (it applies the inline
+    ParameterBindings itself); rows at t = h, 2h, ... like `simulate`."""
+    import shutil
+    import tempfile
+
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    work = Path(tempfile.mkdtemp(prefix="two-segment-ssp-"))
+    try:
+        with zipfile.ZipFile(ssp) as z:
+            z.extractall(work)
+        log_output_level(CosimLogLevel.ERROR)
+        execution = CosimExecution.from_ssp_file(str(work), step_size=round(h * 1e9))
+        indices = {info.name.decode(): info.index for info in execution.slave_infos()}
+        n = round(t_end / h)
+        observer = CosimObserver.create_time_series(buffer_size=n + 10)
+        execution.add_observer(observer)
+        wanted = ((BODY, "theta_ankle"), (BODY, "theta_hip"), (BODY, "theta_trunk"), (ANKLE, "M_mus"), (HIP, "M_mus"))
+        refs = {}
+        for comp, name in wanted:
+            variables = {v.name.decode(): v.reference for v in execution.slave_variables(indices[comp])}
+            refs[(comp, name)] = variables[name]
+            observer.start_time_series(indices[comp], variables[name], CosimVariableType.REAL)
+        if not execution.step(n + 1):
+            raise RuntimeError("libcosim failed to step the system")
+
+        def series(comp, name):
+            # libcosimpy 0.0.6 returns one sample fewer than sample_count asks for; sample k
+            # is the value at k h.
+            vals = observer.time_series_real_samples(indices[comp], refs[(comp, name)], from_step=0, sample_count=n + 2)
+            return np.asarray(vals[2], float)[1: n + 1]
+
+        return Response((np.arange(n) + 1) * h, *(series(c, v) for c, v in wanted))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def settled(response: Response, after: float) -> float:
     """max |joint angle| after `after` s [rad]."""
     keep = response.time >= after

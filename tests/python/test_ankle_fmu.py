@@ -248,3 +248,12 @@ def test_two_reflex_ankles_hold_a_two_segment_body_in_fmpys_ssp_master(ankle_fmu
     # and grows (the ankle's gains at the hip fail sooner still).
     unstable = two_segment_run(ankle_fmu, double_pendulum, two_segment.HIP_UNSTABLE, 40.0, tmp_path)
     assert window(unstable, 2.0, 2.6) > 2 * peak
+    # libcosim runs the same SSP file (both instances from the one ReflexAnkle.fmu): the
+    # same response to within its different exchange order (measured 0.2 % of the peak).
+    ssp = two_segment.write_ssp(tmp_path / "stable.ssp", ankle_fmu, double_pendulum,
+                                dict(push_force=40.0, push_onset=0.5, push_duration=0.1), {}, two_segment.HIP_PARAMETERS, 5.0)
+    cosim = two_segment.simulate_libcosim(ssp, 5.0)
+    assert np.allclose(cosim.time, pushed.time)
+    assert np.max(np.abs(cosim.theta_hip - pushed.theta_hip)) < 0.01 * peak
+    assert np.max(np.abs(cosim.theta_ankle - pushed.theta_ankle)) < 0.01 * peak
+    assert window(cosim, 4.0, 5.0) < 0.05 * peak
