@@ -66,7 +66,7 @@ def test_its_variables_are_the_muscles_not_the_body(ankle_fmu, model_description
         assert (v.start, v.unit, v.variability) == (stance[name].start, stance[name].unit, stance[name].variability), name
     inputs = {v.name: v.variability for v in md.modelVariables if v.causality == "input"}
     assert inputs == {"theta": "continuous", "omega": "continuous", "du_ta": "continuous", "du_sol": "continuous"}
-    outputs = {v.name for v in md.outputs and [o.variable for o in md.outputs]}
+    outputs = {o.variable.name for o in md.outputs}
     assert outputs == {"M_mus", "F_ta", "F_sol", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol"}
     depends = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
     assert depends["M_mus"] == ["theta"] and depends["F_sol"] == ["theta"] and depends["a_sol"] == []
