@@ -28,8 +28,9 @@ use std::ptr::{null, null_mut};
 /// A fresh instance brought into `state` by the calls an importer would make; the FMU
 /// state `early` was taken right after fmi2Instantiate (for the FMU-state functions).
 /// Returns the instance, `early`, and the time of the instance.
-fn reach(state: St) -> (Fmu, fmi2FMUstate, f64) {
-    let fmu = Fmu::new(&format!("matrix {}", state.name()));
+fn reach(state: St, ankle: bool) -> (Fmu, fmi2FMUstate, f64) {
+    let name = format!("matrix {}", state.name());
+    let fmu = if ankle { Fmu::ankle(&name) } else { Fmu::new(&name) };
     let early = fmu.get_state();
     let mut time = 0.0;
     match state {
@@ -47,6 +48,7 @@ fn reach(state: St) -> (Fmu, fmi2FMUstate, f64) {
             }
         }
         St::StepFailed => {
+            assert!(!ankle, "the ankle actuator has no fall: stepFailed is not reachable");
             // No reflex gains, little tone, leaning 0.45 rad: the body falls within a second.
             for (name, value) in [("kp", 0.0), ("kv", 0.0), ("u", 0.01), ("theta_0", 0.45)] {
                 assert_eq!(fmu.set(name, value), fmi2Status::fmi2OK, "{name}");
@@ -80,8 +82,8 @@ fn reach(state: St) -> (Fmu, fmi2FMUstate, f64) {
 }
 
 /// A serialized FMU state of this FMU, to hand to fmi2DeSerializeFMUstate.
-fn some_blob() -> Vec<u8> {
-    let fmu = Fmu::new("blob source");
+fn some_blob(ankle: bool) -> Vec<u8> {
+    let fmu = if ankle { Fmu::ankle("blob source") } else { Fmu::new("blob source") };
     fmu.snapshot_bytes()
 }
 
@@ -89,8 +91,11 @@ fn some_blob() -> Vec<u8> {
 /// made by the call are freed.
 fn call(function: &str, fmu: &Fmu, early: fmi2FMUstate, time: f64, blob: &[u8]) -> fmi2Status {
     let c = fmu.c;
-    let kp = vr("kp");
-    let m_p = vr("M_p");
+    let kp = fmu.vr_of("kp");
+    // An input to set, a continuous input to give a derivative: the stance model's M_p and
+    // M_ext, the ankle actuator's theta.
+    let m_p = fmu.vr_of(if fmu.ankle { "theta" } else { "M_p" });
+    let continuous_input = fmu.vr_of(if fmu.ankle { "theta" } else { "M_ext" });
     unsafe {
         match function {
             "fmi2GetTypesPlatform" => {
@@ -109,7 +114,8 @@ fn call(function: &str, fmu: &Fmu, early: fmi2FMUstate, time: f64, blob: &[u8]) 
                 // A second instance beside the first: legal in any state of the first.
                 let log = Log::default();
                 let functions = log.callbacks();
-                let (name, guid) = (CString::new("second").unwrap(), CString::new(GUID).unwrap());
+                let guid = if fmu.ankle { ANKLE_GUID } else { GUID };
+                let (name, guid) = (CString::new("second").unwrap(), CString::new(guid).unwrap());
                 let other = fmi2Instantiate(name.as_ptr(), fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
                 let status = if other.is_null() { fmi2Status::fmi2Error } else { fmi2Status::fmi2OK };
                 fmi2FreeInstance(other);
@@ -151,7 +157,8 @@ fn call(function: &str, fmu: &Fmu, early: fmi2FMUstate, time: f64, blob: &[u8]) 
             }
             "fmi2SetFMUstate" => fmi2SetFMUstate(c, early),
             "fmi2FreeFMUstate" => {
-                let mut state = Fmu::new("state source").get_state();
+                let source = if fmu.ankle { Fmu::ankle("state source") } else { Fmu::new("state source") };
+                let mut state = source.get_state();
                 // A state from another instance of the same FMU is fine to free here:
                 // states belong to the FMU, not to one instance.
                 fmi2FreeFMUstate(c, &mut state)
@@ -179,11 +186,19 @@ fn call(function: &str, fmu: &Fmu, early: fmi2FMUstate, time: f64, blob: &[u8]) 
                 status
             }
             "fmi2GetDirectionalDerivative" => {
-                let (theta, seed) = (vr("theta"), 1.0);
+                let (theta, seed) = (fmu.vr_of(if fmu.ankle { "M_mus" } else { "theta" }), 1.0);
                 let mut out = f64::NAN;
                 fmi2GetDirectionalDerivative(c, &theta, 1, &m_p, 1, &seed, &mut out)
             }
-            "fmi2SetRealInputDerivatives" => fmi2SetRealInputDerivatives(c, &vr("M_ext"), 1, &1, &0.5),
+            "fmi2SetRealInputDerivatives" => fmi2SetRealInputDerivatives(c, &continuous_input, 1, &1, &0.5),
+            "fmi2GetRealOutputDerivatives" if fmu.ankle => {
+                let mut out = f64::NAN;
+                let status = fmi2GetRealOutputDerivatives(c, &fmu.vr_of("M_mus"), 1, &1, &mut out);
+                if status == fmi2Status::fmi2OK {
+                    assert!(out.is_finite());
+                }
+                status
+            }
             "fmi2GetRealOutputDerivatives" => {
                 // theta' is omega: both read in the same state must agree.
                 let (theta, omega) = (vr("theta"), vr("omega"));
@@ -229,14 +244,28 @@ fn call(function: &str, fmu: &Fmu, early: fmi2FMUstate, time: f64, blob: &[u8]) 
 
 #[test]
 fn every_function_in_every_reachable_state_follows_the_standard() {
-    let blob = some_blob();
+    let cells = matrix(false);
+    assert_eq!(cells, 34 * 6);
+}
+
+/// The same matrix on ReflexAnkle.fmu (the same library's second model, issue 16), in the
+/// five states an actuator reaches (it has no fall, so no stepFailed).
+#[test]
+fn the_ankle_actuator_follows_the_standard_in_every_state_it_reaches() {
+    let cells = matrix(true);
+    assert_eq!(cells, 34 * 5);
+}
+
+/// Runs every cell of one model's matrix; returns the number of cells.
+fn matrix(ankle: bool) -> usize {
+    let blob = some_blob(ankle);
     let mut cells = 0;
     let (mut legal_cells, mut illegal_cells) = (0, 0);
     let mut failures = Vec::new();
-    for state in STATES {
+    for state in STATES.into_iter().filter(|&s| !(ankle && s == St::StepFailed)) {
         for function in FUNCTIONS {
             cells += 1;
-            let (fmu, early, time) = reach(state);
+            let (fmu, early, time) = reach(state, ankle);
             let status = call(function, &fmu, early, time, &blob);
             assert!(is_synchronous_status(status));
             let entries = fmu.entries();
@@ -279,8 +308,8 @@ fn every_function_in_every_reachable_state_follows_the_standard() {
         }
     }
     assert!(failures.is_empty(), "{} of {cells} cells wrong:\n{}", failures.len(), failures.join("\n"));
-    assert_eq!(cells, 34 * 6);
-    eprintln!("call matrix: {cells} cells ({legal_cells} legal, {illegal_cells} illegal), all as the standard says");
+    eprintln!("call matrix (ankle: {ankle}): {cells} cells ({legal_cells} legal, {illegal_cells} illegal), all as the standard says");
+    cells
 }
 
 #[test]
