@@ -184,7 +184,8 @@ pub fn instantiate_and_set(data: &[u8]) {
         )
     };
     let name_ok = flags & 2 == 0 && name.len() > 1;
-    let guid_ok = guid[..guid.len() - 1] == *GUID.as_bytes();
+    // Either model's GUID instantiates (ReflexAnkle.fmu is the same library).
+    let guid_ok = [GUID, reflex_stance::fmi2::ANKLE_GUID].iter().any(|g| guid[..guid.len() - 1] == *g.as_bytes());
     if !(name_ok && guid_ok) {
         assert!(c.is_null(), "instantiated with name {name:?}, GUID {guid:?}");
     }
