@@ -44,4 +44,32 @@ for run in "instantiate $INSTANTIATE" "lifecycle $LIFECYCLE" "state $STATE" "thr
     echo "== $1 x $2: $verdict ($(( $(date +%s) - start )) s under valgrind)"
     grep -E "ERROR SUMMARY|definitely lost|indirectly lost|possibly lost|still reachable|All heap blocks|total heap usage" "$log" | sed 's/^==[0-9]*== /   /'
 done
+
+# ReflexAnkle.fmu (the same library's second model, issue 16), fewer cycles: the driver's
+# "push" goes to du_sol (full soleus drive), the output read is M_mus.
+ankle=target/fmu/ReflexAnkle.fmu
+mkdir -p "$work/ankle"
+python3 - "$ankle" "$work/ankle" > "$work/ankle/args" <<'PY'
+import re, sys, zipfile
+zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])
+xml = open(f"{sys.argv[2]}/modelDescription.xml").read()
+guid = re.search(r'guid="([^"]+)"', xml).group(1)
+vr = {m.group(1): m.group(2) for m in re.finditer(r'<ScalarVariable[^>]*name="([^"]+)"[^>]*valueReference="(\d+)"', xml)}
+print(guid, vr["du_sol"], vr["M_mus"])
+PY
+read -r guid vr_in vr_out < "$work/ankle/args"
+for run in "instantiate $(( INSTANTIATE / 5 ))" "lifecycle $(( LIFECYCLE / 3 ))" "state $(( STATE / 3 ))" "threads $THREADS"; do
+    set -- $run
+    log="$work/valgrind-ankle-$1.log"
+    if valgrind --tool=memcheck --leak-check=full --show-leak-kinds=definite,indirect,possible \
+        --errors-for-leak-kinds=definite,indirect,possible --error-exitcode=99 --log-file="$log" \
+        "$work/driver" "$work/ankle/binaries/linux64/ReflexAnkle.so" "$guid" "$vr_in" "$vr_out" "$1" "$2"; then
+        verdict=ok
+    else
+        verdict=FAILED; status=1
+        cat "$log"
+    fi
+    echo "== ReflexAnkle $1 x $2: $verdict"
+    grep -E "ERROR SUMMARY|definitely lost|All heap blocks|total heap usage" "$log" | sed 's/^==[0-9]*== /   /'
+done
 exit $status
