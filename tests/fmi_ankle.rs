@@ -133,3 +133,37 @@ fn instances_in_parallel_threads_give_the_single_threaded_results() {
     }
     assert_ne!(alone[0], alone[3], "the gains matter");
 }
+
+#[test]
+fn every_truncation_and_bit_flip_of_an_ankle_blob_is_refused_with_its_reason() {
+    // As tests/fmi_state_blob.rs does for the stance model: the CRC-32 catches every single
+    // bit flip, the length fields every truncation; each is refused, logged, and leaves the
+    // slot empty. A blob with its input history (past the delay).
+    let source = started("source", 50.0);
+    drive(&source, 0, 120);
+    let blob = source.snapshot_bytes();
+    let target = started("target", 50.0);
+    let refused = |bytes: &[u8]| {
+        target.clear_log();
+        let mut slot = null_mut();
+        let status = target.deserialize(bytes, &mut slot);
+        status == fmi2Status::fmi2Error && slot.is_null() && target.logged(fmi2Status::fmi2Error, &["fmi2DeSerializeFMUstate", "refused"])
+    };
+    let truncations = (0..blob.len()).filter(|&n| !refused(&blob[..n])).count();
+    assert_eq!(truncations, 0, "of {} truncations", blob.len());
+    let mut flipped = blob.clone();
+    let mut accepted = 0;
+    // Every bit of the header and checksum, and a fixed stride through the payload.
+    let bits: Vec<usize> = (0..8 * 64).chain((8 * 64..8 * blob.len()).step_by(97)).filter(|&b| b < 8 * blob.len()).collect();
+    for &bit in &bits {
+        flipped[bit / 8] ^= 1 << (bit % 8);
+        accepted += usize::from(!refused(&flipped));
+        flipped[bit / 8] ^= 1 << (bit % 8);
+    }
+    assert_eq!(accepted, 0, "of {} bit flips", bits.len());
+    // Unharmed: the intact blob still restores.
+    let mut slot = null_mut();
+    assert_eq!(target.deserialize(&blob, &mut slot), fmi2Status::fmi2OK);
+    target.free_state(slot);
+    eprintln!("ankle blob of {} bytes: {} truncations and {} bit flips refused", blob.len(), blob.len(), bits.len());
+}
