@@ -29,6 +29,11 @@
 //!
 //! Value references, names and all other facts of the variables come from
 //! [`reflex_sim::variables`]; nothing here repeats them.
+//!
+//! The FMI 3.0 glue ([`crate::fmi3`]) is built on this one: it drives the same engine
+//! ([`instance::Instance`]), logs through [`logger::Logger`] (an FMI 3 sink), frames its FMU
+//! states with [`state`] (tagged with its instantiation token) and reads C arrays with
+//! [`guard`]'s checks.
 
 pub mod error;
 pub mod exports;
