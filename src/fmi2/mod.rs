@@ -40,7 +40,6 @@
 //! it to run its (one) body for that model. A component or state of one model handed to
 //! the other's functions is refused like a foreign pointer; a serialized state names its
 //! model's GUID. The stance model's numbers and speed are unchanged (BENCHMARKS.md).
-//! [`reflex_sim::variables`]; nothing here repeats them.
 //!
 //! The FMI 3.0 glue ([`crate::fmi3`]) is built on this one: it drives the same engine
 //! ([`instance::Instance`]), logs through [`logger::Logger`] (an FMI 3 sink), frames its FMU
