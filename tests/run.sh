@@ -30,10 +30,12 @@ bash tests/leaks/run.sh
 
 echo "== a second FMI 3.0 importer: the Rust fmi crate (rust-fmi) on the packed FMI 3 FMU"
 # fmi-sys writes its bindings with bindgen, which loads libclang; gcc's stddef.h stands in
-# for clang's own headers. Its own workspace and target dir (tests/fmi3_importer/Cargo.toml).
+# for clang's own headers. Its own workspace and target dir (tests/fmi3_importer/Cargo.toml), built
+# unoptimised: the check runs in a second either way, and its ~130 crates (bindgen, zip)
+# build in 1.5 min instead of 5-10 on two cores.
 ldconfig -p | grep -q 'libclang[-.0-9]*so' || { apt-get update -qq && apt-get install -y -qq libclang1 >/dev/null; }
 BINDGEN_EXTRA_CLANG_ARGS="-I$(dirname "$(gcc -print-file-name=include/stddef.h)")" CARGO_TARGET_DIR=target/fmi3-importer \
-    cargo run --release --quiet --manifest-path tests/fmi3_importer/Cargo.toml -- \
+    cargo run --quiet --manifest-path tests/fmi3_importer/Cargo.toml -- \
     target/fmu/fmi3/ReflexStance.fmu resources/reference/pulse_kp50_kv10.csv
 
 echo "== Python tests on the packed FMU"
@@ -44,10 +46,11 @@ REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest t
 # experiment tests import reflexstance from the source tree; there this file skips itself.
 # Versions pinned by the suite's requirements (fmpy 0.3.32: the stepping rules copied).
 # Cost: 66-83 s from no .venv-native (mostly installing numpy, scipy, matplotlib, fmpy), 7 s
-# with it kept; the 20 tests take 1.5 s.
+# with it kept; the 38 tests take about 10 s (test_native_experiments runs experiments and
+# sweep rows through both paths; test_doors one push through every door).
 echo "== the native Python module (pip install ./python) against the packed FMU"
 if [[ ! -x .venv-native/bin/python ]]; then
     python3 -m venv .venv-native
 fi
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
-REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py -q
+REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py tests/python/test_native_experiments.py tests/python/test_doors.py -q
