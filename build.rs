@@ -1,5 +1,6 @@
-//! Build script: reads the GUID from the committed modelDescription.xml (the FMU checks it
-//! in fmi2Instantiate), and writes the C header `$OUT_DIR/ReflexStance.h` from the
+//! Build script: reads the GUIDs and FMI 3 instantiation tokens from the committed
+//! modelDescription*.xml files (the FMU checks them in fmi2Instantiate and
+//! fmi3InstantiateCoSimulation), and writes the C header `$OUT_DIR/ReflexStance.h` from the
 //! `extern "C"` exports with cbindgen.
 
 use std::path::Path;
@@ -52,6 +53,16 @@ fn main() {
             "{00000000-0000-0000-0000-000000000000}".to_string()
         });
     println!("cargo:rustc-env=REFLEXSTANCE_FMI3_TOKEN={token}");
+    let ankle3_path = Path::new(&manifest_dir).join("modelDescription-ReflexAnkle-fmi3.xml");
+    println!("cargo:rerun-if-changed={}", ankle3_path.display());
+    let ankle_token = std::fs::read_to_string(&ankle3_path)
+        .ok()
+        .and_then(|xml| attribute(&xml, "instantiationToken"))
+        .unwrap_or_else(|| {
+            println!("cargo:warning=modelDescription-ReflexAnkle-fmi3.xml missing or without instantiationToken: run `reflex-stance model-description-fmi3 --ankle > modelDescription-ReflexAnkle-fmi3.xml`");
+            "{00000000-0000-0000-0000-000000000001}".to_string()
+        });
+    println!("cargo:rustc-env=REFLEXANKLE_FMI3_TOKEN={ankle_token}");
 
     // The header compile test (tests/fmi_c_header.rs) asks the cc crate for the compiler
     // of this target.

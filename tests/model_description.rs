@@ -131,3 +131,29 @@ fn committed_ankle_model_description_is_the_generated_one() {
     assert_eq!(reflex_stance::fmi2::ANKLE_GUID, reflex_sim::model_description::guid_for(&reflex_sim::ankle::DESCRIPTION));
     assert_ne!(reflex_stance::fmi2::ANKLE_GUID, reflex_stance::fmi2::GUID);
 }
+
+#[test]
+fn committed_ankle_fmi3_model_description_is_the_generated_one() {
+    use reflex_sim::model_description3::{generate_for, token_for, ANKLE};
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription-ReflexAnkle-fmi3.xml")).unwrap();
+    assert!(
+        committed == generate_for(&ANKLE),
+        "modelDescription-ReflexAnkle-fmi3.xml is stale: run `cargo run --release -- model-description-fmi3 --ankle > modelDescription-ReflexAnkle-fmi3.xml`"
+    );
+    assert_eq!(reflex_stance::fmi3::ANKLE_TOKEN, token_for(&ANKLE), "build.rs read a token that the ankle table does not generate");
+    // Four different identities: a blob of any of the four (model, interface) pairs is refused by the others.
+    let ids = [reflex_stance::fmi3::ANKLE_TOKEN, reflex_stance::fmi3::TOKEN, reflex_stance::fmi2::ANKLE_GUID, GUID];
+    for (i, a) in ids.iter().enumerate() {
+        assert!(ids[i + 1..].iter().all(|b| a != b), "{a} repeats");
+    }
+    // The ankle's forces depend at once on theta, by value reference (FMI 3), the rest on nothing.
+    let table = reflex_sim::ankle::VARIABLES;
+    let theta = table.iter().position(|v| v.name == "theta").unwrap();
+    for (vr, v) in table.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
+        let expected = if ["M_mus", "F_ta", "F_sol"].contains(&v.name) { theta.to_string() } else { String::new() };
+        assert!(committed.contains(&format!("<Output valueReference=\"{vr}\" dependencies=\"{expected}\"/>")), "{}", v.name);
+    }
+    // No fall: it never returns early; the stance model may.
+    assert!(committed.contains("mightReturnEarlyFromDoStep=\"false\""));
+    assert!(reflex_sim::model_description3::generate().contains("mightReturnEarlyFromDoStep=\"true\""));
+}

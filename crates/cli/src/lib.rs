@@ -38,7 +38,11 @@ enum Commands {
         ankle: bool,
     },
     /// Print the FMI 3.0 modelDescription.xml (modelDescription-fmi3.xml) from the same table
-    ModelDescriptionFmi3,
+    ModelDescriptionFmi3 {
+        /// The ankle actuator's (committed as modelDescription-ReflexAnkle-fmi3.xml)
+        #[arg(long)]
+        ankle: bool,
+    },
     /// Print the model's parameters (name, symbol, unit, default, range) as Markdown
     Parameters,
     Pulse(pulse::PulseArgs),
@@ -76,8 +80,12 @@ pub fn main(args: Vec<String>) -> ExitCode {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
         }
-        Commands::ModelDescriptionFmi3 => {
+        Commands::ModelDescriptionFmi3 { ankle: false } => {
             print!("{}", reflex_sim::model_description3::generate());
+            Ok(())
+        }
+        Commands::ModelDescriptionFmi3 { ankle: true } => {
+            print!("{}", reflex_sim::model_description3::generate_for(&reflex_sim::model_description3::ANKLE));
             Ok(())
         }
         Commands::ModelDescription { ankle: true } => {

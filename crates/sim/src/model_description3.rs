@@ -1,6 +1,8 @@
 //! The FMI 3.0 `modelDescription.xml`, generated from the same variable table as the FMI 2.0
 //! one ([`crate::model_description`]): the same names, value references, units,
-//! causalities, variabilities and start values, every variable a `Float64`.
+//! causalities, variabilities and start values, every variable a `Float64`. One generator
+//! for both FMUs of the library ([`Description3`]: the stance model, [`STANCE`], and the
+//! ankle actuator, [`ANKLE`], committed as `modelDescription-ReflexAnkle-fmi3.xml`).
 //!
 //! What FMI 3.0 adds or words differently:
 //! * the `instantiationToken` takes the place of the GUID: a hash of the document (with the
@@ -11,13 +13,31 @@
 //!   the table's range (its value references are the rows' positions);
 //! * the `<CoSimulation>` capabilities (FMI 3.0, 4.3.1): variable communication steps,
 //!   FMU state get/set and serialization, output derivatives up to
-//!   `maxOutputDerivativeOrder`, `mightReturnEarlyFromDoStep` (the fall); no event mode and
+//!   `maxOutputDerivativeOrder`, `mightReturnEarlyFromDoStep` (the stance model's fall;
+//!   false for the ankle actuator, which cannot fall); no event mode and
 //!   no intermediate update (why: `src/fmi3/mod.rs`). `canInterpolateInputs` has no FMI 3
 //!   counterpart (FMI 3.0 has no fmi3SetInputDerivatives): inputs are held over a step.
 
-use crate::model_description::{causality_name, format_real, guid_of, variability_name, xml_escape, MODEL_IDENTIFIER};
-use crate::variables::{Binding, Causality, Variable, UNITS, VARIABLES};
+use crate::model_description::{causality_name, format_real, guid_of, variability_name, xml_escape, Description};
+use crate::variables::{Binding, Causality, Variable, UNITS};
+use reflex_model::{InputSet, Inputs, JointInputs};
 use std::fmt::Write;
+
+/// What tells one FMI 3 description from another: the FMI 2 [`Description`] (identifier,
+/// text, variable table), and whether fmi3DoStep may return early (only a model that can
+/// end a run before the step's end, the stance model's fall, says so).
+pub struct Description3<I: 'static> {
+    pub base: &'static Description<I>,
+    /// `mightReturnEarlyFromDoStep`.
+    pub might_return_early: bool,
+}
+
+/// The stance FMU's (ReflexStance.fmu, `modelDescription-fmi3.xml`).
+pub const STANCE: Description3<Inputs> = Description3 { base: &crate::model_description::STANCE, might_return_early: true };
+
+/// The ankle actuator's (ReflexAnkle.fmu, `modelDescription-ReflexAnkle-fmi3.xml`): it has no
+/// fall, so every step ends where it was asked to.
+pub const ANKLE: Description3<JointInputs> = Description3 { base: &crate::ankle::DESCRIPTION, might_return_early: false };
 
 /// Value reference of the independent variable `time`: far past the table's rows, which
 /// are appended one by one (a test keeps the table below it).
@@ -48,9 +68,9 @@ pub fn type_name(unit: &str, display_unit: &str) -> Option<String> {
 }
 
 /// The declared types: one per (unit, display unit) pair in use, in order of first use.
-fn type_definitions() -> Vec<(String, &'static str, &'static str)> {
+fn type_definitions<I>(variables: &'static [Variable<I>]) -> Vec<(String, &'static str, &'static str)> {
     let mut types: Vec<(String, &str, &str)> = vec![("s".to_string(), "s", "")];
-    for v in VARIABLES {
+    for v in variables {
         if let Some(name) = type_name(v.unit, v.display_unit) {
             if !types.iter().any(|(n, _, _)| *n == name) {
                 types.push((name, v.unit, v.display_unit));
@@ -60,8 +80,7 @@ fn type_definitions() -> Vec<(String, &'static str, &'static str)> {
     types
 }
 
-fn float64_variable(out: &mut String, v: &Variable) {
-    let vr = v.value_reference();
+fn float64_variable<I: InputSet>(out: &mut String, vr: usize, v: &Variable<I>) {
     let _ = write!(
         out,
         "    <Float64 name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
@@ -82,25 +101,29 @@ fn float64_variable(out: &mut String, v: &Variable) {
     out.push_str("/>\n");
 }
 
-fn document(token: &str) -> String {
+fn document<I: InputSet>(description: &Description3<I>, token: &str) -> String {
+    let model_identifier = description.base.model_identifier;
+    let variables = description.base.variables;
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = write!(
         out,
-        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  instantiationToken=\"{token}\"\n  \
-         description=\"Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)\"\n  \
+        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  modelName=\"{model_identifier}\"\n  instantiationToken=\"{token}\"\n  \
+         description=\"{}\"\n  \
          version=\"{}\"\n  generationTool=\"reflex-stance {}\"\n  variableNamingConvention=\"flat\">\n\n",
+        xml_escape(description.base.text),
         env!("CARGO_PKG_VERSION"),
         env!("CARGO_PKG_VERSION"),
     );
     let _ = write!(
         out,
-        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    \
+        "  <CoSimulation\n    modelIdentifier=\"{model_identifier}\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    \
          canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    \
          providesAdjointDerivatives=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
-         maxOutputDerivativeOrder=\"{}\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"true\"\n    \
+         maxOutputDerivativeOrder=\"{}\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"{}\"\n    \
          canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"/>\n\n",
-        crate::variables::max_output_derivative_order(),
+        crate::variables::max_output_derivative_order_of(variables),
+        description.might_return_early,
     );
     out.push_str("  <UnitDefinitions>\n");
     for unit in UNITS {
@@ -117,7 +140,7 @@ fn document(token: &str) -> String {
         out.push_str("    </Unit>\n");
     }
     out.push_str("  </UnitDefinitions>\n\n  <TypeDefinitions>\n");
-    for (name, unit, display) in type_definitions() {
+    for (name, unit, display) in type_definitions(variables) {
         let _ = write!(out, "    <Float64Type name=\"{}\" unit=\"{}\"", xml_escape(&name), xml_escape(unit));
         if !display.is_empty() {
             let _ = write!(out, " displayUnit=\"{}\"", xml_escape(display));
@@ -137,29 +160,42 @@ fn document(token: &str) -> String {
         out,
         "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" description=\"Simulation time\" causality=\"independent\" variability=\"continuous\" declaredType=\"s\"/>"
     );
-    for v in VARIABLES {
-        float64_variable(&mut out, v);
+    for (vr, v) in variables.iter().enumerate() {
+        float64_variable(&mut out, vr, v);
     }
     out.push_str("  </ModelVariables>\n\n  <ModelStructure>\n");
-    // Co-simulation outputs are functions of the state only: no direct feedthrough.
-    for v in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
-        let _ = writeln!(out, "    <Output valueReference=\"{}\" dependencies=\"\"/>", v.value_reference());
+    // Co-simulation outputs are functions of the state, and of the inputs each row names
+    // (the ankle actuator's forces depend on the joint angle at once; FMI 3 names them by
+    // value reference): the stance model's have no direct feedthrough.
+    let vr_of = |name: &str| variables.iter().position(|v| v.name == name).expect("a dependency is a variable of the table");
+    for (vr, v) in variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
+        let dependencies: Vec<String> = v.depends_on.iter().map(|name| vr_of(name).to_string()).collect();
+        let _ = writeln!(out, "    <Output valueReference=\"{vr}\" dependencies=\"{}\"/>", dependencies.join(" "));
     }
     // In initialization they depend on the parameters: left as "all knowns".
-    for v in VARIABLES.iter().filter(|v| matches!(v.causality, Causality::Output | Causality::CalculatedParameter)) {
-        let _ = writeln!(out, "    <InitialUnknown valueReference=\"{}\"/>", v.value_reference());
+    for (vr, _) in variables.iter().enumerate().filter(|(_, v)| matches!(v.causality, Causality::Output | Causality::CalculatedParameter)) {
+        let _ = writeln!(out, "    <InitialUnknown valueReference=\"{vr}\"/>");
     }
     out.push_str("  </ModelStructure>\n\n</fmiModelDescription>\n");
     out
 }
 
-/// The complete FMI 3.0 modelDescription.xml for the current variable table.
+/// The complete FMI 3.0 modelDescription.xml of the stance model.
 pub fn generate() -> String {
-    let body = document(TOKEN_PLACEHOLDER);
-    document(&guid_of(&body))
+    generate_for(&STANCE)
 }
 
 /// The instantiation token `generate()` writes.
 pub fn generated_token() -> String {
-    guid_of(&document(TOKEN_PLACEHOLDER))
+    token_for(&STANCE)
+}
+
+/// The complete FMI 3.0 modelDescription.xml of any FMU of this workspace.
+pub fn generate_for<I: InputSet>(description: &Description3<I>) -> String {
+    document(description, &token_for(description))
+}
+
+/// The instantiation token [`generate_for`] writes.
+pub fn token_for<I: InputSet>(description: &Description3<I>) -> String {
+    guid_of(&document(description, TOKEN_PLACEHOLDER))
 }
