@@ -1,15 +1,21 @@
-//! One FMI 3.0 instance: what fmi3InstantiateCoSimulation returns as `fmi3Instance`.
+//! One FMI 3.0 instance: what fmi3InstantiateCoSimulation returns as `fmi3Instance`, of
+//! either hosted model ([`Hosted3`]: the stance model or the ankle actuator, picked by the
+//! instantiation token, as fmi2Instantiate picks by the GUID).
 //!
 //! The work is the FMI 2 glue's engine ([`crate::fmi2::instance::Instance`]: parameters,
-//! inputs, the [`reflex_sim::simulation::Simulation`], the stability report, the checks of
-//! every value), so both FMUs compute the same numbers from the same calls; this layer adds
-//! what FMI 3.0 says differently:
+//! inputs, the simulation ([`reflex_sim::simulation::Simulation`] or
+//! [`reflex_sim::ankle::AnkleSimulation`]), the stability report, the checks of every value),
+//! so both interfaces compute the same numbers from the same calls; this layer adds what
+//! FMI 3.0 says differently:
 //! * its own state machine ([`super::table`]) beside the engine's, which only knows
 //!   "initialized or not";
 //! * `fmi3EnterInitializationMode` carries the experiment (tolerance, start, stop time);
 //! * typed getters and setters with `nValues` (every variable is a Float64 scalar), and the
 //!   independent variable `time`;
-//! * the fall ends fmi3DoStep with fmi3OK, `terminateSimulation = true`, `lastSuccessfulTime`
+//! * inputs are held over a step: FMI 3.0 has no fmi3SetInputDerivatives, so the engine's
+//!   input polynomials are the values set (the ankle actuator's delayed reflexes see each
+//!   held piece as received, as in the FMI 2 FMU without input derivatives);
+//! * the fall (stance model only: the ankle actuator has none) ends fmi3DoStep with fmi3OK, `terminateSimulation = true`, `lastSuccessfulTime`
 //!   at the fall, and `earlyReturn = true` where the importer allowed early return (FMI 3.0,
 //!   4.2.1: the time reached is `lastSuccessfulTime`; terminateSimulation is one of the
 //!   reasons for an early return; without earlyReturnAllowed the FMU may still return
@@ -24,18 +30,43 @@ use crate::fmi2::error::{FmiError, Status};
 use crate::fmi2::instance::{parse_resource_location, Instance as Engine, InstanceData, ResourceLocation};
 use crate::fmi2::logger::{printable, Fmi3LogMessage, Logger};
 use crate::fmi2::state::FmuState;
+use crate::fmi2::instance::Hosted;
+use reflex_sim::ankle::AnkleSimulation;
 use reflex_sim::model_description3::TIME_VALUE_REFERENCE;
-use reflex_sim::variables::by_value_reference;
+use reflex_sim::simulation::Simulation;
 use serde::{Deserialize, Serialize};
+
+/// A model the FMI 3 glue hosts: the FMI 2 glue's [`Hosted`] with its FMI 3 identity.
+pub trait Hosted3: Hosted {
+    /// The instantiation token of the model's committed FMI 3 modelDescription.
+    const TOKEN: &'static str;
+    /// Marks a live FMI 3 instance of this model (the first field of [`Instance`]).
+    const LIVE_TAG3: u64;
+    /// Marks a live FMI 3 FMU state of this model.
+    const STATE_TAG3: u64;
+}
+
+impl Hosted3 for Simulation {
+    const TOKEN: &'static str = super::TOKEN;
+    const LIVE_TAG3: u64 = LIVE_TAG;
+    const STATE_TAG3: u64 = super::STATE_TAG;
+}
+
+impl Hosted3 for AnkleSimulation {
+    const TOKEN: &'static str = super::ANKLE_TOKEN;
+    const LIVE_TAG3: u64 = 0x5241_4933_496e_7374;
+    const STATE_TAG3: u64 = 0x5241_4633_6c69_7665;
+}
 
 /// What an FMU state of the FMI 3 glue keeps: its state-machine state and the engine's data.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Data {
+#[serde(bound = "S: Hosted")]
+pub struct Data<S: Hosted = Simulation> {
     pub state: State,
-    pub engine: InstanceData,
+    pub engine: InstanceData<S>,
 }
 
-impl Data {
+impl<S: Hosted> Data<S> {
     /// A decoded state's sense, after its checksum proved its bytes.
     pub fn check_consistent(&self) -> Result<(), String> {
         if !matches!(self.state, State::Instantiated | State::InitializationMode | State::StepMode | State::Terminated) {
@@ -45,22 +76,24 @@ impl Data {
     }
 }
 
-/// The snapshot behind an `fmi3FMUState`.
-pub type Snapshot = FmuState<Data>;
+/// The snapshot behind an `fmi3FMUState` of an instance of model `S`.
+pub type Snapshot<S = Simulation> = FmuState<Data<S>>;
 
-/// Marks a live FMI 3 instance (a different tag from the FMI 2 one: an FMI 2 component
-/// passed to an fmi3 function is refused, not misread).
+/// Marks a live FMI 3 instance of the stance model (a different tag from the FMI 2 one: an
+/// FMI 2 component passed to an fmi3 function is refused, not misread).
 pub(crate) const LIVE_TAG: u64 = 0x5253_4933_496e_7374;
 
-pub struct Instance {
+/// `repr(C)`: the tag comes first, where the exports read it to tell the models apart.
+#[repr(C)]
+pub struct Instance<S: Hosted3 = Simulation> {
     pub(crate) tag: u64,
-    pub engine: Engine,
+    pub engine: Engine<S>,
     pub state: State,
     /// fmi3InstantiateCoSimulation's earlyReturnAllowed.
     pub early_return_allowed: bool,
 }
 
-impl Drop for Instance {
+impl<S: Hosted3> Drop for Instance<S> {
     fn drop(&mut self) {
         self.tag = 0;
     }
@@ -73,8 +106,8 @@ pub enum InstantiateError {
     MissingInstanceName,
     #[error("argument instantiationToken is NULL")]
     MissingToken,
-    #[error("instantiationToken '{}' does not match the token of this FMU, {expected} (modelDescription.xml and binary from different builds?)", printable(.given))]
-    TokenMismatch { given: String, expected: &'static str },
+    #[error("instantiationToken '{}' is the token of neither model this library hosts (ReflexStance {}, ReflexAnkle {}): modelDescription.xml and binary from different builds?", printable(.given), super::TOKEN, super::ANKLE_TOKEN)]
+    TokenMismatch { given: String },
     #[error("eventModeUsed = true, but this FMU declares hasEventMode = false (it has no events to handle: the fall ends the run through terminateSimulation)")]
     EventModeNotProvided,
     #[error("{n} required intermediate variables given, but providesIntermediateUpdate is false and no variable has intermediateUpdate = true")]
@@ -123,7 +156,7 @@ pub struct Arguments {
 }
 
 /// The checks of fmi3InstantiateCoSimulation and the new instance.
-pub fn instantiate(args: Arguments) -> Result<Box<Instance>, (Logger, InstantiateError)> {
+pub fn instantiate(args: Arguments) -> Result<*mut std::os::raw::c_void, (Logger, InstantiateError)> {
     let logger = Logger::new_fmi3(args.log_message, args.environment, args.name.as_deref().unwrap_or("?"), args.logging_on, reword);
     let Some(name) = args.name.filter(|n| !n.trim().is_empty()) else {
         return Err((logger, InstantiateError::MissingInstanceName));
@@ -131,8 +164,11 @@ pub fn instantiate(args: Arguments) -> Result<Box<Instance>, (Logger, Instantiat
     let Some(token) = args.token else {
         return Err((logger, InstantiateError::MissingToken));
     };
-    if token != super::TOKEN {
-        return Err((logger, InstantiateError::TokenMismatch { given: token, expected: super::TOKEN }));
+    if token != super::TOKEN && token != super::ANKLE_TOKEN {
+        return Err((
+            logger,
+            InstantiateError::TokenMismatch { given: token },
+        ));
     }
     if args.event_mode_used {
         return Err((logger, InstantiateError::EventModeNotProvided));
@@ -153,9 +189,16 @@ pub fn instantiate(args: Arguments) -> Result<Box<Instance>, (Logger, Instantiat
         }
         Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
-    let engine = Engine::engine(name, logger, resource_dir);
-    engine.logger.event(|| format!("fmi3InstantiateCoSimulation: instance '{}' of token {token} created", printable(&engine.name)));
-    Ok(Box::new(Instance { tag: LIVE_TAG, engine, state: State::Instantiated, early_return_allowed: args.early_return_allowed }))
+    fn build<S: Hosted3>(name: String, logger: Logger, resource_dir: Option<std::path::PathBuf>, early_return_allowed: bool) -> *mut std::os::raw::c_void {
+        let engine = Engine::<S>::engine(name, logger, resource_dir);
+        engine.logger.event(|| format!("fmi3InstantiateCoSimulation: instance '{}' of {} (token {}) created", printable(&engine.name), S::MODEL_IDENTIFIER, S::TOKEN));
+        Box::into_raw(Box::new(Instance::<S> { tag: S::LIVE_TAG3, engine, state: State::Instantiated, early_return_allowed })) as *mut std::os::raw::c_void
+    }
+    Ok(if token == super::ANKLE_TOKEN {
+        build::<AnkleSimulation>(name, logger, resource_dir, args.early_return_allowed)
+    } else {
+        build::<Simulation>(name, logger, resource_dir, args.early_return_allowed)
+    })
 }
 
 /// What fmi3DoStep hands back besides its status.
@@ -173,7 +216,7 @@ fn check_count(n_values: usize, vrs: &[u32]) -> Result<(), FmiError> {
     Ok(())
 }
 
-impl Instance {
+impl<S: Hosted3> Instance<S> {
     pub fn enter_initialization_mode(&mut self, tolerance: Option<f64>, start_time: f64, stop_time: Option<f64>) -> Result<Status, FmiError> {
         let status = self.engine.setup_experiment(tolerance, start_time, stop_time)?;
         let status = status.rise(self.engine.enter_initialization_mode()?);
@@ -230,7 +273,7 @@ impl Instance {
         match vrs.first() {
             None => Ok(Status::Ok),
             Some(&vr) if vr == TIME_VALUE_REFERENCE => Err(FmiError::WrongType { name: "time", vr, type_name }),
-            Some(&vr) => match by_value_reference(vr) {
+            Some(&vr) => match S::variables().get(vr as usize) {
                 Some(variable) => Err(FmiError::WrongType { name: variable.name, vr, type_name }),
                 None => Err(FmiError::UnknownValueReference { vr }),
             },
@@ -273,11 +316,11 @@ impl Instance {
         }
     }
 
-    pub fn snapshot(&self) -> Snapshot {
-        FmuState::new(Data { state: self.state, engine: self.engine.snapshot_data() }, super::TOKEN, super::STATE_TAG)
+    pub fn snapshot(&self) -> Snapshot<S> {
+        FmuState::new(Data { state: self.state, engine: self.engine.snapshot_data() }, S::TOKEN, S::STATE_TAG3)
     }
 
-    pub fn restore(&mut self, state: &Snapshot) -> Result<Status, FmiError> {
+    pub fn restore(&mut self, state: &Snapshot<S>) -> Result<Status, FmiError> {
         self.engine.restore_data(&state.data.engine);
         self.state = state.data.state;
         self.engine.logger.event(|| format!("fmi3SetFMUState: restored to t = {} s in {}", self.engine.data.time, self.state));

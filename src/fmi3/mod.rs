@@ -43,6 +43,11 @@ pub use table::{Function, State};
 /// fmi3InstantiateCoSimulation refuses any other, and a serialized FMU state carries it.
 pub const TOKEN: &str = env!("REFLEXSTANCE_FMI3_TOKEN");
 
-/// Marks a live FMI 3 FMU state (`fmi3FMUState`), distinct from the FMI 2 states' tags, so
+/// The instantiation token of the committed modelDescription-ReflexAnkle-fmi3.xml (the ankle
+/// actuator, which the FMI 3 glue hosts too: [`instance::Hosted3`]).
+pub const ANKLE_TOKEN: &str = env!("REFLEXANKLE_FMI3_TOKEN");
+
+/// Marks a live FMI 3 FMU state of the stance model (`fmi3FMUState`), distinct from the FMI 2
+/// states' tags and the ankle's ([`instance::Hosted3::STATE_TAG3`]), so
 /// that a state of one interface handed to the other is refused, not misread.
 pub(crate) const STATE_TAG: u64 = 0x5253_4633_6c69_7665;

@@ -2,7 +2,9 @@
 //! executable (in the platform folder of the host: [`super::platform`]), the generated
 //! modelDescription.xml, the repository's `resources/` and a generated
 //! `documentation/index.html`; beside it the FMI 3.0 FMU `target/fmu/fmi3/ReflexStance.fmu`
-//! with the same library ([`pack_fmu3`]). The `pack` command and its modes (`--portable`, `--merge`, `--cross-check`) are in
+//! with the same library ([`pack_fmu3`]), and the ankle actuator's ReflexAnkle.fmu in both
+//! (`target/fmu/ReflexAnkle.fmu`, [`pack_ankle_fmu`]; `target/fmu/fmi3/ReflexAnkle.fmu`,
+//! [`pack_ankle_fmu3`]). The `pack` command and its modes (`--portable`, `--merge`, `--cross-check`) are in
 //! [`super::pack_command`].
 
 use super::platform::{cargo_library_file_name, host_platform, Platform};
@@ -301,6 +303,57 @@ pub fn pack_ankle_fmu(out: &Path) -> Result<PathBuf, String> {
     add("documentation/index.html", ankle_documentation_html().as_bytes())?;
     zip.finish().map_err(|e| format!("zip: {e}"))?;
     Ok(out.to_path_buf())
+}
+
+/// Default location of the FMI 3.0 ankle actuator FMU: `target/fmu/fmi3/ReflexAnkle.fmu`.
+pub fn default_ankle_fmu3_path() -> Result<PathBuf, String> {
+    Ok(default_fmu3_path()?.with_file_name(format!("{}.fmu", reflex_sim::ankle::MODEL_IDENTIFIER)))
+}
+
+/// Writes the FMI 3.0 ReflexAnkle.fmu to `out`: the ankle's FMI 3 description
+/// (`model_description3::ANKLE`, the same table as its FMI 2 one) and the same library as
+/// every other FMU here, under the ankle's modelIdentifier in `binaries/<tuple>/`
+/// (fmi3InstantiateCoSimulation picks the model by the instantiation token).
+pub fn pack_ankle_fmu3(out: &Path) -> Result<PathBuf, String> {
+    use reflex_sim::model_description3::{generate_for, token_for, ANKLE};
+    if token_for(&ANKLE) != reflex_stance::fmi3::ANKLE_TOKEN {
+        return Err(format!(
+            "modelDescription-ReflexAnkle-fmi3.xml at the repository root is stale (token {} compiled in, {} generated): \
+             run `cargo run --release -- model-description-fmi3 --ankle > modelDescription-ReflexAnkle-fmi3.xml` and rebuild",
+            reflex_stance::fmi3::ANKLE_TOKEN,
+            token_for(&ANKLE)
+        ));
+    }
+    let library = shared_library()?;
+    let library = std::fs::read(&library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", generate_for(&ANKLE).as_bytes())?;
+    let binary = format!("binaries/{}/{}{}", fmi3_platform_tuple()?, ANKLE.base.model_identifier, std::env::consts::DLL_SUFFIX);
+    add(&binary, &library)?;
+    add("documentation/index.html", ankle_documentation3_html().as_bytes())?;
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    Ok(out.to_path_buf())
+}
+
+/// The FMI 3.0 ReflexAnkle.fmu's page: the FMI 2 one with what differs first.
+fn ankle_documentation3_html() -> String {
+    let note = "<p><b>This is the FMI 3.0 Co-Simulation FMU</b> (the same library, table and numbers as the FMI 2.0 \
+ReflexAnkle.fmu). The text below names the FMI 2 functions; in FMI 3: <code>fmi3EnterInitializationMode</code> takes the \
+experiment, values are <code>Float64</code> (<code>fmi3GetFloat64</code>, <code>fmi3SetFloat64</code>), output derivatives \
+come from <code>fmi3GetOutputDerivatives</code>, and <b>inputs are held over a step</b>: FMI 3 has no input derivatives, so \
+the coupling error falls linearly with the step (as the FMI 2 FMU's without input derivatives). The actuator cannot fall: \
+every <code>fmi3DoStep</code> ends where it was asked to. The independent variable <code>time</code> (s) has value \
+reference 1000000.</p>\n";
+    ankle_documentation_html().replacen("</h1>\n", &format!("</h1>\n{note}"), 1)
 }
 
 /// ReflexAnkle.fmu's `documentation/index.html`: the coupling contract and the variables.

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 
 const USAGE: &str = "reflex-stance pack [-o PATH]
          the FMU for this platform (binaries/linux64|darwin64|win64), default target/fmu/ReflexStance.fmu,
-         and (without -o) the FMI 3.0 FMU target/fmu/fmi3/ReflexStance.fmu (binaries/x86_64-linux|...)
+         and (without -o) the FMI 3.0 FMU target/fmu/fmi3/ReflexStance.fmu (binaries/x86_64-linux|...);
+         beside each, the ankle actuator ReflexAnkle.fmu (FMI 2.0 and FMI 3.0) from the same library
        reflex-stance pack --portable [-o PATH]
          Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
          cargo-zigbuild and zig (installed from PyPI into a cache if missing),
@@ -106,6 +107,9 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
             // The ankle actuator, from the same library, beside it.
             let ankle = out.with_file_name(format!("{}.fmu", reflex_sim::ankle::MODEL_IDENTIFIER));
             println!("packed {}", super::pack::pack_ankle_fmu(&ankle)?.display());
+            if args.out.is_none() {
+                println!("packed {}", super::pack::pack_ankle_fmu3(&super::pack::default_ankle_fmu3_path()?)?.display());
+            }
         }
         PackRequest::Portable { out } => {
             let out = match out {
