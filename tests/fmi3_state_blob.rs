@@ -134,3 +134,102 @@ fn a_blob_continues_bit_for_bit_and_foreign_or_damaged_ones_are_refused() {
         fmi3FreeInstance(b);
     }
 }
+
+/// The ankle actuator through the same exports (picked by its token): its blobs restore into
+/// its instances only; a stance state, live or serialized, is refused by an ankle instance
+/// with the reason, and the other way round; the FMI 2 ankle's blob too.
+#[test]
+fn states_of_the_ankle_and_the_stance_model_are_refused_by_each_other() {
+    unsafe {
+        let log = Log::default();
+        let stance = instance(&log);
+        let token = CString::new(ANKLE_TOKEN).unwrap();
+        let new_ankle = || {
+            let c = fmi3InstantiateCoSimulation(c"ankle".as_ptr(), token.as_ptr(), null(), false, false, false, false, null(), 0, &log as *const Log as *mut c_void, Some(record), None);
+            assert!(!c.is_null());
+            c
+        };
+        let ankle = new_ankle();
+        for c in [stance, ankle] {
+            assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), fmi3Status::fmi3OK);
+            assert_eq!(fmi3ExitInitializationMode(c), fmi3Status::fmi3OK);
+        }
+        // The ankle's theta is an input (its own value reference); lean it and step.
+        let theta = reflex_sim::ankle::VARIABLES.iter().position(|v| v.name == "theta").unwrap() as u32;
+        assert_eq!(fmi3SetFloat64(ankle, &theta, 1, &0.01, 1), fmi3Status::fmi3OK);
+        let mut t = 0.0;
+        for _ in 0..10 {
+            step(stance, t, 0.01);
+            t = step(ankle, t, 0.01);
+        }
+        let (mut ankle_state, mut stance_state) = (null_mut(), null_mut());
+        assert_eq!(fmi3GetFMUState(ankle, &mut ankle_state), fmi3Status::fmi3OK);
+        assert_eq!(fmi3GetFMUState(stance, &mut stance_state), fmi3Status::fmi3OK);
+        let serialized = |c: fmi3Instance, s: fmi3FMUState| {
+            let mut size = 0;
+            assert_eq!(fmi3SerializedFMUStateSize(c, s, &mut size), fmi3Status::fmi3OK);
+            let mut bytes = vec![0u8; size];
+            assert_eq!(fmi3SerializeFMUState(c, s, bytes.as_mut_ptr(), size), fmi3Status::fmi3OK);
+            bytes
+        };
+        let (ankle_blob, stance_blob) = (serialized(ankle, ankle_state), serialized(stance, stance_state));
+        let fmi2_ankle_blob = {
+            let l2 = reflex_stance::fmi2::host::RecordingLog::default();
+            let functions = l2.callbacks();
+            let guid = CString::new(reflex_stance::fmi2::ANKLE_GUID).unwrap();
+            let c2 = reflex_stance::fmi2::fmi2Instantiate(c"two".as_ptr(), reflex_stance::fmi2::ffi::fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
+            let blob = reflex_stance::fmi2::host::current_state_bytes(c2).unwrap();
+            reflex_stance::fmi2::fmi2FreeInstance(c2);
+            blob
+        };
+        let refused = |c: fmi3Instance, what: &str, reason: &str, call: &dyn Fn() -> fmi3Status| {
+            assert_eq!(fmi3Reset(c), fmi3Status::fmi3OK);
+            log.0.lock().unwrap().clear();
+            assert_eq!(call(), fmi3Status::fmi3Error, "{what}");
+            let messages = log.0.lock().unwrap().clone();
+            assert!(messages.iter().any(|m| m.contains(reason)), "{what}: {messages:?}");
+        };
+        let other = "an FMU state of the other model this library hosts";
+        refused(ankle, "a live stance state into the ankle", other, &|| fmi3SetFMUState(ankle, stance_state));
+        refused(stance, "a live ankle state into the stance model", other, &|| fmi3SetFMUState(stance, ankle_state));
+        refused(ankle, "serializing a stance state with the ankle", other, &|| {
+            let mut size = 0;
+            fmi3SerializedFMUStateSize(ankle, stance_state, &mut size)
+        });
+        refused(ankle, "freeing a stance state with the ankle", other, &|| {
+            let mut slot = stance_state;
+            fmi3FreeFMUState(ankle, &mut slot)
+        });
+        assert!(!stance_state.is_null(), "a refused free leaves the state as it was");
+        for (c, blob, what) in [(ankle, &stance_blob, "a stance blob into the ankle"), (stance, &ankle_blob, "an ankle blob into the stance model"), (ankle, &fmi2_ankle_blob, "an FMI 2 ankle blob")] {
+            refused(c, what, "saved by a different FMU", &|| {
+                let mut out = null_mut();
+                let status = fmi3DeserializeFMUState(c, blob.as_ptr(), blob.len(), &mut out);
+                assert!(out.is_null(), "{what}");
+                status
+            });
+        }
+        // Its own blob restores into a fresh ankle instance and continues bit for bit.
+        let fresh = new_ankle();
+        let mut restored = null_mut();
+        assert_eq!(fmi3DeserializeFMUState(fresh, ankle_blob.as_ptr(), ankle_blob.len(), &mut restored), fmi3Status::fmi3OK);
+        assert_eq!(fmi3SetFMUState(fresh, restored), fmi3Status::fmi3OK);
+        assert_eq!(fmi3SetFMUState(ankle, ankle_state), fmi3Status::fmi3OK);
+        let m_mus = reflex_sim::ankle::VARIABLES.iter().position(|v| v.name == "M_mus").unwrap() as u32;
+        for _ in 0..10 {
+            step(ankle, t, 0.01);
+            t = step(fresh, t, 0.01);
+            let (mut a, mut b) = (0.0, 0.0);
+            fmi3GetFloat64(ankle, &m_mus, 1, &mut a, 1);
+            fmi3GetFloat64(fresh, &m_mus, 1, &mut b, 1);
+            assert_eq!(a.to_bits(), b.to_bits());
+            assert!(a < -10.0, "the tendons resist the lean: {a}");
+        }
+        for (c, s) in [(fresh, &mut restored), (ankle, &mut ankle_state), (stance, &mut stance_state)] {
+            assert_eq!(fmi3FreeFMUState(c, s), fmi3Status::fmi3OK);
+        }
+        for c in [stance, ankle, fresh] {
+            fmi3FreeInstance(c);
+        }
+    }
+}

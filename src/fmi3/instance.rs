@@ -106,7 +106,7 @@ pub enum InstantiateError {
     MissingInstanceName,
     #[error("argument instantiationToken is NULL")]
     MissingToken,
-    #[error("instantiationToken '{}' is the token of neither model this library hosts (ReflexStance {}, ReflexAnkle {}): modelDescription.xml and binary from different builds?", printable(.given), super::TOKEN, super::ANKLE_TOKEN)]
+    #[error("instantiationToken '{}' does not match the token of either model this library hosts (ReflexStance {}, ReflexAnkle {}): modelDescription.xml and binary from different builds?", printable(.given), super::TOKEN, super::ANKLE_TOKEN)]
     TokenMismatch { given: String },
     #[error("eventModeUsed = true, but this FMU declares hasEventMode = false (it has no events to handle: the fall ends the run through terminateSimulation)")]
     EventModeNotProvided,

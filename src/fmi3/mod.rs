@@ -15,6 +15,20 @@
 //! beside the FMI 2 one), the state-blob frame ([`crate::fmi2::state`], tagged here with
 //! [`TOKEN`] instead of the GUID), the checked reading of C arrays and the error texts.
 //!
+//! # Two models, one library
+//! As in FMI 2 (`crate::fmi2`, "Two models, one library"), the binary is packed as the FMI 3
+//! ReflexStance.fmu and ReflexAnkle.fmu (the ankle actuator, `modelDescription-ReflexAnkle-fmi3.xml`).
+//! Everything here is generic over the model ([`instance::Hosted3`]): fmi3InstantiateCoSimulation
+//! picks it by the instantiation token ([`TOKEN`], [`ANKLE_TOKEN`]), each instance and FMU
+//! state carries its model's tag in its first word, and every export runs its one body for
+//! that model (`on_instance3!`). A live state of one model handed to the other's instance is
+//! refused naming the reason; a serialized one names its model's token. The ankle's inputs
+//! (theta, omega, du_ta, du_sol) are held over a step, like the stance model's: FMI 3 has no
+//! input derivatives, so the coupling error of a master falls linearly with the step
+//! (the FMI 2 ReflexAnkle follows input derivatives and does better). Output derivatives come
+//! from fmi3GetOutputDerivatives as the ankle computes them. The ankle cannot fall: its
+//! fmi3DoStep always reaches the step's end (`mightReturnEarlyFromDoStep = false`).
+//!
 //! # What FMI 3.0 offers and this FMU declines, and why
 //! * **Event Mode** (`hasEventMode = false`). FMI 3.0 (4.2.1, fmi3EnterEventMode) has the
 //!   importer enter Event Mode to update discrete states and clocks at an event. The only
