@@ -385,5 +385,19 @@ fn a_null_instance_is_refused_and_free_ignores_it() {
         let c2 = reflex_stance::fmi2::fmi2Instantiate(c"x".as_ptr(), reflex_stance::fmi2::ffi::fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
         assert_eq!(fmi3GetFloat64(c2, &0, 1, &mut f, 1), fmi3Status::fmi3Error);
         reflex_stance::fmi2::fmi2FreeInstance(c2);
+        // Nor is an FMI 2 ankle component; and an FMI 3 ankle instance is no FMI 2 component.
+        let guid = CString::new(reflex_stance::fmi2::ANKLE_GUID).unwrap();
+        let c2 = reflex_stance::fmi2::fmi2Instantiate(c"x".as_ptr(), reflex_stance::fmi2::ffi::fmi2Type::fmi2CoSimulation, guid.as_ptr(), null(), &functions, 0, 0);
+        assert!(!c2.is_null());
+        assert_eq!(fmi3GetFloat64(c2, &0, 1, &mut f, 1), fmi3Status::fmi3Error);
+        assert_eq!(fmi3DoStep(c2, 0.0, 0.1, false, &mut a, &mut b, &mut d, &mut f), fmi3Status::fmi3Error);
+        reflex_stance::fmi2::fmi2FreeInstance(c2);
+        let token = CString::new(ANKLE_TOKEN).unwrap();
+        let c3 = fmi3InstantiateCoSimulation(c"x".as_ptr(), token.as_ptr(), null(), false, false, false, false, null(), 0, null_mut(), None, None);
+        assert!(!c3.is_null());
+        let mut r = 0.0;
+        assert_eq!(reflex_stance::fmi2::fmi2GetReal(c3, &0, 1, &mut r), reflex_stance::fmi2::ffi::fmi2Status::fmi2Error);
+        assert_eq!(fmi3GetFloat64(c3, &0, 1, &mut f, 1), fmi3Status::fmi3OK, "the ankle's value reference 0 is a parameter");
+        fmi3FreeInstance(c3);
     }
 }
