@@ -2,9 +2,9 @@
 //! standard names and C signatures (`fmi3FunctionTypes.h`). Each is one line into
 //! [`guard`] through `on_instance3!`, which reads the instance's tag and runs the same body
 //! for the model it was instantiated with (ReflexStance or ReflexAnkle:
-//! [`super::instance::Hosted3`]); the work is in [`super::instance::Instance`]. The typed getters and setters of the types this
-//! FMU has no variables of are written by one macro: they all refuse a value reference the
-//! same way. fmi3InstantiateModelExchange and fmi3InstantiateScheduledExecution exist so an
+//! [`super::instance::Hosted3`]); the work is in [`super::instance::Instance`]. The typed
+//! getters and setters of the types this FMU has no variables of are written by one macro:
+//! they all refuse a value reference the same way. fmi3InstantiateModelExchange and fmi3InstantiateScheduledExecution exist so an
 //! importer probing them gets NULL with the reason in its log, not a missing symbol.
 
 #![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
