@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="ReflexAnkle"
-  instantiationToken="{3537e052-f6aa-4978-865a-a58e1c9f3cca}"
+  instantiationToken="{ab1a0cb1-62b5-6dc8-bd0d-c04dabe9bf58}"
   description="Reflex-controlled ankle muscles (tibialis anterior and soleus of both legs, Hill-type, with delayed reflex feedback of muscle length, velocity and force; Verdaasdonk et al.) as an actuator: joint angle and velocity in, muscle moment out"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -122,8 +122,8 @@
     <Float64 name="se_xm" valueReference="20" description="SE extension at F_max, normalised on l_m0" causality="parameter" variability="fixed" start="0.043"/>
     <Float64 name="tau_ac" valueReference="21" description="Activation time constant (rising activation)" causality="parameter" variability="fixed" declaredType="s" start="0.01133"/>
     <Float64 name="tau_da" valueReference="22" description="Deactivation time constant (falling activation)" causality="parameter" variability="fixed" declaredType="s" start="0.03158"/>
-    <Float64 name="theta" valueReference="23" description="Ankle angle of the body model, forward positive (the stance model&apos;s convention); continuous: follows the input derivatives a master sets" causality="input" variability="continuous" declaredType="rad" start="0.0"/>
-    <Float64 name="omega" valueReference="24" description="Angular velocity of the body about the ankle; continuous: follows the input derivatives a master sets" causality="input" variability="continuous" declaredType="rad/s" start="0.0"/>
+    <Float64 name="theta" valueReference="23" description="Ankle angle of the body model, forward positive (the stance model&apos;s convention); continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous" declaredType="rad" start="0.0"/>
+    <Float64 name="omega" valueReference="24" description="Angular velocity of the body about the ankle; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous" declaredType="rad/s" start="0.0"/>
     <Float64 name="du_ta" valueReference="25" description="Neural input fluctuation added to u of the tibialis anterior" causality="input" variability="continuous" start="0.0"/>
     <Float64 name="du_sol" valueReference="26" description="Neural input fluctuation added to u of the soleus" causality="input" variability="continuous" start="0.0"/>
     <Float64 name="M_mus" valueReference="27" description="Net muscle moment of both legs about the ankle, positive tilts forward: apply it to the body" causality="output" variability="continuous" initial="calculated" declaredType="N.m"/>

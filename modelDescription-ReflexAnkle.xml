@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexAnkle"
-  guid="{c386b493-3a6c-26bf-a3e5-6a7b9ed81e73}"
+  guid="{07485c6e-d035-c33c-11b6-8907b0544bf5}"
   description="Reflex-controlled ankle muscles (tibialis anterior and soleus of both legs, Hill-type, with delayed reflex feedback of muscle length, velocity and force; Verdaasdonk et al.) as an actuator: joint angle and velocity in, muscle moment out"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -176,11 +176,11 @@
       <Real unit="s" start="0.03158"/>
     </ScalarVariable>
     <!-- 23 -->
-    <ScalarVariable name="theta" valueReference="23" description="Ankle angle of the body model, forward positive (the stance model&apos;s convention); continuous: follows the input derivatives a master sets" causality="input" variability="continuous">
+    <ScalarVariable name="theta" valueReference="23" description="Ankle angle of the body model, forward positive (the stance model&apos;s convention); continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
     <!-- 24 -->
-    <ScalarVariable name="omega" valueReference="24" description="Angular velocity of the body about the ankle; continuous: follows the input derivatives a master sets" causality="input" variability="continuous">
+    <ScalarVariable name="omega" valueReference="24" description="Angular velocity of the body about the ankle; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
     <!-- 25 -->

@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="ReflexStance"
-  instantiationToken="{ddf7f526-962d-6751-bdf5-e75d4f555a53}"
+  instantiationToken="{9e24452d-7afd-d069-55b6-c2132995da22}"
   description="Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -150,7 +150,7 @@
     <Float64 name="lambda_im" valueReference="43" description="Imaginary part (&gt;= 0) of the rightmost characteristic root" causality="calculatedParameter" variability="tunable" initial="calculated" declaredType="rad/s"/>
     <Float64 name="kp_min" valueReference="44" description="Fold gain: the smallest kp giving positive ankle stiffness at the current u and kf" causality="calculatedParameter" variability="tunable" initial="calculated" declaredType="1/m"/>
     <Float64 name="K_ankle" valueReference="45" description="Total static ankle stiffness, muscles plus gravity" causality="calculatedParameter" variability="tunable" initial="calculated" declaredType="N.m/rad shown in N.m/deg"/>
-    <Float64 name="M_ext" valueReference="46" description="External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: follows the input derivatives a master sets" causality="input" variability="continuous" declaredType="N.m" start="0.0"/>
+    <Float64 name="M_ext" valueReference="46" description="External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous" declaredType="N.m" start="0.0"/>
   </ModelVariables>
 
   <ModelStructure>

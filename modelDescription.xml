@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexStance"
-  guid="{67eb2e47-3738-043b-e136-6f7cb361fb6d}"
+  guid="{6c455068-a739-bfbb-c8ce-6199d478ea2a}"
   description="Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -268,7 +268,7 @@
       <Real unit="N.m/rad" displayUnit="N.m/deg"/>
     </ScalarVariable>
     <!-- 46 -->
-    <ScalarVariable name="M_ext" valueReference="46" description="External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: follows the input derivatives a master sets" causality="input" variability="continuous">
+    <ScalarVariable name="M_ext" valueReference="46" description="External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)" causality="input" variability="continuous">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>

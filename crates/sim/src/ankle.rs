@@ -323,8 +323,8 @@ pub fn initial_outputs(params: &Params, inputs: &InputSignal<JointInputs>) -> Re
 
 /// The rows after the parameters.
 const NON_PARAMETER_ROWS: &[Variable<JointInputs>] = &[
-    input!("theta", theta, Continuous, "rad", "Ankle angle of the body model, forward positive (the stance model's convention); continuous: follows the input derivatives a master sets"),
-    input!("omega", omega, Continuous, "rad/s", "Angular velocity of the body about the ankle; continuous: follows the input derivatives a master sets"),
+    input!("theta", theta, Continuous, "rad", "Ankle angle of the body model, forward positive (the stance model's convention); continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)"),
+    input!("omega", omega, Continuous, "rad/s", "Angular velocity of the body about the ankle; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)"),
     input!("du_ta", du_ta, Continuous, "", "Neural input fluctuation added to u of the tibialis anterior"),
     input!("du_sol", du_sol, Continuous, "", "Neural input fluctuation added to u of the soleus"),
     reported!("M_mus", m_mus, Output, Continuous, "N.m", "", "Net muscle moment of both legs about the ankle, positive tilts forward: apply it to the body", None, &["theta"]),

@@ -272,7 +272,7 @@ const NON_PARAMETER_ROWS: &[Variable] = &[
     reported!("kp_min", kp_min, CalculatedParameter, Tunable, "1/m", "", "Fold gain: the smallest kp giving positive ankle stiffness at the current u and kf"),
     reported!("K_ankle", k_ankle, CalculatedParameter, Tunable, "N.m/rad", "N.m/deg", "Total static ankle stiffness, muscles plus gravity"),
     // appended (value references are positions)
-    input!("M_ext", m_ext, Continuous, "N.m", "External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: follows the input derivatives a master sets"),
+    input!("M_ext", m_ext, Continuous, "N.m", "External moment about the ankle from a coupled model (exoskeleton, platform controller), added to M_p, positive tilts forward; continuous: held over a communication step, or following the Taylor polynomial of the derivatives a master sets with fmi2SetRealInputDerivatives (FMI 2.0; FMI 3.0 holds it)"),
 ];
 
 const N_VARIABLES: usize = PARAMETERS.len() + NON_PARAMETER_ROWS.len();
