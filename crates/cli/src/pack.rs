@@ -153,6 +153,50 @@ res = simulate_fmu('{id}.fmu', fmi_type='CoSimulation', stop_time=10, output_int
     )
 }
 
+fn read_library(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("reading the library {}: {e}", path.display()))
+}
+
+/// An FMU being written: a zip archive whose entries are deflated in the order added (every
+/// FMU here is written by this one writer).
+struct FmuArchive {
+    out: PathBuf,
+    zip: zip::ZipWriter<File>,
+}
+
+impl FmuArchive {
+    fn create(out: &Path) -> Result<FmuArchive, String> {
+        if let Some(parent) = out.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+        }
+        let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
+        Ok(FmuArchive { out: out.to_path_buf(), zip: zip::ZipWriter::new(file) })
+    }
+
+    fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        self.zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        self.zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+    }
+
+    /// Every file under the repository's `resources/` as `resources/...`.
+    fn add_resources(&mut self) -> Result<(), String> {
+        let resources = Path::new(RESOURCES_DIR);
+        if resources.is_dir() {
+            for relative in files_under(resources)? {
+                let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
+                self.add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<PathBuf, String> {
+        self.zip.finish().map_err(|e| format!("zip: {e}"))?;
+        Ok(self.out)
+    }
+}
+
 /// Writes the FMU with the library built next to this executable, for the host platform,
 /// to `out` and returns its path.
 pub fn pack_fmu(out: &Path) -> Result<PathBuf, String> {
@@ -170,29 +214,13 @@ pub fn pack_fmu_with(out: &Path, library: &Path, platform: Platform) -> Result<P
             model_description::generated_guid()
         ));
     }
-    let library = std::fs::read(library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
-    }
-    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
-        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
-    };
-    add("modelDescription.xml", xml.as_bytes())?;
-    add(&platform.binary_path(MODEL_IDENTIFIER), &library)?;
-    add("documentation/index.html", documentation_html().as_bytes())?;
-    let resources = Path::new(RESOURCES_DIR);
-    if resources.is_dir() {
-        for relative in files_under(resources)? {
-            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
-            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
-        }
-    }
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(out.to_path_buf())
+    let library = read_library(library)?;
+    let mut archive = FmuArchive::create(out)?;
+    archive.add("modelDescription.xml", xml.as_bytes())?;
+    archive.add(&platform.binary_path(MODEL_IDENTIFIER), &library)?;
+    archive.add("documentation/index.html", documentation_html().as_bytes())?;
+    archive.add_resources()?;
+    archive.finish()
 }
 
 /// FMI 3.0's platform tuple of the host (`<arch>-<os>`, FMI 3.0 2.5.1.4.1), e.g. x86_64-linux.
@@ -247,29 +275,13 @@ pub fn pack_fmu3_with(out: &Path, library: &Path, tuple: &str) -> Result<PathBuf
             model_description3::generated_token()
         ));
     }
-    let library = std::fs::read(library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
-    }
-    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
-        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
-    };
-    add("modelDescription.xml", model_description3::generate().as_bytes())?;
-    add(&format!("binaries/{tuple}/{MODEL_IDENTIFIER}{}", std::env::consts::DLL_SUFFIX), &library)?;
-    add("documentation/index.html", documentation3_html().as_bytes())?;
-    let resources = Path::new(RESOURCES_DIR);
-    if resources.is_dir() {
-        for relative in files_under(resources)? {
-            let bytes = std::fs::read(resources.join(&relative)).map_err(|e| e.to_string())?;
-            add(&format!("resources/{}", relative.to_string_lossy()), &bytes)?;
-        }
-    }
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(out.to_path_buf())
+    let library = read_library(library)?;
+    let mut archive = FmuArchive::create(out)?;
+    archive.add("modelDescription.xml", model_description3::generate().as_bytes())?;
+    archive.add(&format!("binaries/{tuple}/{MODEL_IDENTIFIER}{}", std::env::consts::DLL_SUFFIX), &library)?;
+    archive.add("documentation/index.html", documentation3_html().as_bytes())?;
+    archive.add_resources()?;
+    archive.finish()
 }
 
 /// Writes ReflexAnkle.fmu (the ankle actuator: reflex_sim::ankle) to `out` with the library
@@ -286,23 +298,12 @@ pub fn pack_ankle_fmu(out: &Path) -> Result<PathBuf, String> {
             model_description::guid_for(description)
         ));
     }
-    let library = shared_library()?;
-    let library = std::fs::read(&library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
-    }
-    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
-        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
-    };
-    add("modelDescription.xml", xml.as_bytes())?;
-    add(&host_platform()?.binary_path(description.model_identifier), &library)?;
-    add("documentation/index.html", ankle_documentation_html().as_bytes())?;
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(out.to_path_buf())
+    let library = read_library(&shared_library()?)?;
+    let mut archive = FmuArchive::create(out)?;
+    archive.add("modelDescription.xml", xml.as_bytes())?;
+    archive.add(&host_platform()?.binary_path(description.model_identifier), &library)?;
+    archive.add("documentation/index.html", ankle_documentation_html().as_bytes())?;
+    archive.finish()
 }
 
 /// Default location of the FMI 3.0 ankle actuator FMU: `target/fmu/fmi3/ReflexAnkle.fmu`.
@@ -324,24 +325,13 @@ pub fn pack_ankle_fmu3(out: &Path) -> Result<PathBuf, String> {
             token_for(&ANKLE)
         ));
     }
-    let library = shared_library()?;
-    let library = std::fs::read(&library).map_err(|e| format!("reading the library {}: {e}", library.display()))?;
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
-    }
-    let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
-        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
-    };
-    add("modelDescription.xml", generate_for(&ANKLE).as_bytes())?;
+    let library = read_library(&shared_library()?)?;
+    let mut archive = FmuArchive::create(out)?;
+    archive.add("modelDescription.xml", generate_for(&ANKLE).as_bytes())?;
     let binary = format!("binaries/{}/{}{}", fmi3_platform_tuple()?, ANKLE.base.model_identifier, std::env::consts::DLL_SUFFIX);
-    add(&binary, &library)?;
-    add("documentation/index.html", ankle_documentation3_html().as_bytes())?;
-    zip.finish().map_err(|e| format!("zip: {e}"))?;
-    Ok(out.to_path_buf())
+    archive.add(&binary, &library)?;
+    archive.add("documentation/index.html", ankle_documentation3_html().as_bytes())?;
+    archive.finish()
 }
 
 /// The FMI 3.0 ReflexAnkle.fmu's page: the FMI 2 one with what differs first.
