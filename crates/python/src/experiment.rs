@@ -342,10 +342,6 @@ impl Experiment {
     /// `Stepping::HeldSteps`: the FMU's target of step k is `start + k interval + interval`,
     /// as fmi2DoStep computes it from what this master passes.
     fn run_held_steps(&self) -> Result<Run, ExperimentError> {
-        let refused = |e: SimulationError| match e {
-            SimulationError::Params(_) | SimulationError::DelayTooLarge { .. } | SimulationError::Equilibrium(_) | SimulationError::InputNotFinite { .. } => bad(e.to_string()),
-            other => ExperimentError::Failed(other.to_string()),
-        };
         let mut sim = Simulation::new(self.params.clone(), self.settings).map_err(refused)?;
         sim.set_inputs(self.inputs).map_err(refused)?;
         let start_time = self.settings.start_time;
@@ -367,29 +363,32 @@ impl Experiment {
                 sim.set_inputs(inputs).map_err(refused)?;
             }
             let target = time + self.output_interval;
-            match sim.advance(target) {
-                Ok(()) => self.row(&mut sim, target, &mut calculated, &mut values),
-                Err(SimulationError::Fell { time: fall, .. }) => {
-                    fell_at = Some(fall);
-                    let at = sim.time();
-                    self.row(&mut sim, at, &mut calculated, &mut values);
-                    rows += 1;
-                    break;
-                }
-                Err(other) => return Err(ExperimentError::Failed(format!("at t = {} s: {other}", sim.time()))),
-            }
+            fell_at = self.advance(&mut sim, target, &mut calculated, &mut values)?;
             rows += 1;
+            if fell_at.is_some() {
+                break;
+            }
+            self.row(&mut sim, target, &mut calculated, &mut values);
         }
         Ok(Run { values, rows, fell_at })
     }
 
+    /// Advances to `target`; at a fall records the row at the fall and returns its time, where
+    /// the FMU's master ends the run (fmi2Discard with fmi2Terminated).
+    fn advance(&self, sim: &mut Simulation, target: f64, calculated: &mut Option<(Params, Reported)>, values: &mut Vec<f64>) -> Result<Option<f64>, ExperimentError> {
+        match sim.advance(target) {
+            Ok(()) => Ok(None),
+            Err(SimulationError::Fell { time: fall, .. }) => {
+                let at = sim.time();
+                self.row(sim, at, calculated, values);
+                Ok(Some(fall))
+            }
+            Err(other) => Err(ExperimentError::Failed(format!("at t = {} s: {other}", sim.time()))),
+        }
+    }
+
     /// fmpy's `simulateCS` loop for an FMU that handles variable communication steps.
     fn run_as_fmpy(&self) -> Result<Run, ExperimentError> {
-        let failed = |e: SimulationError| ExperimentError::Failed(e.to_string());
-        let refused = |e: SimulationError| match e {
-            SimulationError::Params(_) | SimulationError::DelayTooLarge { .. } | SimulationError::Equilibrium(_) | SimulationError::InputNotFinite { .. } => bad(e.to_string()),
-            other => failed(other),
-        };
         let mut sim = Simulation::new(self.params.clone(), self.settings).map_err(refused)?;
         sim.set_inputs(self.inputs).map_err(refused)?;
         let start_time = self.settings.start_time;
@@ -424,24 +423,27 @@ impl Experiment {
                 sim.set_inputs(inputs).map_err(refused)?;
             }
             // The FMU's target: the master's communication point plus its step.
-            match sim.advance(time + step) {
-                Ok(()) => time = next,
-                Err(SimulationError::Fell { time: fall, .. }) => {
-                    fell_at = Some(fall);
-                    let at = sim.time();
-                    self.row(&mut sim, at, &mut calculated, &mut values);
-                    rows += 1;
-                    break;
-                }
-                Err(other) => return Err(ExperimentError::Failed(format!("at t = {} s: {other}", sim.time()))),
-            }
-            self.row(&mut sim, time, &mut calculated, &mut values);
+            fell_at = self.advance(&mut sim, time + step, &mut calculated, &mut values)?;
             rows += 1;
+            if fell_at.is_some() {
+                break;
+            }
+            time = next;
+            self.row(&mut sim, time, &mut calculated, &mut values);
             if isclose(time, next_regular) {
                 n_steps += 1;
             }
         }
         Ok(Run { values, rows, fell_at })
+    }
+}
+
+/// What the FMU refuses (a parameter, the delay, the equilibrium, an input) is bad input
+/// (ValueError); the rest a failed integration.
+fn refused(e: SimulationError) -> ExperimentError {
+    match e {
+        SimulationError::Params(_) | SimulationError::DelayTooLarge { .. } | SimulationError::Equilibrium(_) | SimulationError::InputNotFinite { .. } => bad(e.to_string()),
+        other => ExperimentError::Failed(other.to_string()),
     }
 }
 
