@@ -163,45 +163,14 @@ def master(ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: f
 
 def write_ssp(path: str | Path, ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: float) -> Path:
     """An SSP 1.0 archive of the body and the actuator (the connections above)."""
-    def component(name, source, connectors, params):
-        conns = "".join(f'        <ssd:Connector name="{n}" kind="{k}"><ssc:Real/></ssd:Connector>\n' for n, k in connectors)
-        conns += "".join(f'        <ssd:Connector name="{n}" kind="parameter"><ssc:Real/></ssd:Connector>\n' for n in params)
-        values = "".join(f'              <ssv:Parameter name="{k}"><ssv:Real value="{float(v)!r}"/></ssv:Parameter>\n'
-                         for k, v in params.items())
-        binding = ("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>\n"
-                   '          <ssv:ParameterSet version="1.0" name="parameters"><ssv:Parameters>\n'
-                   f"{values}          </ssv:Parameters></ssv:ParameterSet>\n"
-                   "        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>\n") if params else ""
-        return (f'      <ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" source="{source}">\n'
-                f"        <ssd:Connectors>\n{conns}        </ssd:Connectors>\n{binding}      </ssd:Component>\n")
+    from .coupling import write_system_ssp
 
-    comps = (component(BODY, "resources/Pendulum.fmu",
-                       (("M_mus", "input"), ("theta", "output"), ("omega", "output")), push.pendulum_parameters())
-             + component(ANKLE, "resources/ReflexAnkle.fmu",
-                         (("theta", "input"), ("omega", "input"), ("M_mus", "output")), {}))
-    conns = "".join(f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>\n'
-                    for a, b, c, d in CONNECTIONS)
-    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="PendulumWithReflexAnkle"
-  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="PendulumWithReflexAnkle" description="An independent pendulum body actuated by ReflexAnkle.fmu">
-    <ssd:Elements>
-{comps}    </ssd:Elements>
-    <ssd:Connections>
-{conns}    </ssd:Connections>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="{t_end!r}"/>
-</ssd:SystemStructureDescription>
-"""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd)
-        z.write(pendulum_fmu, "resources/Pendulum.fmu")
-        z.write(ankle_fmu, "resources/ReflexAnkle.fmu")
-    return path
+    return write_system_ssp(
+        path, "PendulumWithReflexAnkle", "An independent pendulum body actuated by ReflexAnkle.fmu",
+        [(BODY, "resources/Pendulum.fmu", (("M_mus", "input"), ("theta", "output"), ("omega", "output")),
+          push.pendulum_parameters()),
+         (ANKLE, "resources/ReflexAnkle.fmu", (("theta", "input"), ("omega", "input"), ("M_mus", "output")), {})],
+        CONNECTIONS, {"resources/Pendulum.fmu": pendulum_fmu, "resources/ReflexAnkle.fmu": ankle_fmu}, t_end)
 
 
 def simulate_libcosim(ssp: str | Path, t_end: float, h: float) -> Run:

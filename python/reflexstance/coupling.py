@@ -92,19 +92,21 @@ def _component(name: str, source: str, connectors, params: Mapping[str, float]) 
             f"{_parameter_binding(params, ind + '  ')}{ind}</ssd:Component>\n")
 
 
-def write_ssp(path: str | Path, stance_fmu: str | Path, exo_fmu: str | Path, stance_params: Mapping[str, float],
-              exo_params: Mapping[str, float], t_end: float = 10.0, h: float = 1e-3) -> Path:
-    """Writes an SSP 1.0 archive: SystemStructure.ssd + resources/ReflexStance.fmu, AnkleExo.fmu."""
-    comps = (_component(STANCE, "resources/ReflexStance.fmu", STANCE_CONNECTORS, stance_params)
-             + _component(EXO, "resources/AnkleExo.fmu", EXO_CONNECTORS, exo_params))
+def write_system_ssp(path: str | Path, name: str, description: str, components, connections,
+                     resources: Mapping[str, str | Path], t_end: float) -> Path:
+    """Writes an SSP 1.0 archive: SystemStructure.ssd of the system `name` with `components`
+    ((name, source in the archive, (connector, kind) pairs, parameter values)) and
+    `connections` ((start element, connector, end element, connector)), and each file of
+    `resources` (archive path -> file) beside it. Every SSP of this package is written here."""
+    comps = "".join(_component(*component) for component in components)
     conns = "".join(f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>\n'
-                    for a, b, c, d in CONNECTIONS)
+                    for a, b, c, d in connections)
     ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="StanceWithExoskeleton"
+<ssd:SystemStructureDescription version="1.0" name="{name}"
   xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
   xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="StanceWithExoskeleton" description="ReflexStance with an ankle exoskeleton PD controller">
+  <ssd:System name="{name}" description="{description}">
     <ssd:Elements>
 {comps}    </ssd:Elements>
     <ssd:Connections>
@@ -117,9 +119,19 @@ def write_ssp(path: str | Path, stance_fmu: str | Path, exo_fmu: str | Path, sta
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
-        z.write(stance_fmu, "resources/ReflexStance.fmu")
-        z.write(exo_fmu, "resources/AnkleExo.fmu")
+        for inside, file in resources.items():
+            z.write(file, inside)
     return path
+
+
+def write_ssp(path: str | Path, stance_fmu: str | Path, exo_fmu: str | Path, stance_params: Mapping[str, float],
+              exo_params: Mapping[str, float], t_end: float = 10.0, h: float = 1e-3) -> Path:
+    """Writes an SSP 1.0 archive: SystemStructure.ssd + resources/ReflexStance.fmu, AnkleExo.fmu."""
+    return write_system_ssp(
+        path, "StanceWithExoskeleton", "ReflexStance with an ankle exoskeleton PD controller",
+        [(STANCE, "resources/ReflexStance.fmu", STANCE_CONNECTORS, stance_params),
+         (EXO, "resources/AnkleExo.fmu", EXO_CONNECTORS, exo_params)],
+        CONNECTIONS, {"resources/ReflexStance.fmu": stance_fmu, "resources/AnkleExo.fmu": exo_fmu}, t_end)
 
 
 def ssp_parameter_set(ssp: str | Path):

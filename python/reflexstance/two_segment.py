@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .coupling import ssp_parameter_set
+from .coupling import ssp_parameter_set, write_system_ssp
 
 SOURCE = Path(__file__).resolve().parent / "fmu_sources" / "DoublePendulum.py"
 BODY, ANKLE, HIP = "body", "ankle", "hip"
@@ -47,47 +47,15 @@ def build(dest: str | Path = "target/fmu") -> Path:
 
 def write_ssp(path: str | Path, ankle_fmu: str | Path, body_fmu: str | Path, body_params: dict,
               ankle_params: dict, hip_params: dict, t_end: float) -> Path:
-    def component(name, source, connectors, params):
-        conns = "".join(f'        <ssd:Connector name="{n}" kind="{k}"><ssc:Real/></ssd:Connector>\n' for n, k in connectors)
-        conns += "".join(f'        <ssd:Connector name="{n}" kind="parameter"><ssc:Real/></ssd:Connector>\n' for n in params)
-        values = "".join(f'              <ssv:Parameter name="{k}"><ssv:Real value="{float(v)!r}"/></ssv:Parameter>\n'
-                         for k, v in params.items())
-        binding = ("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>\n"
-                   '          <ssv:ParameterSet version="1.0" name="parameters"><ssv:Parameters>\n'
-                   f"{values}          </ssv:Parameters></ssv:ParameterSet>\n"
-                   "        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>\n") if params else ""
-        return (f'      <ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" source="{source}">\n'
-                f"        <ssd:Connectors>\n{conns}        </ssd:Connectors>\n{binding}      </ssd:Component>\n")
-
     actuator = (("theta", "input"), ("omega", "input"), ("M_mus", "output"))
-    comps = (component(BODY, "resources/DoublePendulum.fmu",
-                       (("M_ankle", "input"), ("M_hip", "input"), ("theta_ankle", "output"), ("omega_ankle", "output"),
-                        ("theta_hip", "output"), ("omega_hip", "output"), ("theta_trunk", "output")), body_params)
-             + component(ANKLE, "resources/ReflexAnkle.fmu", actuator, ankle_params)
-             + component(HIP, "resources/ReflexAnkle.fmu", actuator, hip_params))
-    conns = "".join(f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>\n'
-                    for a, b, c, d in CONNECTIONS)
-    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="TwoSegmentStance"
-  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="TwoSegmentStance" description="Legs and trunk held by reflex-controlled ankle and hip muscles">
-    <ssd:Elements>
-{comps}    </ssd:Elements>
-    <ssd:Connections>
-{conns}    </ssd:Connections>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="{t_end!r}"/>
-</ssd:SystemStructureDescription>
-"""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd)
-        z.write(body_fmu, "resources/DoublePendulum.fmu")
-        z.write(ankle_fmu, "resources/ReflexAnkle.fmu")
-    return path
+    body = (("M_ankle", "input"), ("M_hip", "input"), ("theta_ankle", "output"), ("omega_ankle", "output"),
+            ("theta_hip", "output"), ("omega_hip", "output"), ("theta_trunk", "output"))
+    return write_system_ssp(
+        path, "TwoSegmentStance", "Legs and trunk held by reflex-controlled ankle and hip muscles",
+        [(BODY, "resources/DoublePendulum.fmu", body, body_params),
+         (ANKLE, "resources/ReflexAnkle.fmu", actuator, ankle_params),
+         (HIP, "resources/ReflexAnkle.fmu", actuator, hip_params)],
+        CONNECTIONS, {"resources/DoublePendulum.fmu": body_fmu, "resources/ReflexAnkle.fmu": ankle_fmu}, t_end)
 
 
 @dataclass
