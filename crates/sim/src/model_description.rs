@@ -59,6 +59,24 @@ pub(crate) fn format_real(value: f64) -> String {
 }
 
 /// FNV-1a, 128 bit: a stable content hash with no dependency.
+/// The `<Unit>` elements of `<UnitDefinitions>`, from [`UNITS`]: the same syntax in FMI 2.0
+/// and 3.0, so both generators write them here.
+pub(crate) fn unit_definitions(out: &mut String) {
+    for unit in UNITS {
+        let _ = write!(out, "    <Unit name=\"{}\">\n      <BaseUnit", xml_escape(unit.name));
+        for (name, exp) in [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)] {
+            if exp != 0 {
+                let _ = write!(out, " {name}=\"{exp}\"");
+            }
+        }
+        out.push_str("/>\n");
+        for (name, factor) in unit.display {
+            let _ = writeln!(out, "      <DisplayUnit name=\"{}\" factor=\"{}\"/>", xml_escape(name), format_real(*factor));
+        }
+        out.push_str("    </Unit>\n");
+    }
+}
+
 fn fnv1a_128(bytes: &[u8]) -> u128 {
     const OFFSET: u128 = 0x6c62272e07bb014262b821756295c58d;
     const PRIME: u128 = 0x0000000001000000000000000000013B;
@@ -163,19 +181,7 @@ fn document_of<I: InputSet>(description: &Description<I>, guid: &str) -> String 
         crate::variables::max_output_derivative_order_of(variables),
     );
     out.push_str("  <UnitDefinitions>\n");
-    for unit in UNITS {
-        let _ = write!(out, "    <Unit name=\"{}\">\n      <BaseUnit", xml_escape(unit.name));
-        for (name, exp) in [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)] {
-            if exp != 0 {
-                let _ = write!(out, " {name}=\"{exp}\"");
-            }
-        }
-        out.push_str("/>\n");
-        for (name, factor) in unit.display {
-            let _ = writeln!(out, "      <DisplayUnit name=\"{}\" factor=\"{}\"/>", xml_escape(name), format_real(*factor));
-        }
-        out.push_str("    </Unit>\n");
-    }
+    unit_definitions(&mut out);
     out.push_str("  </UnitDefinitions>\n\n  <LogCategories>\n");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));

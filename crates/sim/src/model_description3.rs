@@ -18,8 +18,8 @@
 //!   no intermediate update (why: `src/fmi3/mod.rs`). `canInterpolateInputs` has no FMI 3
 //!   counterpart (FMI 3.0 has no fmi3SetInputDerivatives): inputs are held over a step.
 
-use crate::model_description::{causality_name, format_real, guid_of, variability_name, xml_escape, Description};
-use crate::variables::{Binding, Causality, Variable, UNITS};
+use crate::model_description::{causality_name, format_real, guid_of, unit_definitions, variability_name, xml_escape, Description};
+use crate::variables::{Binding, Causality, Variable};
 use reflex_model::{InputSet, Inputs, JointInputs};
 use std::fmt::Write;
 
@@ -126,19 +126,7 @@ fn document<I: InputSet>(description: &Description3<I>, token: &str) -> String {
         description.might_return_early,
     );
     out.push_str("  <UnitDefinitions>\n");
-    for unit in UNITS {
-        let _ = write!(out, "    <Unit name=\"{}\">\n      <BaseUnit", xml_escape(unit.name));
-        for (name, exp) in [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)] {
-            if exp != 0 {
-                let _ = write!(out, " {name}=\"{exp}\"");
-            }
-        }
-        out.push_str("/>\n");
-        for (name, factor) in unit.display {
-            let _ = writeln!(out, "      <DisplayUnit name=\"{}\" factor=\"{}\"/>", xml_escape(name), format_real(*factor));
-        }
-        out.push_str("    </Unit>\n");
-    }
+    unit_definitions(&mut out);
     out.push_str("  </UnitDefinitions>\n\n  <TypeDefinitions>\n");
     for (name, unit, display) in type_definitions(variables) {
         let _ = write!(out, "    <Float64Type name=\"{}\" unit=\"{}\"", xml_escape(&name), xml_escape(unit));
