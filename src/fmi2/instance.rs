@@ -210,6 +210,23 @@ pub enum ResourceLocation {
     NotLocal,
 }
 
+/// The resource directory an instantiation names, for both FMI versions: `argument` is how
+/// the importer's user knows the argument (e.g. "fmi2Instantiate: fmuResourceLocation"); a
+/// location that names no local directory is accepted with a warning (nothing is read).
+pub fn resource_dir_of(location: &str, argument: &str, logger: &Logger) -> Result<Option<PathBuf>, &'static str> {
+    Ok(match parse_resource_location(location)? {
+        ResourceLocation::Directory(dir) => Some(dir),
+        ResourceLocation::NotGiven => None,
+        ResourceLocation::NotLocal => {
+            logger.log(
+                Status::Warning,
+                &format!("{argument} '{}' names no local directory; this FMU reads no resources, so it is accepted", printable(location)),
+            );
+            None
+        }
+    })
+}
+
 /// Reads `fmuResourceLocation` as importers write it: a file URI in any of its forms
 /// (`file:///abs`, `file:/abs`, `file://localhost/abs`, the scheme and host in any case,
 /// percent-escapes decoded), a plain absolute path (older importers pass one), or NULL / ""
@@ -305,16 +322,8 @@ pub fn instantiate(
         return Err((logger, InstantiateError::GuidMismatch { given: guid, expected: super::GUID }));
     }
     let location = resource_location.unwrap_or_default();
-    let resource_dir = match parse_resource_location(&location) {
-        Ok(ResourceLocation::Directory(dir)) => Some(dir),
-        Ok(ResourceLocation::NotGiven) => None,
-        Ok(ResourceLocation::NotLocal) => {
-            logger.log(
-                Status::Warning,
-                &format!("fmi2Instantiate: fmuResourceLocation '{}' names no local directory; this FMU reads no resources, so it is accepted", printable(&location)),
-            );
-            None
-        }
+    let resource_dir = match resource_dir_of(&location, "fmi2Instantiate: fmuResourceLocation", &logger) {
+        Ok(dir) => dir,
         Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
     fn build<S: Hosted>(name: String, logger: Logger, resource_dir: Option<PathBuf>, guid: &str) -> fmi2Component {

@@ -27,7 +27,7 @@
 
 use super::table::State;
 use crate::fmi2::error::{FmiError, Status};
-use crate::fmi2::instance::{parse_resource_location, Instance as Engine, InstanceData, ResourceLocation};
+use crate::fmi2::instance::{resource_dir_of, Instance as Engine, InstanceData};
 use crate::fmi2::logger::{printable, Fmi3LogMessage, Logger};
 use crate::fmi2::state::FmuState;
 use crate::fmi2::instance::Hosted;
@@ -177,16 +177,8 @@ pub fn instantiate(args: Arguments) -> Result<*mut std::os::raw::c_void, (Logger
         return Err((logger, InstantiateError::IntermediateVariables { n: args.n_required_intermediate }));
     }
     let location = args.resource_path.unwrap_or_default();
-    let resource_dir = match parse_resource_location(&location) {
-        Ok(ResourceLocation::Directory(dir)) => Some(dir),
-        Ok(ResourceLocation::NotGiven) => None,
-        Ok(ResourceLocation::NotLocal) => {
-            logger.log(
-                Status::Warning,
-                &format!("fmi3InstantiateCoSimulation: resourcePath '{}' names no local directory; this FMU reads no resources, so it is accepted", printable(&location)),
-            );
-            None
-        }
+    let resource_dir = match resource_dir_of(&location, "fmi3InstantiateCoSimulation: resourcePath", &logger) {
+        Ok(dir) => dir,
         Err(reason) => return Err((logger, InstantiateError::BadResourceLocation { location, reason })),
     };
     fn build<S: Hosted3>(name: String, logger: Logger, resource_dir: Option<std::path::PathBuf>, early_return_allowed: bool) -> *mut std::os::raw::c_void {
