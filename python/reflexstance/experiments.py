@@ -24,7 +24,7 @@ What each one compares with (never with the FMU's own earlier output):
   each change of the tunable gain.
 
 The model is linear only while the excitation swing stays below ~1/SC (the activation time
-constant switches with tanh(SC (e - a)), SC = 1000): `identify.linear_sway_limit`. The
+constant switches with tanh(SC (e - a)), SC = 1000): `measures.linear_sway_limit`. The
 comparisons with linear theory use windows or amplitudes inside that range; bigger pushes
 are fine for the experiments themselves, the summaries say when the range was left.
 """
@@ -38,7 +38,7 @@ from typing import Mapping
 
 import numpy as np
 
-from . import identify, linear, signals
+from . import linear, measures, signals
 from .fmu import FmuError, Run, run
 
 DEG = 180.0 / math.pi
@@ -116,16 +116,16 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
                    kp=kp, kv=kv, tau=params.get("tau", 0.05), h=h,
                    lambda_re=calc["lambda_re"], lambda_im=calc["lambda_im"], K_ankle=calc["K_ankle"],
                    fell_at=res.fell_at if res.fell_at is not None else float("nan"))
-    pk, t_pk = identify.peak(t, theta, after=onset)
+    pk, t_pk = measures.peak(t, theta, after=onset)
     summary.update(peak_sway_rad=pk, peak_sway_deg=pk * DEG, peak_time_s=t_pk)
     band = settle_band * abs(pk - final) if not is_step else settle_band * abs(final)
-    summary["settling_time_s"] = (identify.settling_time(t, theta, push_end, band, final)
+    summary["settling_time_s"] = (measures.settling_time(t, theta, push_end, band, final)
                                   if res.fell_at is None else float("nan"))
     if is_step:
         tail = t >= t_end - 0.5
         summary.update(final_lean_rad=float(np.mean(theta[tail])), expected_final_lean_rad=final,
                        overshoot=pk / final - 1.0)
-    limit = identify.linear_sway_limit(kp, kv, calc["lambda_im"] if math.isfinite(calc["lambda_im"]) else 0.0)
+    limit = measures.linear_sway_limit(kp, kv, calc["lambda_im"] if math.isfinite(calc["lambda_im"]) else 0.0)
     summary["linear_sway_limit_rad"] = limit
     fit = None
     if res.fell_at is None and calc["lambda_re"] < 0 and calc["lambda_im"] > 0:
@@ -139,7 +139,7 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
                 start = push_end + 0.5 * (t_end - push_end)
             fit_window = (start, t_end)
         try:
-            fit = identify.fit_decay(t, theta, fit_window[0], fit_window[1], offset=is_step)
+            fit = measures.fit_decay(t, theta, fit_window[0], fit_window[1], offset=is_step)
         except ValueError as e:
             summary["fit_error"] = str(e)
     if fit is not None:
@@ -281,7 +281,7 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
         t_end = (n_settle + periods) * period
         res = run(t_end, h, inputs={"M_p": lambda t: signals.sine(t, amplitude, f_used)}, params=p, fmu=fmu,
                   backend=backend)
-        hm = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * f_used,
+        hm = measures.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * f_used,
                                          n_settle * period, period)[0]
         measured.append(hm)
         used.append(f_used)
@@ -324,7 +324,7 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
                   backend=backend)
     harmonics = np.arange(1, int(max_frequency * period) + 1, 2)
     freqs = harmonics / period
-    measured = identify.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * freqs,
+    measured = measures.frequency_response(res.time, res["theta"], res["M_p"], 2 * np.pi * freqs,
                                            (periods - 1) * period, period)
     _, rows = _compare_response(freqs, measured, p)
     summary = dict(experiment=name, amplitude_Nm=amplitude, state_duration_s=state_duration, sequence_length=n_states,
@@ -377,7 +377,7 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
     res = run(t_end, h, params=p, fmu=fmu, backend=backend, inputs={
         "du_ta": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed),
         "du_sol": lambda t: signals.band_limited_noise(t, rms, cutoff, seed=seed + 1)})
-    stats = identify.sway_statistics(res.time, res["theta"], res["omega"], t_from=discard)
+    stats = measures.sway_statistics(res.time, res["theta"], res["omega"], t_from=discard)
     f, s_theta = stats["psd_frequency"], stats["psd"]
     sel = res.time >= discard
     nper = min(int(sel.sum()), int(round(20.0 / h)))
@@ -393,7 +393,7 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
                    rms_ratio_to_linear=stats["rms"] / predicted_rms,
                    rms_deviation_from_linear=deviation,
                    root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
-                   linear_sway_limit_rad=identify.linear_sway_limit(p.get("kp", 50.0), p.get("kv", 10.0),
+                   linear_sway_limit_rad=measures.linear_sway_limit(p.get("kp", 50.0), p.get("kv", 10.0),
                                                                     res.calculated["lambda_im"]))
     out = _outdir(out)
     res.write_csv(out / f"{name}.csv")
@@ -427,7 +427,7 @@ def _envelope_rate(t, y, t0, t1, below: float | None = None, above: float = 0.0)
     """Slope of log|extrema| on [t0, t1] for extrema with above < |y| < below."""
     sel = (t >= t0) & (t <= t1)
     tt, yy = t[sel], y[sel]
-    ext = [identify.parabolic_extremum(tt, yy, i) for i in identify.extrema(tt, yy)]
+    ext = [measures.parabolic_extremum(tt, yy, i) for i in measures.extrema(tt, yy)]
     ext = [(a, abs(b)) for a, b in ext if abs(b) > above and (below is None or abs(b) < below)]
     if len(ext) < 3:
         return float("nan"), len(ext)
@@ -458,8 +458,8 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
     nan2 = (float("nan"), float("nan"))  # a change the run did not reach (the body fell first)
     (re_high, im_high), (re_low, im_low) = roots.get(raise_at, nan2), roots.get(lower_at, nan2)
     kv_ = p.get("kv", 10.0)
-    lim_high = identify.linear_sway_limit(high_kp, kv_, im_high if np.isfinite(im_high) else 0.0)
-    lim_low = identify.linear_sway_limit(low_kp, kv_, im_low if np.isfinite(im_low) else 0.0)
+    lim_high = measures.linear_sway_limit(high_kp, kv_, im_high if np.isfinite(im_high) else 0.0)
+    lim_low = measures.linear_sway_limit(low_kp, kv_, im_low if np.isfinite(im_low) else 0.0)
     growth, n_growth = _envelope_rate(t, theta, raise_at + 0.2, lower_at, below=lim_high, above=1e-12)
     decay, n_decay = _envelope_rate(t, theta, lower_at, t_end, below=lim_low, above=1e-12)
     last = (t >= lower_at - 2.0) & (t < lower_at)

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 
 import experiments_support  # noqa: F401
-from reflexstance import experiments, identify, signals
+from reflexstance import experiments, measures, signals
 
 
 def test_sine_response_matches_the_linearised_dde(fmu_path, tmp_path):
     s = experiments.sine((0.3, 0.8, 2.0), amplitude=0.005, periods=2, settle=8.0, h=2e-3, fmu=fmu_path,
                          out=tmp_path, quiet=True)
-    assert s["max_sway_rad"] < identify.linear_sway_limit(50, 10, 4.54), "amplitude must stay linear"
+    assert s["max_sway_rad"] < measures.linear_sway_limit(50, 10, 4.54), "amplitude must stay linear"
     for row in s["rows"]:
         assert row["gain_measured"] == pytest.approx(row["gain_model"], rel=0.01), row
         assert abs(row["phase_error_deg"]) < 0.5, row
@@ -36,7 +36,7 @@ def test_prts_response_matches_the_linearised_dde(fmu_path, tmp_path):
     s = experiments.prts(amplitude=0.005, state_duration=0.05, periods=2, max_frequency=4.0, h=2e-3,
                          fmu=fmu_path, out=tmp_path, quiet=True)
     assert s["sequence_length"] == 242 and s["harmonics"] == 24
-    assert s["max_sway_rad"] < identify.linear_sway_limit(50, 10, 4.54)
+    assert s["max_sway_rad"] < measures.linear_sway_limit(50, 10, 4.54)
     for row in s["rows"]:
         assert row["gain_measured"] == pytest.approx(row["gain_model"], rel=0.01), row
         assert abs(row["phase_error_deg"]) < 0.5, row
