@@ -51,7 +51,7 @@ fn rss_bytes() -> u64 {
 fn history_and_blob(c: fmi2Component) -> (usize, usize) {
     unsafe {
         let bytes = reflex_stance::fmi2::host::current_state_bytes(c).expect("a snapshot of a live instance");
-        let data = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&bytes).unwrap();
+        let data = reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&bytes, reflex_stance::fmi2::GUID).unwrap();
         let json = serde_json::to_value(&data).unwrap();
         let points = json["simulation"]["solver"]["history"]["points"].as_array().map_or(0, Vec::len);
         (points, bytes.len())

@@ -47,9 +47,9 @@ fn instances_and_states_of_the_two_models_are_told_apart() {
     let stance_state = stance.get_state();
     // Each refuses the other's state (a different layout), saying why, and is unharmed.
     assert_eq!(stance.set_state(ankle_state), fmi2Status::fmi2Error);
-    stance.assert_logged(fmi2Status::fmi2Error, &["fmi2SetFMUstate", "was not made by this FMU"]);
+    stance.assert_logged(fmi2Status::fmi2Error, &["fmi2SetFMUstate", "an FMU state of the other model this library hosts"]);
     assert_eq!(ankle.set_state(stance_state), fmi2Status::fmi2Error);
-    ankle.assert_logged(fmi2Status::fmi2Error, &["fmi2SetFMUstate", "was not made by this FMU"]);
+    ankle.assert_logged(fmi2Status::fmi2Error, &["fmi2SetFMUstate", "an FMU state of the other model this library hosts"]);
     // Serialized: the GUID in the blob says which FMU it belongs to.
     let bytes = ankle.serialize(ankle_state);
     let mut slot = null_mut();

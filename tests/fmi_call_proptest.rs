@@ -134,7 +134,7 @@ const CATEGORIES: [&str; 8] =
 
 impl Driver {
     fn time(&self) -> f64 {
-        unsafe { (*(self.fmu.c as *const reflex_stance::fmi2::instance::Instance)).data.time }
+        unsafe { (*(self.fmu.c as *const reflex_stance::fmi2::instance::Instance)).engine.data.time }
     }
 
     /// Runs one call; returns the name of the FMI function it exercised and its status.

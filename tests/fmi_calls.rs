@@ -73,7 +73,7 @@ fn instantiate_accepts_the_resource_location_forms_importers_write() {
         let log = Log::default();
         let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, true);
         assert!(!c.is_null(), "{location:?} refused: {:?}", log.entries());
-        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).resource_dir.clone() };
+        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).engine.resource_dir.clone() };
         assert_eq!(resource_dir, expected, "{location:?}");
         if location.is_some_and(|l| !l.is_empty()) && expected.is_none() {
             assert!(log.entries().iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("names no local directory")), "{location:?}: {:?}", log.entries());
@@ -529,14 +529,14 @@ fn corrupted_serialized_states_are_refused_and_change_nothing() {
         ("one byte appended".into(), [&good[..], &[0u8]].concat(), "length fields"),
     ];
     let mut version = good.clone();
-    let next = reflex_stance::fmi2::state::FORMAT_VERSION + 1;
+    let next = reflex_stance::engine::state::FORMAT_VERSION + 1;
     version[4..8].copy_from_slice(&next.to_le_bytes());
     cases.push((format!("format version {next}"), version, "format version"));
     // A state of a different FMU: another GUID of the same length, with a valid checksum.
     let mut foreign = good.clone();
     foreign[13] ^= 0x01;
     let body = foreign.len() - 4;
-    let crc = reflex_stance::fmi2::state::crc32(&foreign[..body]);
+    let crc = reflex_stance::engine::state::crc32(&foreign[..body]);
     foreign[body..].copy_from_slice(&crc.to_le_bytes());
     cases.push(("foreign GUID".into(), foreign, "saved by a different FMU"));
     // Single bit flips all over the blob (after the magic and version, which have their

@@ -190,7 +190,7 @@ fn every_bit_flip_of_a_small_blob_and_a_sample_of_a_large_one_is_refused() {
 fn foreign_versions_and_guids_are_refused_even_with_a_valid_checksum() {
     let (small, _) = blobs();
     let target = Target::new(&small);
-    let current = reflex_stance::fmi2::state::FORMAT_VERSION;
+    let current = reflex_stance::engine::state::FORMAT_VERSION;
     assert_eq!(u32::from_le_bytes(small[4..8].try_into().unwrap()), current);
     for version in [0u32, current - 1, current + 1, 7, u32::MAX] {
         let mut blob = small.clone();

@@ -49,7 +49,7 @@ fn a_checksummed_state_with_a_nan_solver_time_is_refused() {
     fmu.initialize();
     let good = fmu.snapshot_bytes();
     let before = fmu.snapshot_bytes();
-    let mut data = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&good).unwrap();
+    let mut data = reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&good, reflex_stance::fmi2::GUID).unwrap();
     assert!(data.check_consistent().is_ok());
     // The solver time is the first field of the solver; find its 8 bytes (0.0) in the
     // payload after the simulation's parameters by re-encoding with a marker value.
@@ -63,7 +63,7 @@ fn a_checksummed_state_with_a_nan_solver_time_is_refused() {
         }
         let mut changed = payload.to_vec();
         changed[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
-        let Ok(decoded) = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&checks::framed(&changed)) else { continue };
+        let Ok(decoded) = reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&checks::framed(&changed), reflex_stance::fmi2::GUID) else { continue };
         let mut slot = std::ptr::null_mut();
         let status = fmu.deserialize(&checks::framed(&changed), &mut slot);
         if decoded.check_consistent().is_err() {
@@ -90,7 +90,7 @@ fn a_checksummed_state_in_a_state_the_fmu_never_enters_is_refused() {
     let fmu = Fmu::new("fatal");
     let good = fmu.snapshot_bytes();
     let before = fmu.snapshot_bytes();
-    let data = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&good).unwrap();
+    let data = reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&good, reflex_stance::fmi2::GUID).unwrap();
     // The state machine state is the first field of the payload (a postcard varint):
     // 0 = instantiated, ... 3 = stepInProgress, 5 = stepCanceled, 8 = fatal.
     assert_eq!(data.state.name(), "instantiated");
@@ -101,7 +101,7 @@ fn a_checksummed_state_in_a_state_the_fmu_never_enters_is_refused() {
         let mut changed = payload.to_vec();
         changed[0] = variant;
         let blob = checks::framed(&changed);
-        assert_eq!(reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&blob).unwrap().state.name(), name);
+        assert_eq!(reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&blob, reflex_stance::fmi2::GUID).unwrap().state.name(), name);
         let mut slot = std::ptr::null_mut();
         fmu.clear_log();
         assert_eq!(fmu.deserialize(&blob, &mut slot), fmi2Status::fmi2Error, "{name} accepted");

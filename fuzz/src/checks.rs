@@ -106,13 +106,13 @@ unsafe fn read_all(c: fmi2Component) {
 /// Wraps `payload` in a valid version-1 frame of this FMU.
 pub fn framed(payload: &[u8]) -> Vec<u8> {
     // The current frame, so that the fuzzer's bytes reach the payload decoder.
-    let mut blob = reflex_stance::fmi2::state::MAGIC.to_vec();
-    blob.extend_from_slice(&reflex_stance::fmi2::state::FORMAT_VERSION.to_le_bytes());
+    let mut blob = reflex_stance::engine::state::MAGIC.to_vec();
+    blob.extend_from_slice(&reflex_stance::engine::state::FORMAT_VERSION.to_le_bytes());
     blob.extend_from_slice(&(GUID.len() as u32).to_le_bytes());
     blob.extend_from_slice(GUID.as_bytes());
     blob.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     blob.extend_from_slice(payload);
-    let crc = reflex_stance::fmi2::state::crc32(&blob);
+    let crc = reflex_stance::engine::state::crc32(&blob);
     blob.extend_from_slice(&crc.to_le_bytes());
     blob
 }
@@ -122,7 +122,7 @@ pub fn deserialize_state(data: &[u8]) {
     let Some((&mode, rest)) = data.split_first() else { return };
     let blob = if mode % 2 == 0 { framed(rest) } else { rest.to_vec() };
     // The pure decoder first: it must not panic, and what it accepts must re-encode.
-    let decoded = reflex_stance::fmi2::state::decode::<reflex_stance::fmi2::instance::InstanceData>(&blob);
+    let decoded = reflex_stance::engine::state::decode_for::<reflex_stance::engine::InstanceData>(&blob, reflex_stance::fmi2::GUID);
     let log = Log::default();
     let c = instance(&log, "fuzz");
     unsafe {
@@ -137,7 +137,7 @@ pub fn deserialize_state(data: &[u8]) {
             let restore = fmi2SetFMUstate(c, state);
             assert_eq!(restore, fmi2Status::fmi2OK);
             read_all(c);
-            let time = (*(c as *const reflex_stance::fmi2::instance::Instance)).data.time;
+            let time = (*(c as *const reflex_stance::fmi2::instance::Instance)).engine.data.time;
             let _ = fmi2DoStep(c, time, 1e-3, fmi2False);
             read_all(c);
             let mut again: fmi2FMUstate = null_mut();
@@ -323,13 +323,13 @@ pub fn model_description_attributes_are_well_formed() {
 /// Wraps `payload` in a valid frame tagged with the FMI 3 instantiation token.
 pub fn framed3(payload: &[u8]) -> Vec<u8> {
     use reflex_stance::fmi3::TOKEN;
-    let mut blob = reflex_stance::fmi2::state::MAGIC.to_vec();
-    blob.extend_from_slice(&reflex_stance::fmi2::state::FORMAT_VERSION.to_le_bytes());
+    let mut blob = reflex_stance::engine::state::MAGIC.to_vec();
+    blob.extend_from_slice(&reflex_stance::engine::state::FORMAT_VERSION.to_le_bytes());
     blob.extend_from_slice(&(TOKEN.len() as u32).to_le_bytes());
     blob.extend_from_slice(TOKEN.as_bytes());
     blob.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     blob.extend_from_slice(payload);
-    let crc = reflex_stance::fmi2::state::crc32(&blob);
+    let crc = reflex_stance::engine::state::crc32(&blob);
     blob.extend_from_slice(&crc.to_le_bytes());
     blob
 }
@@ -360,7 +360,7 @@ pub fn deserialize_state3(data: &[u8]) {
     use reflex_stance::fmi3::*;
     let Some((&mode, rest)) = data.split_first() else { return };
     let blob = if mode % 2 == 0 { framed3(rest) } else { rest.to_vec() };
-    let decoded = reflex_stance::fmi2::state::decode_for::<reflex_stance::fmi3::instance::Data>(&blob, TOKEN);
+    let decoded = reflex_stance::engine::state::decode_for::<reflex_stance::fmi3::instance::Data>(&blob, TOKEN);
     let log = Log3::default();
     let c = instance3(&log, "fuzz3");
     unsafe {

@@ -1,7 +1,7 @@
 //! The C types of the FMI 3.0 interface (`fmi3PlatformTypes.h`, `fmi3FunctionTypes.h`),
 //! spelled with the C names.
 //!
-//! As in [`crate::fmi2::ffi`], nothing the importer passes in is a Rust enum: `fmi3Status`
+//! As in FMI 2's C types, nothing the importer passes in is a Rust enum: `fmi3Status`
 //! only goes out. `fmi3Boolean` is C's `bool` (one byte, 0 or 1), which Rust's `bool`
 //! matches in size and ABI; an importer passing another byte value in a `bool` would
 //! already be undefined behaviour in C.
@@ -47,7 +47,9 @@ pub enum fmi3Status {
 pub type fmi3IntervalQualifier = std::os::raw::c_int;
 
 /// The importer's logger: not variadic in FMI 3, and without the instance name.
-pub type fmi3LogMessageCallback = crate::fmi2::logger::Fmi3LogMessage;
+pub type fmi3LogMessageCallback = Option<
+    unsafe extern "C" fn(instanceEnvironment: fmi3InstanceEnvironment, status: std::os::raw::c_int, category: fmi3String, message: fmi3String),
+>;
 
 /// The intermediate-update callback: accepted and never called (providesIntermediateUpdate
 /// is false).

@@ -1,7 +1,6 @@
 //! The one table of legal calls of FMI 3.0 Co-Simulation: for each exported function, the
 //! states in which the standard allows it (FMI 3.0, 2.3 "State Machine and Semantics" and
-//! 4.2 "State Machine for Co-Simulation"), one bit mask per function as in the FMI 2 glue
-//! ([`crate::fmi2::table`]).
+//! 4.2 "State Machine for Co-Simulation"), one bit mask per function as in FMI 2's table.
 //!
 //! States this FMU never enters are kept so the table reads like the standard:
 //! configuration and reconfiguration mode (no structural parameters), event mode
@@ -9,81 +8,25 @@
 //! false`). The guard checks this table before any work; an illegal call is logged and
 //! returns fmi3Error, which (FMI 3.0, 2.3.1) moves the instance to terminated.
 
-use serde::{Deserialize, Serialize};
+use crate::engine::table::{functions, state_machine, CallTable};
 
-/// State of an instance in the FMI 3.0 co-simulation state machine.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum State {
-    Instantiated,
-    ConfigurationMode,
-    InitializationMode,
-    EventMode,
-    StepMode,
-    IntermediateUpdateMode,
-    ReconfigurationMode,
-    Terminated,
-}
-
-impl State {
-    pub const ALL: [State; 8] = [
-        State::Instantiated,
-        State::ConfigurationMode,
-        State::InitializationMode,
-        State::EventMode,
-        State::StepMode,
-        State::IntermediateUpdateMode,
-        State::ReconfigurationMode,
-        State::Terminated,
-    ];
-
-    /// The state's name as the standard writes it.
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Instantiated => "Instantiated",
-            State::ConfigurationMode => "Configuration Mode",
-            State::InitializationMode => "Initialization Mode",
-            State::EventMode => "Event Mode",
-            State::StepMode => "Step Mode",
-            State::IntermediateUpdateMode => "Intermediate Update Mode",
-            State::ReconfigurationMode => "Reconfiguration Mode",
-            State::Terminated => "Terminated",
-        }
+state_machine! {
+    /// State of an instance in the FMI 3.0 co-simulation state machine.
+    pub enum State {
+        Instantiated => "Instantiated",
+        ConfigurationMode => "Configuration Mode",
+        InitializationMode => "Initialization Mode",
+        EventMode => "Event Mode",
+        StepMode => "Step Mode",
+        IntermediateUpdateMode => "Intermediate Update Mode",
+        ReconfigurationMode => "Reconfiguration Mode",
+        Terminated => "Terminated",
     }
-
-    const fn bit(self) -> u16 {
-        1 << self as u16
-    }
-}
-
-impl std::fmt::Display for State {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A set of states.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct StateMask(u16);
-
-impl StateMask {
-    pub fn contains(self, state: State) -> bool {
-        self.0 & state.bit() != 0
-    }
-}
-
-const fn mask(states: &[State]) -> StateMask {
-    let mut bits = 0;
-    let mut i = 0;
-    while i < states.len() {
-        bits |= states[i].bit();
-        i += 1;
-    }
-    StateMask(bits)
 }
 
 use State::*;
 
-const ANY: StateMask = mask(&State::ALL);
+const ANY: StateMask = mask(State::ALL);
 /// The super state "FMU State Setable" (2.3.1) without the intermediate update mode, which
 /// lasts only while the FMU is inside its callback.
 const SETABLE: StateMask = mask(&[
@@ -108,27 +51,11 @@ const SETTABLE: StateMask = mask(&[
     ReconfigurationMode,
 ]);
 
-macro_rules! functions {
-    ($($variant:ident => $name:literal,)*) => {
-        /// The exported FMI 3.0 functions: the common ones and those of Co-Simulation in the
-        /// order of `fmi3FunctionTypes.h`, then those of Model Exchange and Scheduled
-        /// Execution, which importers such as fmpy load with the others: they exist, and are
-        /// illegal in every state of a Co-Simulation instance.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-        pub enum Function { $($variant,)* }
-
-        impl Function {
-            pub const ALL: &'static [Function] = &[$(Function::$variant,)*];
-
-            /// The exported C name.
-            pub fn name(self) -> &'static str {
-                match self { $(Function::$variant => $name,)* }
-            }
-        }
-    };
-}
-
 functions! {
+    /// The exported FMI 3.0 functions: the common ones and those of Co-Simulation in the
+    /// order of `fmi3FunctionTypes.h`, then those of Model Exchange and Scheduled
+    /// Execution, which importers such as fmpy load with the others: they exist, and are
+    /// illegal in every state of a Co-Simulation instance.
     GetVersion => "fmi3GetVersion",
     SetDebugLogging => "fmi3SetDebugLogging",
     InstantiateModelExchange => "fmi3InstantiateModelExchange",
@@ -262,5 +189,22 @@ impl Function {
             f if f.legal_states() == mask(&[]) => " (a Model Exchange function: this instance is Co-Simulation)",
             _ => "",
         }
+    }
+}
+
+impl CallTable for Function {
+    type State = State;
+
+    fn name(self) -> &'static str {
+        Function::name(self)
+    }
+
+    #[inline(always)]
+    fn is_legal_in(self, state: State) -> bool {
+        self.legal_states().contains(state)
+    }
+
+    fn illegal_call_hint(self) -> &'static str {
+        Function::illegal_call_hint(self)
     }
 }

@@ -91,9 +91,9 @@ impl Fmu {
     /// test reached the state it means to test, not to decide what is legal).
     pub fn state_name(&self) -> &'static str {
         if self.ankle {
-            return unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance<reflex_sim::ankle::AnkleSimulation>)).data.state.name() };
+            return unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance<reflex_sim::ankle::AnkleSimulation>)).engine.data.state.name() };
         }
-        unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance)).data.state.name() }
+        unsafe { (*(self.c as *const reflex_stance::fmi2::instance::Instance)).engine.data.state.name() }
     }
 
     /// The value reference of `name` in this instance's model.

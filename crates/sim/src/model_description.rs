@@ -5,6 +5,7 @@
 //! is this function's output (a test checks it); the FMU package's `build.rs` reads the GUID
 //! from that file into `reflex_stance::fmi2::GUID`, which `fmi2Instantiate` checks.
 
+use crate::simulation::DEFAULT_RTOL;
 use crate::variables::{Binding, Causality, Variability, Variable, UNITS, VARIABLES};
 use reflex_model::InputSet;
 use std::fmt::Write;
@@ -187,9 +188,7 @@ fn document_of<I: InputSet>(description: &Description<I>, guid: &str) -> String 
         let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));
     }
     out.push_str("  </LogCategories>\n\n");
-    out.push_str(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-5\" stepSize=\"0.001\"/>\n\n",
-    );
+    default_experiment(&mut out);
     out.push_str("  <ModelVariables>\n");
     for (vr, v) in variables.iter().enumerate() {
         scalar_variable(&mut out, vr, v);
@@ -235,4 +234,10 @@ pub fn generate_for<I: InputSet>(description: &Description<I>) -> String {
 /// The GUID [`generate_for`] writes.
 pub fn guid_for<I: InputSet>(description: &Description<I>) -> String {
     guid_of(&document_of(description, GUID_PLACEHOLDER))
+}
+
+/// The `<DefaultExperiment>` element of both model descriptions: the tolerance is the one an
+/// instance uses when the importer gives none ([`DEFAULT_RTOL`]), written from the constant.
+pub(crate) fn default_experiment(out: &mut String) {
+    let _ = writeln!(out, "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"{DEFAULT_RTOL:e}\" stepSize=\"0.001\"/>\n");
 }

@@ -18,7 +18,7 @@
 //!   no intermediate update (why: `src/fmi3/mod.rs`). `canInterpolateInputs` has no FMI 3
 //!   counterpart (FMI 3.0 has no fmi3SetInputDerivatives): inputs are held over a step.
 
-use crate::model_description::{causality_name, format_real, guid_of, unit_definitions, variability_name, xml_escape, Description};
+use crate::model_description::{causality_name, default_experiment, format_real, guid_of, unit_definitions, variability_name, xml_escape, Description};
 use crate::variables::{Binding, Causality, Variable};
 use reflex_model::{InputSet, Inputs, JointInputs};
 use std::fmt::Write;
@@ -140,9 +140,7 @@ fn document<I: InputSet>(description: &Description3<I>, token: &str) -> String {
         let _ = writeln!(out, "    <Category name=\"{}\" description=\"{}\"/>", xml_escape(name), xml_escape(description));
     }
     out.push_str("  </LogCategories>\n\n");
-    out.push_str(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"1e-5\" stepSize=\"0.001\"/>\n\n",
-    );
+    default_experiment(&mut out);
     out.push_str("  <ModelVariables>\n");
     let _ = writeln!(
         out,

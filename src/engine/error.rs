@@ -1,24 +1,24 @@
-//! Status and errors of the FMI layer.
+//! Status and errors of a call, for both standards.
 //!
-//! Every function's work returns `Result<Status, FmiError>`: `Ok` carries fmi2OK or
-//! fmi2Warning, `Err` a reason that the guard logs and turns into fmi2Discard, fmi2Error
-//! or fmi2Fatal (following rust-fmi's split of the status into a success and an error part).
+//! Every function's work returns `Result<Status, FmiError>`: `Ok` carries OK or Warning,
+//! `Err` a reason that the guard ([`super::guard`]) logs and turns into Discard, Error or
+//! Fatal (following rust-fmi's split of the status into a success and an error part).
+//! Which state an error leads to is each standard's rule ([`super::guard::Standard::fail`]).
 //!
-//! Two kinds of error are told apart, because the FMI 2.0 standard only says that after
-//! fmi2Error "the simulation cannot be continued" without saying what a refused argument
-//! does to the instance:
+//! Two kinds of error are told apart:
 //! * a *refused call* (illegal call sequence, unknown value reference, NaN, a fixed
 //!   parameter set after initialization, a corrupt serialized state, ...) is detected
-//!   before anything changed: the instance stays in its state with its old values;
-//! * a *failed computation* (no equilibrium at fmi2ExitInitializationMode, an integrator
-//!   failure classed as an error, a panic) moves the instance to the `error` state, which
-//!   fmi2SetFMUstate, fmi2Reset or fmi2FreeInstance leave.
+//!   before anything changed: the instance keeps its state and its values;
+//! * a *failed computation* (no equilibrium at the end of initialization, an integrator
+//!   failure classed as an error, a panic) leaves the instance in a state the standard
+//!   names ([`FmiError::is_failed_computation`]).
 //!
-//! fmi2Discard from fmi2DoStep (the body fell, the integrator gave up) moves the instance
-//! to `stepFailed`: it is consistent at the last successful time.
+//! Where a message names another function of the standard (where the stop time was given,
+//! how to ask whether the run ended), the name is a field filled by the caller from the
+//! standard's [`super::instance::Vocabulary`], so each standard's importer reads its own names.
 
-use super::ffi::fmi2Status;
-use super::table::State;
+use super::state::BlobError;
+use super::text::printable;
 use reflex_model::{show_number, ParamError};
 use reflex_sim::simulation::SimulationError;
 use reflex_dde::SolverError;
@@ -39,15 +39,6 @@ impl Status {
         self.max(other)
     }
 
-    pub fn to_c(self) -> fmi2Status {
-        match self {
-            Status::Ok => fmi2Status::fmi2OK,
-            Status::Warning => fmi2Status::fmi2Warning,
-            Status::Discard => fmi2Status::fmi2Discard,
-            Status::Error => fmi2Status::fmi2Error,
-            Status::Fatal => fmi2Status::fmi2Fatal,
-        }
-    }
 }
 
 /// Why an FMI call did not succeed. The `Display` text is what the importer's logger
@@ -55,7 +46,9 @@ impl Status {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FmiError {
     #[error("illegal call sequence in state {state}{hint}")]
-    IllegalCall { state: State, hint: &'static str },
+    IllegalCall { state: &'static str, hint: &'static str },
+    #[error("illegal call sequence in state {state} (no simulation: {exit} did not succeed)")]
+    NoSimulation { state: &'static str, exit: &'static str },
     #[error("argument {argument} is NULL")]
     NullArgument { argument: &'static str },
     #[error("unknown value reference {vr}")]
@@ -84,10 +77,10 @@ pub enum FmiError {
     StepBelowTimeResolution { step: f64, time: f64 },
     #[error("currentCommunicationPoint = {} s does not match the time of the FMU, {} s", show_number(*.given), show_number(*.expected))]
     CommunicationPointMismatch { given: f64, expected: f64 },
-    #[error("the step to t = {} s ends past the stop time {} s given to fmi2SetupExperiment", show_number(*.target), show_number(*.stop))]
-    BeyondStopTime { target: f64, stop: f64 },
-    #[error("step to t = {} s discarded: the body fell (|theta| reached theta_fall = {} rad) at t = {} s; fmi2GetBooleanStatus(fmi2Terminated) is true", show_number(*.target), show_number(*.theta_fall), show_number(*.time))]
-    Fell { time: f64, theta_fall: f64, target: f64 },
+    #[error("the step to t = {} s ends past the stop time {} s given to {setup}", show_number(*.target), show_number(*.stop))]
+    BeyondStopTime { target: f64, stop: f64, setup: &'static str },
+    #[error("step to t = {} s discarded: the body fell (|theta| reached theta_fall = {} rad) at t = {} s; {terminated}", show_number(*.target), show_number(*.theta_fall), show_number(*.time))]
+    Fell { time: f64, theta_fall: f64, target: f64, terminated: &'static str },
     #[error("step to t = {} s discarded at t = {} s: {reason}", show_number(*.target), show_number(*.time))]
     StepDiscarded { time: f64, target: f64, reason: SolverError },
     #[error("step to t = {} s failed at t = {} s: {reason}", show_number(*.target), show_number(*.time))]
@@ -102,29 +95,26 @@ pub enum FmiError {
     OutputUnavailable { name: &'static str, reason: String },
     #[error("{name} = {value} is not finite; a NaN is never handed back")]
     OutputNotFinite { name: &'static str, value: f64 },
-    #[error("unknown log category '{}'; known: {known}", super::text::printable(.category))]
+    #[error("unknown log category '{}'; known: {known}", printable(.category))]
     UnknownLogCategory { category: String, known: &'static str },
     #[error("the FMU state {0}")]
     ForeignState(&'static str),
     #[error("serialized FMU state refused: {0}; nothing was changed")]
-    BadSerializedState(super::state::BlobError),
-    #[error("buffer of {given} bytes is too small for the serialized FMU state of {needed} bytes (see fmi2SerializedFMUstateSize)")]
-    BufferTooSmall { given: usize, needed: usize },
+    BadSerializedState(BlobError),
+    #[error("buffer of {given} bytes is too small for the serialized FMU state of {needed} bytes (see {size_function})")]
+    BufferTooSmall { given: usize, needed: usize, size_function: &'static str },
     #[error("internal error (a panic, caught): {0}")]
     Panic(String),
-    /// FMI 3: a typed getter or setter other than Float64 named a variable.
+    /// A typed getter or setter other than Float64 named a variable.
     #[error("{name} (value reference {vr}) is a Float64 variable, not {type_name}: every variable of this FMU is Float64")]
     WrongType { name: &'static str, vr: u32, type_name: &'static str },
-    /// FMI 3: `nValues` does not match the value references (every variable is a scalar).
+    /// `nValues` does not match the value references (every variable is a scalar).
     #[error("nValues = {given}, but {n_vr} scalar value references need {n_vr} values")]
     ValueCount { given: usize, n_vr: usize },
-    /// FMI 3: fmi3DoStep after it returned terminateSimulation = true (the body fell).
+    /// fmi3DoStep after it returned terminateSimulation = true (the body fell).
     #[error("the body fell at t = {} s and fmi3DoStep returned terminateSimulation = true: the run cannot go on; call fmi3Terminate (or go back with fmi3SetFMUState, or fmi3Reset)", show_number(*.time))]
     TerminateRequested { time: f64 },
-    /// FMI 3: a call its state machine does not allow (the state named as FMI 3 does).
-    #[error("illegal call sequence in state {state}{hint}")]
-    IllegalCallIn { state: &'static str, hint: &'static str },
-    /// FMI 3: the independent variable `time` cannot be set.
+    /// The independent variable `time` cannot be set.
     #[error("time (value reference {vr}) is the independent variable: only fmi3DoStep advances it")]
     TimeNotSettable { vr: u32 },
 }
@@ -151,30 +141,15 @@ impl FmiError {
         }
     }
 
-    /// The state the instance moves to, or `None` where the call was refused before
-    /// anything changed.
-    pub fn next_state(&self) -> Option<State> {
-        match self {
-            FmiError::Fell { .. } | FmiError::StepDiscarded { .. } => Some(State::StepFailed),
-            FmiError::Initialization(_) | FmiError::StepFailed { .. } | FmiError::Panic(_) => Some(State::Error),
-            _ => None,
-        }
+    /// Whether the step ended early and the instance is consistent at the time reached
+    /// (the body fell, the integrator gave up).
+    pub fn is_discarded_step(&self) -> bool {
+        matches!(self, FmiError::Fell { .. } | FmiError::StepDiscarded { .. })
     }
-}
 
-/// Why fmi2Instantiate returned NULL.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum InstantiateError {
-    #[error("argument instanceName is NULL or empty")]
-    MissingInstanceName,
-    #[error("argument fmuGUID is NULL")]
-    MissingGuid,
-    #[error("fmuGUID '{}' does not match the GUID of this FMU, {expected} (modelDescription.xml and binary from different builds?)", super::text::printable(.given))]
-    GuidMismatch { given: String, expected: &'static str },
-    #[error("fmuType = {0} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only")]
-    UnsupportedFmuType(i32),
-    #[error("fmuResourceLocation '{}' cannot be a location: {reason}", super::text::printable(.location))]
-    BadResourceLocation { location: String, reason: &'static str },
-    #[error("internal error (a panic, caught): {0}")]
-    Panic(String),
+    /// Whether a computation failed after it had begun to change the instance (which may
+    /// be half-updated); every other error is a refused call that changed nothing.
+    pub fn is_failed_computation(&self) -> bool {
+        matches!(self, FmiError::Initialization(_) | FmiError::StepFailed { .. } | FmiError::Panic(_))
+    }
 }

@@ -1,6 +1,7 @@
-//! FMU states: the snapshots behind fmi2GetFMUstate and their serialized form.
+//! FMU states: the snapshots behind GetFMUstate / GetFMUState and their serialized form.
 //!
-//! A snapshot is a clone of the instance's data (`instance::InstanceData`): state-machine state,
+//! A snapshot is a clone of the instance's data ([`super::instance::InstanceData`], and in
+//! FMI 3 the FMI 3 state beside it): lifecycle phase,
 //! experiment settings, parameters, inputs and the whole [`reflex_sim::simulation::Simulation`]
 //! (solver state with its delay history), plus time, status flags and the cached stability
 //! report. The instance name, the importer's logger and the debug-logging settings belong
@@ -14,19 +15,18 @@
 //! |---|---|
 //! | 4 | magic `b"RSTS"` |
 //! | 4 | format version, `u32` |
-//! | 4 + n | GUID length `u32`, GUID (UTF-8): a state only restores into the same FMU |
+//! | 4 + n | length `u32` and text (UTF-8) of the GUID (FMI 2) or instantiation token (FMI 3): a state only restores into the same FMU |
 //! | 8 | payload length, `u64` |
 //! | payload | the instance data encoded with `postcard` (serde; every `f64` as its 8 IEEE bytes, so a restored run continues bit-identically) |
 //! | 4 | CRC-32 (IEEE 802.3) of everything before it |
 //!
 //! Truncated, bit-flipped, foreign-magic, foreign-version and foreign-GUID blobs are
 //! refused with a [`BlobError`] naming the reason.
+//!
+//! This module knows the frame, not the instance: [`FmuState`], [`encode_for`] and
+//! [`decode_for`] take any serde type and the model's identity.
 
-//! This module knows the frame, not the instance: [`FmuState`], [`encode`] and [`decode`] take
-//! any serde type, and `instance` instantiates them with its data (so that the dependency
-//! runs one way, instance -> state).
-
-use super::GUID;
+use super::text::printable;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
@@ -37,13 +37,8 @@ pub const MAGIC: [u8; 4] = *b"RSTS";
 /// Taylor polynomials. 3: the solver's per-state error weights.
 pub const FORMAT_VERSION: u32 = 3;
 
-/// Marks a live `FmuState` of the stance model so that a pointer from elsewhere is (most
-/// likely) recognised. A best effort only: a pointer the FMU never handed out cannot be
-/// checked safely. Each hosted model has its own (`instance::Hosted::STATE_TAG`).
-pub(crate) const LIVE_TAG: u64 = 0x5253_5453_6c69_7665;
-
-/// What an `fmi2FMUstate` points to: a snapshot `data` of an instance. `repr(C)`: the tag
-/// comes first, where the guard reads it before knowing the model.
+/// What an FMU state handed to the importer points to: a snapshot `data` of an instance.
+/// `repr(C)`: the tag ([`super::model::Identity::state_tag`]) comes first.
 #[repr(C)]
 pub struct FmuState<D> {
     tag: u64,
@@ -51,8 +46,7 @@ pub struct FmuState<D> {
     live_tag: u64,
     guid: &'static str,
     pub data: D,
-    /// The serialized form, computed once by fmi2SerializedFMUstateSize and reused by
-    /// fmi2SerializeFMUstate.
+    /// The serialized form, computed once when its size is asked and reused to serialize.
     serialized: std::cell::OnceCell<Vec<u8>>,
 }
 
@@ -96,7 +90,7 @@ pub enum BlobError {
     LengthMismatch { declared: u128, actual: usize },
     #[error("checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the bytes were changed")]
     ChecksumMismatch { stored: u32, computed: u32 },
-    #[error("it was saved by a different FMU (GUID '{}', this FMU is {expected})", super::text::printable(.found))]
+    #[error("it was saved by a different FMU (GUID '{}', this FMU is {expected})", printable(.found))]
     ForeignGuid { found: String, expected: &'static str },
     #[error("its payload does not decode: {0}")]
     Payload(String),
@@ -109,12 +103,8 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
 }
 
-/// Serializes a snapshot of the stance model in the current format version.
-pub fn encode<D: Serialize>(data: &D) -> Result<Vec<u8>, BlobError> {
-    encode_for(data, GUID)
-}
-
-/// Serializes a snapshot of the model with GUID `guid`.
+/// Serializes a snapshot of the model with GUID or instantiation token `guid`, in the
+/// current format version.
 pub fn encode_for<D: Serialize>(data: &D, guid: &str) -> Result<Vec<u8>, BlobError> {
     let payload = postcard::to_allocvec(data).map_err(|e| BlobError::Encode(e.to_string()))?;
     let guid = guid.as_bytes();
@@ -130,12 +120,8 @@ pub fn encode_for<D: Serialize>(data: &D, guid: &str) -> Result<Vec<u8>, BlobErr
     Ok(out)
 }
 
-/// Reads a blob written by [`encode`], checking every field before trusting it.
-pub fn decode<D: DeserializeOwned>(bytes: &[u8]) -> Result<D, BlobError> {
-    decode_for(bytes, GUID)
-}
-
-/// Reads a blob of the model with GUID `expected` written by [`encode_for`].
+/// Reads a blob of the model with GUID or token `expected` written by [`encode_for`],
+/// checking every field before trusting it.
 pub fn decode_for<D: DeserializeOwned>(bytes: &[u8], expected: &'static str) -> Result<D, BlobError> {
     let truncated = || BlobError::Truncated { len: bytes.len() };
     let take = |at: usize, n: usize| at.checked_add(n).and_then(|end| bytes.get(at..end)).ok_or_else(truncated);
