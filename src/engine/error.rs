@@ -99,6 +99,8 @@ pub enum FmiError {
     UnknownLogCategory { category: String, known: &'static str },
     #[error("the FMU state {0}")]
     ForeignState(&'static str),
+    #[error("argument {argument} is an FMU state itself, not a pointer to where one is to be stored; nothing was changed")]
+    SlotIsState { argument: &'static str },
     #[error("serialized FMU state refused: {0}; nothing was changed")]
     BadSerializedState(BlobError),
     #[error("buffer of {given} bytes is too small for the serialized FMU state of {needed} bytes (see {size_function})")]

@@ -43,7 +43,7 @@ pub trait Standard: Sized + 'static {
     fn to_c(status: Status) -> Self::Status;
     fn identity<S: Hosted>() -> Identity;
     fn state<S: Hosted>(instance: &Self::Instance<S>) -> <Self::Function as CallTable>::State;
-    fn engine<S: Hosted>(instance: &mut Self::Instance<S>) -> &mut Engine<S>;
+    fn engine<S: Hosted>(instance: &Self::Instance<S>) -> &Engine<S>;
     /// Moves the instance after `error` to the state the standard says it leads to, and
     /// gives the status the importer receives.
     fn fail<S: Hosted>(instance: &mut Self::Instance<S>, error: &FmiError) -> Status;
@@ -122,7 +122,7 @@ fn conclude<Std: Standard, S: Hosted>(instance: &mut Std::Instance<S>, function:
 }
 
 /// FreeInstance: the guard's checks (NULL and foreign handles are ignored), then the
-/// instance is dropped with its tag cleared.
+/// instance is dropped with its tag cleared (its FMU states live on: they belong to the FMU).
 ///
 /// # Safety
 /// As for [`guard`]; `c` is not used afterwards.

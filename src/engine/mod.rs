@@ -38,6 +38,7 @@ pub mod instance;
 pub mod logger;
 pub mod model;
 pub mod phase;
+pub mod registry;
 pub mod report;
 pub mod resource;
 pub mod state;

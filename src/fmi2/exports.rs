@@ -113,7 +113,7 @@ pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueRef
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    on_instance!(Fmi2, c, F::GetFMUstate, |i| get_state::<Fmi2, Model>(i, out(FMUstate, "FMUstate")?))
+    on_instance!(Fmi2, c, F::GetFMUstate, |i| get_state::<Fmi2, Model>(i, FMUstate))
 }
 
 #[no_mangle]
@@ -123,7 +123,7 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstat
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    on_instance!(Fmi2, c, F::FreeFMUstate, |_| free_state::<Fmi2, Model>(out(FMUstate, "FMUstate")?))
+    on_instance!(Fmi2, c, F::FreeFMUstate, |i, name| free_state::<Fmi2, Model>(i, name, FMUstate))
 }
 
 #[no_mangle]
@@ -138,7 +138,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, FMUstate: fmi2F
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, serializedState: *const fmi2Byte, size: usize, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    on_instance!(Fmi2, c, F::DeSerializeFMUstate, |_| deserialize::<Fmi2, Model>(serializedState.cast(), size, out(FMUstate, "FMUstate")?))
+    on_instance!(Fmi2, c, F::DeSerializeFMUstate, |_| deserialize::<Fmi2, Model>(serializedState.cast(), size, FMUstate))
 }
 
 #[no_mangle]

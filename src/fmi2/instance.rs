@@ -115,8 +115,8 @@ impl Standard for Fmi2 {
         instance.engine.data.state
     }
 
-    fn engine<S: Hosted>(instance: &mut Instance<S>) -> &mut Engine<S> {
-        &mut instance.engine
+    fn engine<S: Hosted>(instance: &Instance<S>) -> &Engine<S> {
+        &instance.engine
     }
 
     /// fmi2Discard from fmi2DoStep (the body fell, the integrator gave up) leads to

@@ -156,7 +156,7 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(c: fmi3Instance, dependent:
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    on_instance!(Fmi3, c, F::GetFMUState, |i| get_state::<Fmi3, Model>(i, out(FMUState, "FMUState")?))
+    on_instance!(Fmi3, c, F::GetFMUState, |i| get_state::<Fmi3, Model>(i, FMUState))
 }
 
 #[no_mangle]
@@ -166,7 +166,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(c: fmi3Instance, FMUState: fmi3FMUState
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeFMUState(c: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    on_instance!(Fmi3, c, F::FreeFMUState, |_| free_state::<Fmi3, Model>(out(FMUState, "FMUState")?))
+    on_instance!(Fmi3, c, F::FreeFMUState, |i, name| free_state::<Fmi3, Model>(i, name, FMUState))
 }
 
 #[no_mangle]
@@ -181,7 +181,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, FMUState: fmi3FM
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, serializedState: *const fmi3Byte, size: usize, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    on_instance!(Fmi3, c, F::DeserializeFMUState, |_| deserialize::<Fmi3, Model>(serializedState, size, out(FMUState, "FMUState")?))
+    on_instance!(Fmi3, c, F::DeserializeFMUState, |_| deserialize::<Fmi3, Model>(serializedState, size, FMUState))
 }
 
 #[no_mangle]

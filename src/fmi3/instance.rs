@@ -232,8 +232,8 @@ impl Standard for Fmi3 {
         instance.state
     }
 
-    fn engine<S: Hosted>(instance: &mut Instance<S>) -> &mut Engine<S> {
-        &mut instance.engine
+    fn engine<S: Hosted>(instance: &Instance<S>) -> &Engine<S> {
+        &instance.engine
     }
 
     /// FMI 3.0, 2.3.1: "If any function called in super state FMU State Setable returns
