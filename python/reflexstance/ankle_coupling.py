@@ -30,32 +30,26 @@ Masters:
 from __future__ import annotations
 
 import math
-import shutil
-import tempfile
-import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from . import ssp
 from .fmu import StanceFMU, fmu_path
+from .runs import Run
+from .signals import Push
+from .slave import Slave
 
 SOURCE = Path(__file__).resolve().parent / "fmu_sources" / "Pendulum.py"
 BODY, ANKLE = "body", "ankle"
 CONNECTIONS = ((BODY, "theta", ANKLE, "theta"), (BODY, "omega", ANKLE, "omega"), (ANKLE, "M_mus", BODY, "M_mus"))
+#: What a coupled run records: (component, variable) -> its column.
+SIGNALS = {(BODY, "theta"): "theta", (ANKLE, "M_mus"): "moment"}
 # Tight enough that neither FMU's own integration error shows in the tables (h^2 at 0.1 ms
 # with derivatives is ~1e-8 of the sway).
 TOLERANCE = 1e-12
-
-
-@dataclass
-class Push:
-    amplitude: float = 20.0
-    onset: float = 0.2
-    duration: float = 0.1
-
-    def pendulum_parameters(self) -> dict:
-        return dict(push_amplitude=self.amplitude, push_onset=self.onset, push_duration=self.duration)
+#: The push of the convergence table: 20 N.m for 0.1 s at 0.2 s (short runs, a clear sway).
+PUSH = Push(20.0, 0.2, 0.1)
 
 
 def ankle_fmu_path(path: str | Path | None = None) -> Path:
@@ -75,15 +69,6 @@ def build_pendulum(dest: str | Path = "target/fmu") -> Path:
     return Path(FmuBuilder.build_FMU(SOURCE, dest=dest, canGetAndSetFMUstate=True))
 
 
-@dataclass
-class Run:
-    time: np.ndarray   # communication points [s]
-    theta: np.ndarray  # body angle there [rad]
-    moment: np.ndarray  # M_mus there [N.m]
-    h: float
-    master: str
-
-
 def reference(stance_fmu: str | Path, push: Push, t_end: float, h: float = 1e-3) -> Run:
     """ReflexStance.fmu (the whole model in one FMU) with the same push, at TOLERANCE."""
     n = round(t_end / h)
@@ -99,73 +84,56 @@ def reference(stance_fmu: str | Path, push: Push, t_end: float, h: float = 1e-3)
             t, m = stance.get("theta", "M_mus")
             theta.append(t)
             moment.append(m)
-    return Run(np.arange(n + 1) * h, np.array(theta), np.array(moment), h, "ReflexStance.fmu")
+    return _run(np.arange(n + 1) * h, theta, moment, "ReflexStance.fmu")
+
+
+def _run(time, theta, moment, master: str) -> Run:
+    return Run(time=time, columns=dict(theta=np.array(theta), moment=np.array(moment)), master=master,
+               accepted=len(time) - 1)
 
 
 def master(ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: float, h: float,
            derivatives: bool, ankle_params: dict | None = None) -> Run:
     """fmpy master (module text); `h` must divide the push edges."""
-    from fmpy import read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    from .fmu import extracted
-
     n = round(t_end / h)
     ankle = StanceFMU(ankle_fmu, name=ANKLE)
-    md = read_model_description(str(pendulum_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    body = FMU2Slave(guid=md.guid, unzipDirectory=extracted(Path(pendulum_fmu)),
-                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=BODY)
-
-    def body_set(**values):
-        body.setReal([vr[k] for k in values], [float(v) for v in values.values()])
-
-    def body_get(*names):
-        return body.getReal([vr[k] for k in names])
-
+    body = Slave(pendulum_fmu, BODY)
     try:
-        body.instantiate()
-        body.setupExperiment(startTime=0.0)
-        body_set(**push.pendulum_parameters())
-        body.enterInitializationMode()
-        body.exitInitializationMode()
+        body.initialize(tolerance=None, **push.pendulum_parameters())
         ankle.initialize(tolerance=TOLERANCE, **(ankle_params or {}))
         theta, moment = [], []
         for k in range(n + 1):
             t = k * h
-            th, om = body_get("theta", "omega")
+            th, om = body.get("theta", "omega")
             ankle.set(theta=th, omega=om)
             (m,) = ankle.get("M_mus")
             theta.append(th)
             moment.append(m)
             if k == n:
                 break
-            body_set(M_mus=m, dM_mus=0.0, ddM_mus=0.0)
+            body.set(M_mus=m, dM_mus=0.0, ddM_mus=0.0)
             if derivatives:
-                (alpha,) = body_get("alpha")
+                (alpha,) = body.get("alpha")
                 ankle.set_derivatives(1, theta=om, omega=alpha)
                 ankle.set_derivatives(2, theta=alpha)
                 (dm,) = ankle.derivatives(1, "M_mus")
-                body_set(dM_mus=dm)
-                (jerk,) = body_get("jerk")
+                body.set(dM_mus=dm)
+                (jerk,) = body.get("jerk")
                 ankle.set_derivatives(2, omega=jerk)
                 (ddm,) = ankle.derivatives(2, "M_mus")
-                body_set(ddM_mus=ddm)
-            body.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+                body.set(ddM_mus=ddm)
+            body.step(t, h)
             ankle.step(t, h)
         name = "fmpy, Taylor inputs (order 2)" if derivatives else "fmpy, held inputs"
-        return Run(np.arange(n + 1) * h, np.array(theta), np.array(moment), h, name)
+        return _run(np.arange(n + 1) * h, theta, moment, name)
     finally:
         ankle.free()
-        body.terminate()
-        body.freeInstance()
+        body.free()
 
 
 def write_ssp(path: str | Path, ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: float) -> Path:
     """An SSP 1.0 archive of the body and the actuator (the connections above)."""
-    from .coupling import write_system_ssp
-
-    return write_system_ssp(
+    return ssp.write_system_ssp(
         path, "PendulumWithReflexAnkle", "An independent pendulum body actuated by ReflexAnkle.fmu",
         [(BODY, "resources/Pendulum.fmu", (("M_mus", "input"), ("theta", "output"), ("omega", "output")),
           push.pendulum_parameters()),
@@ -173,42 +141,11 @@ def write_ssp(path: str | Path, ankle_fmu: str | Path, pendulum_fmu: str | Path,
         CONNECTIONS, {"resources/Pendulum.fmu": pendulum_fmu, "resources/ReflexAnkle.fmu": ankle_fmu}, t_end)
 
 
-def simulate_libcosim(ssp: str | Path, t_end: float, h: float) -> Run:
-    """The SSP file through libcosim's fixed-step algorithm (held values)."""
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-
-    work = Path(tempfile.mkdtemp(prefix="reflexankle-ssp-"))
-    try:
-        with zipfile.ZipFile(ssp) as z:
-            z.extractall(work)
-        log_output_level(CosimLogLevel.ERROR)
-        execution = CosimExecution.from_ssp_file(str(work), step_size=round(h * 1e9))
-        indices = {info.name.decode(): info.index for info in execution.slave_infos()}
-        n = round(t_end / h)
-        observer = CosimObserver.create_time_series(buffer_size=n + 10)
-        execution.add_observer(observer)
-        refs = {}
-        for comp, name in ((BODY, "theta"), (ANKLE, "M_mus")):
-            variables = {v.name.decode(): v.reference for v in execution.slave_variables(indices[comp])}
-            refs[comp] = variables[name]
-            observer.start_time_series(indices[comp], variables[name], CosimVariableType.REAL)
-        # The observer samples the start of each step: n + 1 steps give the points 0 .. n h.
-        if not execution.step(n + 1):
-            raise RuntimeError("libcosim failed to step the system")
-
-        def series(comp):
-            # libcosimpy 0.0.6 returns one sample fewer than sample_count asks for.
-            vals = observer.time_series_real_samples(indices[comp], refs[comp], from_step=0, sample_count=n + 2)
-            return np.asarray(vals[1], float)[: n + 1], np.asarray(vals[2], float)[: n + 1]
-
-        steps, theta = series(BODY)
-        _, moment = series(ANKLE)
-        return Run(np.asarray(steps, float) * h, theta, moment, h, "libcosim fixed step (held)")
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+def simulate_libcosim(ssp_file: str | Path, t_end: float, h: float) -> Run:
+    """The SSP file through libcosim's fixed-step algorithm (held values), rows at 0, h, .., t_end."""
+    run = ssp.simulate_libcosim(ssp_file, t_end, h, list(SIGNALS), master="libcosim fixed step (held)")
+    run.columns = {column: run.columns[f"{c}.{v}"] for (c, v), column in SIGNALS.items()}
+    return run
 
 
 def error(run: Run, ref: Run) -> float:
@@ -231,52 +168,37 @@ def fitted_order(steps, errors) -> float:
     return float(np.polyfit(np.log(steps), np.log(errors), 1)[0])
 
 
-def report(stance_fmu: str | Path, ankle_fmu: str | Path, png: str | Path, work: str | Path,
-           steps=(1e-3, 5e-4, 2e-4, 1e-4), push: Push = Push(), t_end: float = 1.5) -> str:
-    """The convergence table (Markdown) of docs/coupling.md and its figure: `python -m
-    reflexstance.ankle_coupling` (see `main`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def convergence(stance_fmu: str | Path, ankle_fmu: str | Path, work: str | Path,
+                steps=(1e-3, 5e-4, 2e-4, 1e-4), push: Push = PUSH, t_end: float = 1.5) -> dict:
+    """Every master at every step against `reference`: {"reference": Run, "steps": steps,
+    "errors": {master: [error per step]}, "fitted_order": {master: slope}, "first": {master:
+    its Run at steps[0]}, "push": push}."""
     pendulum = build_pendulum(work)
     ref = reference(stance_fmu, push, t_end)
-    ssp = write_ssp(Path(work) / "pendulum_ankle.ssp", ankle_fmu, pendulum, push, t_end)
+    ssp_file = write_ssp(Path(work) / "pendulum_ankle.ssp", ankle_fmu, pendulum, push, t_end)
     masters = {
         "fmpy, held inputs": lambda h: master(ankle_fmu, pendulum, push, t_end, h, False),
         "fmpy, Taylor inputs (order 2)": lambda h: master(ankle_fmu, pendulum, push, t_end, h, True),
-        "libcosim, fixed step (held)": lambda h: simulate_libcosim(ssp, t_end, h),
+        "libcosim, fixed step (held)": lambda h: simulate_libcosim(ssp_file, t_end, h),
     }
     errors, first = {}, {}
     for name, run in masters.items():
         runs = [run(h) for h in steps]
         first[name] = runs[0]
         errors[name] = [error(r, ref) for r in runs]
-    lines = ["| h [ms] | " + " | ".join(masters) + " |", "|---|" + "---|" * len(masters)]
-    for i, h in enumerate(steps):
-        lines.append(f"| {h * 1e3:g} | " + " | ".join(f"{errors[n][i]:.2e}" for n in masters) + " |")
-    lines.append("| fitted order | " + " | ".join(f"{fitted_order(steps, errors[n]):.2f}" for n in masters) + " |")
+    return dict(reference=ref, steps=tuple(steps), errors=errors, first=first, push=push,
+                fitted_order={name: fitted_order(steps, errs) for name, errs in errors.items()})
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-    ax1.plot(ref.time, np.degrees(ref.theta), "k", lw=2.5, label="ReflexStance.fmu (reference)")
-    for name, style in zip(masters, ("C0--", "C1:", "C2-.")):
-        r = first[name]
-        ax1.plot(r.time, np.degrees(r.theta), style, lw=1.2, label=f"{name}, h = {steps[0] * 1e3:g} ms")
-    ax1.set_xlabel("t [s]")
-    ax1.set_ylabel("theta [deg]")
-    ax1.set_title(f"push {push.amplitude:g} N.m at {push.onset:g} s for {push.duration * 1e3:g} ms")
-    ax1.legend(fontsize=8)
-    for name, marker in zip(masters, "oso"):
-        ax2.loglog(np.array(steps) * 1e3, errors[name], marker + "-", label=name)
-    ax2.set_xlabel("communication step h [ms]")
-    ax2.set_ylabel("max |theta - theta_ref| / max |theta_ref|")
-    ax2.set_title("coupled vs ReflexStance.fmu")
-    ax2.grid(True, which="both", alpha=0.3)
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    return "\n".join(lines)
+
+def report(stance_fmu: str | Path, ankle_fmu: str | Path, png: str | Path, work: str | Path,
+           steps=(1e-3, 5e-4, 2e-4, 1e-4), push: Push = PUSH, t_end: float = 1.5) -> str:
+    """The convergence table (Markdown) of docs/coupling.md, its figure written to `png`:
+    `python -m reflexstance.ankle_coupling` (see `main`)."""
+    from . import report as write
+
+    study = convergence(stance_fmu, ankle_fmu, work, steps, push, t_end)
+    write.ankle_convergence_figure(study, png)
+    return write.ankle_convergence_table(study)
 
 
 def main() -> None:

@@ -9,9 +9,11 @@ installed (`pip install ./python`), else on ReflexStance.fmu through fmpy (`--ba
     PYTHONPATH=python python -m reflexstance.experiments gain-change --high-kp 1000
 
 Every experiment is also a function (`pulse`, `step`, `sine`, `prts`, `noise`,
-`gain_change`) that returns a summary dict, writes <out>/<name>.csv and <name>.png (.svg
-with --format svg or FIGURE_FORMAT = "svg") and,
-unless quiet, prints the summary. Units: SI (rad, N.m, s); plots show degrees.
+`gain_change`) that returns a summary dict (its run under "run"); `reflexstance.report`
+writes <out>/<name>.csv and <name>.png (.svg with --format svg or FIGURE_FORMAT = "svg")
+and, unless quiet, prints the summary. This module only runs and measures. Units: SI (rad,
+N.m, s); plots show degrees. Parameters not given are the model's defaults
+(`reflexstance.runs.default`, from its variable table).
 
 What each one compares with (never with the FMU's own earlier output):
 - pulse / step: the fitted decay rate and frequency of the free response against the FMU's
@@ -31,45 +33,20 @@ are fine for the experiments themselves, the summaries say when the range was le
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import sys
-from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from . import linear, measures, signals
+from . import linear, measures, report, signals
 from .fmu import FmuError, Run, run
+from .runs import default
 
-DEG = 180.0 / math.pi
+DEG = report.DEG
 # File type of the plots ("png" or "svg"); the command line sets it with --format.
 FIGURE_FORMAT = "png"
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _outdir(out) -> Path:
-    path = Path(out)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
-def _print(summary: dict, quiet: bool) -> None:
-    if quiet:
-        return
-    name = summary.get("experiment", "experiment")
-    print(f"== {name}")
-    for key, value in summary.items():
-        if key == "experiment" or isinstance(value, (list, dict, np.ndarray)):
-            continue
-        print(f"  {key:28s} {value:.6g}" if isinstance(value, float) else f"  {key:28s} {value}")
 
 
 def _params(params: Mapping[str, float] | None, kp, kv, tau) -> dict:
@@ -80,10 +57,20 @@ def _params(params: Mapping[str, float] | None, kp, kv, tau) -> dict:
     return p
 
 
+def _param(p: Mapping[str, float], name: str) -> float:
+    """The parameter as the run used it: given, else the model's default (read only then: a
+    sweep's Dask workers, which get this package's code but no repository, always give it)."""
+    return p[name] if name in p else default(name)
+
+
 def _model_params(p: Mapping[str, float]) -> dict:
     """The parameters the independent model knows (it has no theta_0, theta_fall, ...)."""
     known = linear.reference_model().DEFAULTS
     return {k: v for k, v in p.items() if k in known}
+
+
+def _figure(out, name: str):
+    return report.outdir(out) / f"{name}.{FIGURE_FORMAT}"
 
 
 # ------------------------------------------------------------------ pushes
@@ -106,14 +93,27 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
                  plot: bool = False) -> dict:
     """The summary of a push experiment from its run (`pulse`, `step`; sweeps of runs made
     together by `simulate_many`); `out` None writes no files."""
+    summary, fit = measure_push(name, res, amplitude, duration, onset, t_end, h, params, settle_band, fit_window)
+    if out is not None:
+        report.push(summary, res, fit, out, _figure(out, name) if plot else None)
+    report.print_summary(summary, quiet)
+    summary["run"] = res
+    return summary
+
+
+def measure_push(name: str, res: Run, amplitude: float, duration: float, onset: float, t_end: float, h: float,
+                 params: dict, settle_band: float = 0.02, fit_window=None) -> tuple[dict, measures.DecayFit | None]:
+    """(summary, decay fit or None) of a push experiment's run: peak sway, settling time, the
+    final lean of a step, and the decay rate and frequency fitted to the free response in
+    the linear range next to the rightmost root the model reports."""
     t, theta = res.time, res["theta"]
     calc = res.calculated
-    kp, kv = params.get("kp", 50.0), params.get("kv", 10.0)
+    kp, kv, tau = _param(params, "kp"), _param(params, "kv"), _param(params, "tau")
     is_step = not math.isfinite(duration)
     push_end = onset if is_step else onset + duration
     final = amplitude / calc["K_ankle"] if is_step else 0.0
     summary = dict(experiment=name, amplitude_Nm=amplitude, duration_s=duration, onset_s=onset,
-                   kp=kp, kv=kv, tau=params.get("tau", 0.05), h=h,
+                   kp=kp, kv=kv, tau=tau, h=h,
                    lambda_re=calc["lambda_re"], lambda_im=calc["lambda_im"], K_ankle=calc["K_ankle"],
                    fell_at=res.fell_at if res.fell_at is not None else float("nan"))
     pk, t_pk = measures.peak(t, theta, after=onset)
@@ -130,7 +130,7 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
     fit = None
     if res.fell_at is None and calc["lambda_re"] < 0 and calc["lambda_im"] > 0:
         if fit_window is None:
-            start = push_end + 3 * params.get("tau", 0.05)
+            start = push_end + 3 * tau
             big = np.nonzero((t >= start) & (np.abs(theta - final) > limit))[0]
             if len(big):
                 start = t[big[-1]] + h
@@ -149,36 +149,7 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
             sigma_fit=fit.sigma, omega_fit=fit.omega, fit_rms_residual=fit.rms_residual,
             sigma_rel_error=fit.sigma / calc["lambda_re"] - 1.0,
             omega_rel_error=fit.omega / calc["lambda_im"] - 1.0)
-    if out is None:
-        plot = False
-    else:
-        out = _outdir(out)
-        res.write_csv(out / f"{name}.csv")
-    if plot:
-        plt = _plt()
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        ax.plot(t, theta * DEG, lw=1.2, label="theta")
-        if fit is not None:
-            sel = t >= fit.t_start
-            env = fit.amplitude * np.exp(fit.sigma * (t[sel] - fit.t_start)) * DEG
-            ax.plot(t[sel], final * DEG + env, "k--", lw=0.8,
-                    label=f"fitted envelope, sigma = {fit.sigma:.4f} 1/s (root {calc['lambda_re']:.4f})")
-            ax.plot(t[sel], final * DEG - env, "k--", lw=0.8)
-            ax.axvspan(fit.t_start, fit.t_stop, color="0.92", zorder=-1)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("theta [deg]")
-        ax2 = ax.twinx()
-        ax2.plot(t, res["M_p"], color="tab:red", lw=0.8, alpha=0.6)
-        ax2.set_ylabel("M_p [N.m]", color="tab:red")
-        ax.set_title(f"{name}: {amplitude:g} N.m" + ("" if is_step else f" for {duration:g} s")
-                     + f", kp={kp:g}, kv={kv:g}; peak {pk * DEG:.3f} deg")
-        ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
-        plt.close(fig)
-    _print(summary, quiet)
-    summary["run"] = res
-    return summary
+    return summary, fit
 
 
 def pulse(amplitude: float = 10.0, duration: float = 0.1, onset: float = 1.0, t_end: float = 10.0,
@@ -219,44 +190,11 @@ def _compare_response(freqs, measured, params) -> tuple[np.ndarray, list[dict]]:
     return model, rows
 
 
-def _write_rows(path: Path, rows: list[dict]) -> None:
-    import csv
-
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-
-
-def _bode(path: Path, title: str, rows: list[dict], params, extra=None) -> None:
-    plt = _plt()
+def _analytic_curve(rows: list[dict], params) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies [Hz], H(i w)) of the linearised DDE, dense over the measured band, for the Bode plot."""
     f_meas = np.array([r["frequency_Hz"] for r in rows])
     dense = np.logspace(np.log10(min(f_meas) / 1.5), np.log10(max(f_meas) * 1.5), 300)
-    h_dense = linear.transfer_function(2 * np.pi * dense, "M_p", **_model_params(params))
-    fig, axes = plt.subplots(2 + (extra is not None), 1, figsize=(7, 6.5 if extra is None else 8.5))
-    ax_g, ax_p = axes[0], axes[1]
-    ax_g.loglog(dense, np.abs(h_dense) * DEG, "k-", lw=1, label="analytic H(iw), linearised DDE")
-    ax_g.loglog(f_meas, [r["gain_measured"] * DEG for r in rows], "o", color="tab:blue", ms=4, label="measured (FMU)")
-    ax_g.set_ylabel("|theta / M_p| [deg / N.m]")
-    ax_g.legend(fontsize=8)
-    ax_g.set_title(title)
-    ax_p.semilogx(dense, np.degrees(np.unwrap(np.angle(h_dense))), "k-", lw=1)
-    ph = np.degrees(np.unwrap(np.radians([r["phase_measured_deg"] for r in rows])))
-    ax_p.semilogx(f_meas, ph, "o", color="tab:blue", ms=4)
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("frequency [Hz]")
-    if extra is not None:
-        t, u, y = extra
-        ax = axes[2]
-        ax.plot(t, y * DEG, lw=0.8)
-        ax.set_ylabel("theta [deg]")
-        ax.set_xlabel("time [s]")
-        ax2 = ax.twinx()
-        ax2.plot(t, u, color="tab:red", lw=0.5, alpha=0.5)
-        ax2.set_ylabel("M_p [N.m]", color="tab:red")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return dense, linear.transfer_function(2 * np.pi * dense, "M_p", **_model_params(params))
 
 
 def _response_summary(summary: dict, rows: list[dict]) -> None:
@@ -288,25 +226,11 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
         sel = res.time >= n_settle * period
         rows_runs.append((f_used, res.time[sel], res["M_p"][sel], res["theta"][sel]))
     _, rows = _compare_response(used, measured, p)
-    summary = dict(experiment=name, amplitude_Nm=amplitude, kp=p.get("kp", 50.0), kv=p.get("kv", 10.0), h=h)
+    summary = dict(experiment=name, amplitude_Nm=amplitude, kp=_param(p, "kp"), kv=_param(p, "kv"), h=h)
     summary["max_sway_rad"] = max(float(np.max(np.abs(r[3]))) for r in rows_runs)
     _response_summary(summary, rows)
-    out = _outdir(out)
-    _write_rows(out / f"{name}_response.csv", rows)
-    with open(out / f"{name}.csv", "w") as fcsv:
-        fcsv.write("frequency_Hz,time,M_p,theta\n")
-        for f_used, t, u, y in rows_runs:
-            for a, b, c in zip(t, u, y):
-                fcsv.write(f"{f_used!r},{a!r},{b!r},{c!r}\n")
-    if plot:
-        _bode(out / f"{name}.{FIGURE_FORMAT}", f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}",
-              rows, p)
-    if not quiet:
-        _print(summary, quiet)
-        for r in rows:
-            print(f"  f = {r['frequency_Hz']:.4f} Hz: gain {r['gain_measured']:.5e} (model {r['gain_model']:.5e}, "
-                  f"{100 * r['gain_rel_error']:+.3f} %), phase {r['phase_measured_deg']:+.2f} deg "
-                  f"(model {r['phase_model_deg']:+.2f})")
+    title = f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}"
+    report.sine(summary, rows_runs, out, _analytic_curve(rows, p) if plot else None, _figure(out, name), title, quiet)
     return summary
 
 
@@ -328,17 +252,14 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
                                            (periods - 1) * period, period)
     _, rows = _compare_response(freqs, measured, p)
     summary = dict(experiment=name, amplitude_Nm=amplitude, state_duration_s=state_duration, sequence_length=n_states,
-                   period_s=period, harmonics=len(freqs), kp=p.get("kp", 50.0), kv=p.get("kv", 10.0), h=h,
+                   period_s=period, harmonics=len(freqs), kp=_param(p, "kp"), kv=_param(p, "kv"), h=h,
                    max_sway_rad=float(np.max(np.abs(res["theta"]))))
     _response_summary(summary, rows)
-    out = _outdir(out)
-    res.write_csv(out / f"{name}.csv")
-    _write_rows(out / f"{name}_response.csv", rows)
-    if plot:
-        sel = res.time >= (periods - 1) * period
-        _bode(out / f"{name}.{FIGURE_FORMAT}", f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)",
-              rows, p, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
-    _print(summary, quiet)
+    sel = res.time >= (periods - 1) * period
+    title = f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)"
+    report.frequency_response(summary, res, rows, out, _analytic_curve(rows, p) if plot else None, _figure(out, name),
+                              title, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
+    report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
 
@@ -386,37 +307,17 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
     predicted_rms = float(np.std(theta_linear[sel]))
     deviation = float(np.std(res["theta"][sel] - theta_linear[sel]) / np.std(theta_linear[sel]))
     summary = dict(experiment=name, input_rms=rms, cutoff_Hz=cutoff, t_end=t_end, h=h, seed=seed,
-                   kp=p.get("kp", 50.0), kv=p.get("kv", 10.0),
+                   kp=_param(p, "kp"), kv=_param(p, "kv"),
                    sway_rms_rad=stats["rms"], sway_rms_deg=stats["rms"] * DEG,
                    mean_speed_rad_s=stats["mean_speed"], mean_speed_deg_s=stats["mean_speed"] * DEG,
                    psd_peak_Hz=stats["peak_frequency"], predicted_rms_rad=predicted_rms,
                    rms_ratio_to_linear=stats["rms"] / predicted_rms,
                    rms_deviation_from_linear=deviation,
                    root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
-                   linear_sway_limit_rad=measures.linear_sway_limit(p.get("kp", 50.0), p.get("kv", 10.0),
+                   linear_sway_limit_rad=measures.linear_sway_limit(_param(p, "kp"), _param(p, "kv"),
                                                                     res.calculated["lambda_im"]))
-    out = _outdir(out)
-    res.write_csv(out / f"{name}.csv")
-    _write_rows(out / f"{name}_psd.csv", [dict(frequency_Hz=a, psd_theta=b, psd_linear_prediction=c)
-                                            for a, b, c in zip(f, s_theta, predicted)])
-    if plot:
-        plt = _plt()
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6))
-        ax1.plot(res.time, res["theta"] * DEG, lw=0.6)
-        ax1.set_xlabel("time [s]")
-        ax1.set_ylabel("theta [deg]")
-        ax1.set_title(f"quiet stance: noise {rms:g} (<{cutoff:g} Hz) on du_ta, du_sol; "
-                      f"RMS {stats['rms'] * DEG:.3g} deg")
-        keep = (f > 0) & (f <= 5 * cutoff)
-        ax2.loglog(f[keep], s_theta[keep] * DEG ** 2, lw=1, label="measured (Welch)")
-        ax2.loglog(f[keep], predicted[keep] * DEG ** 2, "k--", lw=1, label="linear prediction")
-        ax2.set_xlabel("frequency [Hz]")
-        ax2.set_ylabel("PSD theta [deg^2/Hz]")
-        ax2.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
-        plt.close(fig)
-    _print(summary, quiet)
+    report.noise(summary, res, (f, s_theta, predicted), rms, cutoff, out, _figure(out, name) if plot else None)
+    report.print_summary(summary, quiet)
     summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted, theta_linear=theta_linear)
     return summary
 
@@ -457,7 +358,7 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
         roots[event["time"]] = (event["calculated"]["lambda_re"], event["calculated"]["lambda_im"])
     nan2 = (float("nan"), float("nan"))  # a change the run did not reach (the body fell first)
     (re_high, im_high), (re_low, im_low) = roots.get(raise_at, nan2), roots.get(lower_at, nan2)
-    kv_ = p.get("kv", 10.0)
+    kv_ = _param(p, "kv")
     lim_high = measures.linear_sway_limit(high_kp, kv_, im_high if np.isfinite(im_high) else 0.0)
     lim_low = measures.linear_sway_limit(low_kp, kv_, im_low if np.isfinite(im_low) else 0.0)
     growth, n_growth = _envelope_rate(t, theta, raise_at + 0.2, lower_at, below=lim_high, above=1e-12)
@@ -475,26 +376,9 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
                    clonus_frequency_Hz=clonus_hz, hopf_frequency_Hz=im_high / (2 * np.pi),
                    final_sway_rad=float(np.max(np.abs(theta[t >= t_end - 0.5]))),
                    fell_at=res.fell_at if res.fell_at is not None else float("nan"))
-    out = _outdir(out)
-    res.write_csv(out / f"{name}.csv")
-    if plot:
-        plt = _plt()
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-        ax1.plot(t, theta * DEG, lw=0.8)
-        ax1.set_ylabel("theta [deg]")
-        ax1.set_title(f"kp {low_kp:g} -> {high_kp:g} at {raise_at:g} s -> {low_kp:g} at {lower_at:g} s")
-        ax2.semilogy(t, np.abs(theta) * DEG + 1e-15, lw=0.6)
-        ax2.set_ylabel("|theta| [deg]")
-        ax2.set_xlabel("time [s]")
-        for when, (re, im) in roots.items():
-            for ax in (ax1, ax2):
-                ax.axvline(when, color="tab:red", lw=0.8, ls=":")
-            ax2.text(when + 0.05, 1e-9, f"lambda = {re:.2f} +- {im:.2f}i", fontsize=7, color="tab:red")
-        ax2.set_ylim(1e-10, None)
-        fig.tight_layout()
-        fig.savefig(out / f"{name}.{FIGURE_FORMAT}", dpi=110)
-        plt.close(fig)
-    _print(summary, quiet)
+    title = f"kp {low_kp:g} -> {high_kp:g} at {raise_at:g} s -> {low_kp:g} at {lower_at:g} s"
+    report.gain_change(summary, res, roots, title, out, _figure(out, name) if plot else None)
+    report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
 
@@ -505,6 +389,17 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
+def _options(parser, experiment):
+    """add_argument for `experiment`'s arguments, each default the function's own."""
+    defaults = {name: p.default for name, p in inspect.signature(experiment).parameters.items()}
+
+    def option(flag: str, kind, help: str | None = None):
+        default = defaults[flag.lstrip("-").replace("-", "_")]
+        parser.add_argument(flag, type=kind, default=list(default) if isinstance(default, tuple) else default, help=help)
+
+    return option
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reflexstance.experiments", description=__doc__.splitlines()[0])
     parser.add_argument("--fmu", default=None, help="run on this ReflexStance.fmu through fmpy (implies --backend fmu)")
@@ -512,47 +407,49 @@ def main(argv=None) -> int:
                         help="native: the installed module reflexstance._native (the default where installed); "
                              "fmu: ReflexStance.fmu through fmpy (--fmu, else $REFLEXSTANCE_FMU or target/fmu)")
     parser.add_argument("--out", default="out/experiments", help="directory for the CSV and PNG files")
-    parser.add_argument("--kp", type=float, default=None, help="length feedback gain [1/m] (FMU default 50)")
-    parser.add_argument("--kv", type=float, default=None, help="velocity feedback gain [s/m] (FMU default 10)")
-    parser.add_argument("--tau", type=float, default=None, help="reflex delay [s] (FMU default 0.05)")
+    parser.add_argument("--kp", type=float, default=None, help=f"length feedback gain [1/m] (model default {default('kp'):g})")
+    parser.add_argument("--kv", type=float, default=None, help=f"velocity feedback gain [s/m] (model default {default('kv'):g})")
+    parser.add_argument("--tau", type=float, default=None, help=f"reflex delay [s] (model default {default('tau'):g})")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="any other FMU parameter")
     parser.add_argument("--format", choices=("png", "svg"), default="png", help="plot file type")
     sub = parser.add_subparsers(dest="experiment", required=True)
-    for kind in ("pulse", "step"):
+    for kind, experiment in (("pulse", pulse), ("step", step)):
         s = sub.add_parser(kind, help=f"{kind} push on M_p")
-        s.add_argument("--amplitude", type=float, default=10.0 if kind == "pulse" else 2.0, help="[N.m]")
+        option = _options(s, experiment)
+        option("--amplitude", float, "[N.m]")
         if kind == "pulse":
-            s.add_argument("--duration", type=float, default=0.1, help="[s]")
-        s.add_argument("--onset", type=float, default=1.0, help="[s]")
-        s.add_argument("--t-end", type=float, default=10.0)
-        s.add_argument("--h", type=float, default=1e-3, help="communication step [s]")
-    s = sub.add_parser("sine", help="sinusoidal torque, one run per frequency")
-    s.add_argument("--frequencies", type=_floats, default=[0.2, 0.5, 1.0, 2.0], help="comma-separated [Hz]")
-    s.add_argument("--amplitude", type=float, default=0.005, help="[N.m]")
-    s.add_argument("--periods", type=int, default=3)
-    s.add_argument("--settle", type=float, default=8.0, help="transient to discard [s]")
-    s.add_argument("--h", type=float, default=2e-3)
-    s = sub.add_parser("prts", help="pseudo-random ternary sequence torque")
-    s.add_argument("--amplitude", type=float, default=0.005, help="[N.m]")
-    s.add_argument("--state-duration", type=float, default=0.05, help="[s]")
-    s.add_argument("--stages", type=int, default=5, help="shift-register stages (length 3^n - 1)")
-    s.add_argument("--periods", type=int, default=2)
-    s.add_argument("--max-frequency", type=float, default=4.0, help="[Hz]")
-    s.add_argument("--h", type=float, default=1e-3)
-    s = sub.add_parser("noise", help="quiet stance: band-limited noise on du_ta, du_sol")
-    s.add_argument("--rms", type=float, default=2e-4)
-    s.add_argument("--cutoff", type=float, default=2.0, help="[Hz]")
-    s.add_argument("--t-end", type=float, default=120.0)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--h", type=float, default=5e-3)
-    s = sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it")
-    s.add_argument("--low-kp", type=float, default=50.0)
-    s.add_argument("--high-kp", type=float, default=200.0)
-    s.add_argument("--raise-at", type=float, default=1.0)
-    s.add_argument("--lower-at", type=float, default=7.0)
-    s.add_argument("--t-end", type=float, default=14.0)
-    s.add_argument("--kick", type=float, default=1e-3, help="seed push [N.m]")
-    s.add_argument("--h", type=float, default=1e-3)
+            option("--duration", float, "[s]")
+        option("--onset", float, "[s]")
+        option("--t-end", float)
+        option("--h", float, "communication step [s]")
+    option = _options(sub.add_parser("sine", help="sinusoidal torque, one run per frequency"), sine)
+    option("--frequencies", _floats, "comma-separated [Hz]")
+    option("--amplitude", float, "[N.m]")
+    option("--periods", int)
+    option("--settle", float, "transient to discard [s]")
+    option("--h", float)
+    option = _options(sub.add_parser("prts", help="pseudo-random ternary sequence torque"), prts)
+    option("--amplitude", float, "[N.m]")
+    option("--state-duration", float, "[s]")
+    option("--stages", int, "shift-register stages (length 3^n - 1)")
+    option("--periods", int)
+    option("--max-frequency", float, "[Hz]")
+    option("--h", float)
+    option = _options(sub.add_parser("noise", help="quiet stance: band-limited noise on du_ta, du_sol"), noise)
+    option("--rms", float)
+    option("--cutoff", float, "[Hz]")
+    option("--t-end", float)
+    option("--seed", int)
+    option("--h", float)
+    option = _options(sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it"),
+                      gain_change)
+    option("--low-kp", float)
+    option("--high-kp", float)
+    option("--raise-at", float)
+    option("--lower-at", float)
+    option("--t-end", float)
+    option("--kick", float, "seed push [N.m]")
+    option("--h", float)
     args = parser.parse_args(argv)
     global FIGURE_FORMAT
     FIGURE_FORMAT = args.format

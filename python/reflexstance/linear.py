@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu import REPO_ROOT
+from .runs import REPO_ROOT
 
 THETA = 4
 

@@ -12,6 +12,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .runs import OUTPUTS, BodyFell, FmuError, Recorder, variable_starts
+
 try:
     from . import _native
 except ImportError as error:  # the source tree, not an installed wheel
@@ -20,7 +22,7 @@ except ImportError as error:  # the source tree, not an installed wheel
 
 #: The FMU's outputs in the order of its modelDescription.xml: what fmpy records when
 #: `output` is None.
-DEFAULT_OUTPUTS = ("theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus")
+DEFAULT_OUTPUTS = OUTPUTS
 
 
 _VARIABLE_ORDER = {name: index for index, name in enumerate(_native.variable_names())}
@@ -143,7 +145,7 @@ def variables() -> list[dict]:
     return [dict(zip(keys, row)) for row in _native.variables()]
 
 
-_STARTS = {row[0]: row[4] for row in _native.variables()}
+_STARTS = variable_starts()
 
 
 def chart(start_values: Mapping[str, float] | None = None, tau: Sequence[float] | None = None,
@@ -175,8 +177,6 @@ def run_plan(n: int, h: float, values: dict, changes: dict, params, outputs, tol
     inputs held over each step as the FMU holds what fmi2SetReal gave it before fmi2DoStep,
     the scheduled tunables as held input columns, and the same Run (columns, calculated
     values, events, fell_at), equal to the FMU path's (tests/python/test_native_experiments.py)."""
-    from .fmu import FmuError
-
     params, outputs, names, start, calculated = _prepared(params, outputs)
     columns = dict(values)
     events = []
@@ -215,8 +215,6 @@ def run_plan_many(n: int, h: float, values: dict, list_of_params, outputs, toler
     threads (all cores when None) with the GIL released; a list in the order given, each
     item a Run or the FmuError that experiment raises on its own (falls kept, as with
     stop_on_fall = False)."""
-    from .fmu import FmuError
-
     outputs = list(outputs)
     prepared = []
     for params in list_of_params:
@@ -254,8 +252,6 @@ def run_plan_many(n: int, h: float, values: dict, list_of_params, outputs, toler
 
 def _prepared(params, outputs):
     """(params, outputs, the outputs in the model's order, start values, calculated values)."""
-    from .fmu import FmuError
-
     params = dict(params or {})
     outputs = list(outputs)
     unknown = [name for name in outputs if name not in _VARIABLE_ORDER]
@@ -283,28 +279,22 @@ def _as_run(rows, n, h, values, outputs, params, calculated, events, stop_on_fal
     """The Run that the FMU path records: rows at t_k = k h, input columns holding the value
     applied over the step starting there, NaN after a fall and fell_at the start of the
     step in which it fell."""
-    from .fmu import BodyFell, Run
-
-    record = outputs + list(values)
-    data = np.full((n + 1, len(record)), np.nan)
-    result = Run(time=np.arange(n + 1) * h, columns={}, params=dict(params), calculated=calculated,
-                 events=events, backend="native")
+    recorder = Recorder(n, h, outputs, list(values))
     grid = rows[:-1] if rows.fell_at is not None else rows
-    for i, name in enumerate(outputs):
-        data[:len(grid), i] = grid[name]
+    if outputs:
+        recorder.record_outputs(slice(0, len(grid)), np.column_stack([grid[name] for name in outputs]))
     filled = min(len(grid), n) if rows.fell_at is not None else n
-    for j, name in enumerate(values):
-        data[:filled, len(outputs) + j] = values[name][:filled]
     if values:
-        data[n, len(outputs):] = data[n - 1, len(outputs):]
+        recorder.record_inputs(slice(0, filled), np.column_stack([values[name][:filled] for name in values]))
+    fell_at = None
     if rows.fell_at is not None:
         fell_step = (len(grid) - 1) * h
         if stop_on_fall:
             raise BodyFell(fell_step, f"the body fell at t = {rows.fell_at:.9g} s, in the communication step from "
                                       f"{fell_step:g} s (|theta| reached theta_fall)")
-        result.fell_at = fell_step
-    result.columns = {name: data[:, i] for i, name in enumerate(record)}
-    return result
+        fell_at = fell_step
+    return recorder.finish(params=dict(params), calculated=calculated, events=events, fell_at=fell_at,
+                           backend="native")
 
 
 def _calculated(start: list[tuple[str, float]]) -> dict[str, float]:

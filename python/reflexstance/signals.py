@@ -7,12 +7,50 @@
   states map 0 -> 0, 1 -> +1, 2 -> -1, which gives a zero-mean, inverse-repeat sequence
   (second half = minus the first) whose power sits on the odd harmonics of its period only.
 - `band_limited_noise`: Gaussian white noise through a zero-phase Butterworth low-pass.
+
+`Push` is the rectangular push as FMU parameters (the exoskeleton's and the pendulum bodies'
+push_amplitude, push_onset, push_duration) and as a function of time, for the masters.
 """
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
+
+#: How far a time may lie from a push edge and still count as on it [s]: edges are
+#: communication points, reached as sums or multiples of the step.
+EDGE_TOLERANCE = 1e-9
+
+
+@dataclass
+class Push:
+    """A push of `amplitude` [N.m] (for the two-segment body, a force [N]) on [onset, onset +
+    duration) [s]. The default is the paper's reference push: 10 N.m for 0.1 s at 1 s."""
+
+    amplitude: float = 10.0
+    onset: float = 1.0
+    duration: float = 0.1
+
+    @property
+    def edges(self) -> tuple[float, float]:
+        return self.onset, self.onset + self.duration
+
+    def parameters(self, amplitude: str = "push_amplitude") -> dict:
+        """The push as the parameters of a body or exoskeleton FMU that makes it itself."""
+        return {amplitude: self.amplitude, "push_onset": self.onset, "push_duration": self.duration}
+
+    # `parameters()` under the names the exoskeleton's and the pendulum's masters call it by.
+    exo_parameters = pendulum_parameters = parameters
+
+    def at(self, t: float) -> float:
+        """The push at time t [s] (an edge within EDGE_TOLERANCE counts as reached)."""
+        on = self.onset - EDGE_TOLERANCE <= t < self.onset + self.duration - EDGE_TOLERANCE
+        return self.amplitude if on else 0.0
+
+    def on_steps(self, starts: np.ndarray) -> np.ndarray:
+        """The push held over the communication steps starting at `starts` (`rectangle`)."""
+        return rectangle(starts, self.amplitude, self.onset, self.duration)
 
 
 def rectangle(starts: np.ndarray, amplitude: float, onset: float, duration: float) -> np.ndarray:

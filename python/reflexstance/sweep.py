@@ -11,7 +11,9 @@ installed with its native module (`pip install ./python`; no code is shipped).
 FMU path (`backend="fmu"`, or an `fmu` given): a LocalCluster (processes, one thread each) by
 default, or the cluster at `scheduler`; nothing has to be pre-installed on the workers but
 fmpy, numpy and scipy: the FMU's bytes are scattered to every worker once (each worker
-extracts it once), and this package is zipped and shipped with Client.upload_file. Both
+extracts it once), and this package is zipped and shipped to the workers (distributed's
+UploadFile worker plugin; not to the scheduler, which with a LocalCluster runs in this
+process and would re-import this package from the zip, replacing the modules in use). Both
 paths give the same rows (tests/python/test_native_experiments.py).
 
 Each task is one pulse experiment (`experiments.pulse`, no plot); its row holds peak sway,
@@ -25,11 +27,9 @@ is missing.
 """
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -39,7 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu import REPO_ROOT, fmu_path
+from . import report
+from .fmu import fmu_path
+from .runs import REPO_ROOT, choose_backend, native_available, plan
 
 _WORKER_FMUS: dict[str, str] = {}
 COLUMNS = ("kp", "kv", "tau", "status", "peak_sway_rad", "settling_time_s", "late_amplitude_rad", "sigma_fit",
@@ -114,13 +116,13 @@ def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: floa
     each is summarised as `pulse_task` does. The summaries (a least-squares fit of the free
     response each, ~40 ms, in Python) are what a big sweep spends its time on: from
     `PARALLEL_SUMMARIES` experiments on they run in `threads` processes."""
-    from . import experiments, fmu, native
+    from . import experiments, native
 
     try:
         _check_t_end(t_end, duration)
     except ValueError as e:
         return [error_row(kp, kv, tau, e) for tau, kp, kv in grid]
-    n, values, _ = fmu.plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
     jobs = []
     for tau in dict.fromkeys(t for t, _, _ in grid):
         members = [(i, kp, kv) for i, (t, kp, kv) in enumerate(grid) if t == tau]
@@ -171,9 +173,7 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
           amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
           ship_code: bool = True, backend: str | None = None) -> list[dict]:
     """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order. The
-    backend as `fmu.choose_backend` picks it (native where installed, unless an FMU is given)."""
-    from .fmu import choose_backend
-
+    backend as `runs.choose_backend` picks it (native where installed, unless an FMU is given)."""
     backend = choose_backend(backend, fmu)
     grid = [(float(tau), float(kp), float(kv)) for tau, kp, kv in itertools.product(taus, kps, kvs)]
     if backend == "native" and scheduler is None:
@@ -192,7 +192,9 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
         else:
             if ship_code:
                 z = _package_zip()
-                client.upload_file(str(z))
+                from distributed.diagnostics.plugin import UploadFile
+
+                client.register_plugin(UploadFile(str(z)), name=f"reflexstance-{z.parent.name}")
                 shutil.rmtree(z.parent, ignore_errors=True)
             fmu_bytes = client.scatter(fmu_path(fmu).read_bytes(), broadcast=True)
         futures = [client.submit(pulse_task, kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h, backend,
@@ -205,20 +207,14 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
 
 
 def write_rows(rows: list[dict], path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS))
-        w.writeheader()
-        w.writerows(rows)
-    return path
+    """sweep.csv: one row per experiment, the columns `COLUMNS`."""
+    return report.write_rows(path, rows, COLUMNS)
 
 
 def chart_curves(taus) -> dict | None:
     """The analysis' fold and Hopf curves for these delays: `reflexstance.chart` where the
     native module is installed, else `reflex-stance chart --json --tau ...`, else None (no
     binary either)."""
-    from .fmu import native_available
-
     if native_available():
         from .native import chart
         return chart(tau=list(taus), regions=False)
@@ -230,57 +226,9 @@ def chart_curves(taus) -> dict | None:
     return json.loads(text)
 
 
-def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    taus = sorted({r["tau"] for r in rows})
-    fig, axes = plt.subplots(1, len(taus), figsize=(5.2 * len(taus), 5.4), squeeze=False)
-    for ax, tau in zip(axes[0], taus):
-        sub = [r for r in rows if r["tau"] == tau]
-        kps = sorted({r["kp"] for r in sub})
-        kvs = sorted({r["kv"] for r in sub})
-        grid = np.full((len(kvs), len(kps)), np.nan)
-        for r in sub:
-            grid[kvs.index(r["kv"]), kps.index(r["kp"])] = r["settling_time_s"]
-        mesh = ax.pcolormesh(_edges(kps), _edges(kvs), grid, cmap="viridis", shading="flat")
-        fig.colorbar(mesh, ax=ax, label="settling time [s] (2 % of peak)")
-        for status, marker, colour in (("clonus", "x", "tab:red"), ("fell", "v", "black")):
-            pts = [(r["kp"], r["kv"]) for r in sub if r["status"] == status]
-            if pts:
-                ax.plot(*zip(*pts), marker, color=colour, ms=9, mew=2, ls="", label=status)
-        slow = [(r["kp"], r["kv"]) for r in sub if r["status"] == "settled" and math.isnan(r["settling_time_s"])]
-        if slow:
-            ax.plot(*zip(*slow), "o", mfc="none", color="tab:gray", ms=9, mew=1.5, ls="",
-                    label="decaying, not settled within the run")
-        kp_min = sub[0]["kp_min"]
-        if math.isfinite(kp_min):  # NaN where the FMU has no fold gain (reflexes saturated)
-            ax.axvline(kp_min, color="tab:orange", lw=1.5, label=f"fold kp_min = {kp_min:.2f} (FMU)")
-        if chart is not None:
-            for b in chart["branches"]:
-                if abs(b["tau"] - tau) < 1e-12 and b["hopf"]:
-                    ax.plot([p["kp"] for p in b["hopf"]], [p["kv"] for p in b["hopf"]], "w-", lw=2.2)
-                    ax.plot([p["kp"] for p in b["hopf"]], [p["kv"] for p in b["hopf"]], "k-", lw=1.2,
-                            label="Hopf curve (reflex-stance chart)")
-        ax.set_xlim(_edges(kps)[0], _edges(kps)[-1])
-        ax.set_ylim(_edges(kvs)[0], _edges(kvs)[-1])
-        ax.set_xlabel("kp [1/m]")
-        ax.set_ylabel("kv [s/m]")
-        ax.set_title(f"pulse sweep, tau = {tau:g} s" + ("" if chart else " (Hopf overlay missing)"))
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _edges(values):
-    v = np.asarray(values, float)
-    if len(v) == 1:
-        return np.array([v[0] - 1, v[0] + 1])
-    mid = (v[1:] + v[:-1]) / 2
-    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+#: The map of a sweep: settling time over (kp, kv), clonus and falls marked, the fold line and
+#: Hopf curves drawn (`reflexstance.report.sweep_map`).
+plot_map = report.sweep_map
 
 
 def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
@@ -294,12 +242,9 @@ def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/swee
         chart = None
         if not quiet:
             print(f"the chart failed ({e}); no Hopf overlay")
-    plot_map(rows, out / "sweep.png", chart)
+    report.sweep_map(rows, out / "sweep.png", chart)
     if not quiet:
-        print(f"{'tau':>6} {'kp':>7} {'kv':>6} {'status':>8} {'peak[deg]':>10} {'settle[s]':>9} {'lambda_re':>10}")
-        for r in rows:
-            print(f"{r['tau']:6.3f} {r['kp']:7.2f} {r['kv']:6.2f} {r['status']:>8} "
-                  f"{math.degrees(r['peak_sway_rad']):10.4f} {r['settling_time_s']:9.3f} {r['lambda_re']:10.4f}")
+        report.print_sweep(rows)
         print(f"wrote {out}/sweep.csv, sweep.png" + ("" if chart else " (Hopf overlay missing: no native module, no reflex-stance binary)"))
     return dict(rows=rows, chart=chart)
 
