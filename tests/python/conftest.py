@@ -38,6 +38,25 @@ def unzip_dir(fmu_path, tmp_path_factory) -> Path:
 
 
 @pytest.fixture
+def saved_figures(monkeypatch):
+    """The figures reflexstance.report writes during the test, as (path, figure) pairs, so a
+    test checks what a plot shows on the artists it was drawn from (their data, not the
+    file's size)."""
+    import experiments_support  # noqa: F401  (python/ on sys.path)
+    from reflexstance import report
+
+    saved = []
+    write = report._save
+
+    def save(fig, path):
+        saved.append((Path(path), fig))
+        return write(fig, path)
+
+    monkeypatch.setattr(report, "_save", save)
+    return saved
+
+
+@pytest.fixture
 def slave_factory(model_description, unzip_dir):
     """Creates instrumented FMU2Slave instances; frees whatever the test leaves behind."""
     from fmu_helpers import Slave

@@ -95,7 +95,7 @@ def reference(case):
 
 def pulse_signal(amplitude: float, t_on: float, t_off: float, t_end: float):
     """fmpy input table for a rectangular M_p pulse. M_p is discrete (held between rows),
-    so the short table of the issue would do; the repeated times also make the pulse exact
-    for an importer that interpolates."""
+    so three rows would do ((0, 0), (t_on, amplitude), (t_off, 0)); the repeated times also
+    make the pulse exact for an importer that interpolates."""
     rows = [(0.0, 0.0), (t_on, 0.0), (t_on, amplitude), (t_off, amplitude), (t_off, 0.0), (t_end, 0.0)]
     return np.array(rows, dtype=[("time", float), ("M_p", float)])

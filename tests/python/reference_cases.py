@@ -8,6 +8,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 REFERENCE_DIR = Path(__file__).resolve().parents[2] / "resources" / "reference"
+#: The rightmost characteristic root [1/s] at the paper's defaults (kp = 50 1/m, kv = 10 s/m;
+#: Sect. 2.3 and Appendix C, docs/model.md), to the 4 decimals the tests compare.
+PAPER_ROOT = complex(-1.4559, 4.5393)
+#: The rightmost root at kp = 1000 1/m (far beyond the Hopf curve: the body falls).
+KP1000_ROOT = complex(6.8791, 12.3115)
 COLUMNS = ("time", "theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus")
 
 
@@ -33,7 +38,7 @@ CASES = {
         Case(
             name="pulse_kp50_kv10",
             description="The paper's default parameters, a 10 N.m push of 0.1 s: damped sway "
-            "(rightmost roots -1.456 +- 4.539j).",
+            f"(rightmost roots {PAPER_ROOT.real:.3f} +- {PAPER_ROOT.imag:.3f}j).",
             params=dict(kp=50.0, kv=10.0),
             amplitude=10.0, t_end=10.0, csv_step=1e-3,
         ),

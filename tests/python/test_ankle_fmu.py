@@ -1,4 +1,4 @@
-"""ReflexAnkle.fmu (issue 16): the reflex-controlled ankle muscles as an actuator, through the
+"""ReflexAnkle.fmu: the reflex-controlled ankle muscles as an actuator, through the
 packed FMU, in fmpy and libcosim.
 
 * validated by fmpy and fmutool; its variables are the stance FMU's muscle, reflex and switch

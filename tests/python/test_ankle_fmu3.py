@@ -1,5 +1,5 @@
-"""The FMI 3.0 ReflexAnkle.fmu (target/fmu/fmi3/ReflexAnkle.fmu, issue 17) checked against the
-FMI 2.0 ReflexAnkle.fmu (issue 16, itself checked against an independent pendulum and the
+"""The FMI 3.0 ReflexAnkle.fmu (target/fmu/fmi3/ReflexAnkle.fmu) checked against the
+FMI 2.0 ReflexAnkle.fmu (itself checked against an independent pendulum and the
 stance FMU in test_ankle_fmu.py):
 
 * fmpy's validator (FMI 3.0 schema) and fmu-manipulation-toolbox's checker: no problems;

@@ -27,8 +27,8 @@ def test_a_failing_sweep_point_is_a_row_not_a_crash(fmu_path):
 
 
 def test_the_command_line_reports_a_refused_parameter_without_a_traceback(fmu_path, capsys):
-    """Probe: `python -m reflexstance.experiments --tau 1e-8 pulse` ended in a Python
-    traceback; a command line prints the FMU's reason and exits with status 1."""
+    """A parameter the FMU refuses is the user's input: the command line prints the FMU's
+    reason and exits with status 1, no Python traceback."""
     from reflexstance import experiments
     code = experiments.main(["--fmu", str(fmu_path), "--out", "/tmp/reflexstance-bad-input",
                              "--set", "theta_fall=3", "pulse"])

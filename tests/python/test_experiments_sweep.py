@@ -22,7 +22,30 @@ def hopf_kv_below(chart, tau, kp):
     return float(np.interp(kp, [p["kp"] for p in lower], [p["kv"] for p in lower]))
 
 
-def test_sweep_on_a_scheduler_address(fmu_path, tmp_path):
+def assert_map_shows(figure, rows, chart, tau):
+    """One panel per tau: the settling time of every (kp, kv) in its cell, the clonus and
+    fall markers on exactly those points, the fold line at the FMU's kp_min and the Hopf
+    curve of the chart."""
+    ax = figure.axes[[a.get_title() for a in figure.axes].index(f"pulse sweep, tau = {tau:g} s")]
+    sub = [r for r in rows if r["tau"] == tau]
+    kps, kvs = sorted({r["kp"] for r in sub}), sorted({r["kv"] for r in sub})
+    cells = np.asarray(ax.collections[0].get_array()).reshape(len(kvs), len(kps))
+    for r in sub:
+        np.testing.assert_equal(cells[kvs.index(r["kv"]), kps.index(r["kp"])], r["settling_time_s"])
+    lines = {line.get_label(): line for line in ax.lines}
+    for status in ("clonus", "fell"):
+        points = {(r["kp"], r["kv"]) for r in sub if r["status"] == status}
+        shown = set(zip(lines[status].get_xdata(), lines[status].get_ydata())) if status in lines else set()
+        assert shown == points, status
+    fold = next(line for label, line in lines.items() if label.startswith("fold kp_min"))
+    assert fold.get_xdata()[0] == sub[0]["kp_min"]
+    hopf = next(b for b in chart["branches"] if abs(b["tau"] - tau) < 1e-12)["hopf"]
+    curve = lines["Hopf curve (reflex-stance chart)"]
+    np.testing.assert_array_equal(curve.get_xdata(), [p["kp"] for p in hopf])
+    np.testing.assert_array_equal(curve.get_ydata(), [p["kv"] for p in hopf])
+
+
+def test_sweep_on_a_scheduler_address(fmu_path, tmp_path, saved_figures):
     from dask.distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -47,10 +70,14 @@ def test_sweep_on_a_scheduler_address(fmu_path, tmp_path):
     sweep.write_rows(rows, tmp_path / "sweep.csv")
     sweep.plot_map(rows, tmp_path / "sweep.png", chart)
     table = np.genfromtxt(tmp_path / "sweep.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
-    assert len(table) == 9 and (tmp_path / "sweep.png").stat().st_size > 10_000
+    assert len(table) == 9 and list(table["status"]) == [r["status"] for r in rows]
+    [(path, figure)] = saved_figures
+    assert path == tmp_path / "sweep.png" and path.is_file()
+    assert {r["status"] for r in rows} == {"clonus", "settled"}  # both kinds of point on the map
+    assert_map_shows(figure, rows, chart, 0.05)
 
 
-def test_sweep_default_local_cluster(fmu_path, tmp_path):
+def test_sweep_default_local_cluster(fmu_path, tmp_path, saved_figures):
     result = sweep.run_sweep((40.0,), (10.0, 20.0), (0.05, 0.08), n_workers=2, out=tmp_path, quiet=True,
                              fmu=fmu_path, t_end=6.0)
     rows = result["rows"]
@@ -58,4 +85,9 @@ def test_sweep_default_local_cluster(fmu_path, tmp_path):
     # A longer delay destabilises: at the same gains the rightmost root moves right.
     by = {(r["tau"], r["kv"]): r for r in rows}
     assert by[(0.08, 10.0)]["lambda_re"] > by[(0.05, 10.0)]["lambda_re"]
-    assert (tmp_path / "sweep.csv").is_file() and (tmp_path / "sweep.png").is_file()
+    table = np.genfromtxt(tmp_path / "sweep.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    np.testing.assert_array_equal(table["lambda_re"], [r["lambda_re"] for r in rows])
+    [(path, figure)] = saved_figures
+    assert path == tmp_path / "sweep.png"
+    for tau in (0.05, 0.08):
+        assert_map_shows(figure, rows, result["chart"], tau)

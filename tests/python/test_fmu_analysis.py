@@ -8,6 +8,7 @@ from fmpy import simulate_fmu
 
 import stance_jitcdde as independent
 from fmu_helpers import pulse_signal
+from reference_cases import PAPER_ROOT
 
 PARAMETER_SETS = {
     "paper-default": dict(),
@@ -33,10 +34,10 @@ def test_rightmost_root_matches_the_independent_linearisation(slave_factory, nam
 
 
 def test_paper_roots(slave_factory):
-    """Sect. 2.3 / Appendix C values (docs/model.md): -1.456 +- 4.539j at kp=50, kv=10."""
+    """Sect. 2.3 / Appendix C values (docs/model.md) at kp=50, kv=10."""
     got = calculated(slave_factory)
-    assert got["lambda_re"] == pytest.approx(-1.4559, abs=1e-4)
-    assert got["lambda_im"] == pytest.approx(4.5393, abs=1e-4)
+    assert got["lambda_re"] == pytest.approx(PAPER_ROOT.real, abs=1e-4)
+    assert got["lambda_im"] == pytest.approx(PAPER_ROOT.imag, abs=1e-4)
 
 
 def test_simulated_free_oscillation_decays_at_the_reported_root(fmu_path, slave_factory):
@@ -76,9 +77,8 @@ def test_fold_gain_and_static_stiffness(slave_factory, params):
 
 
 def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave_factory):
-    """Probe: at u = 0 the reflexes cannot act (no fold gain), and the FMU refused
-    lambda_re with the kp_min error, so simulate_fmu asking for it failed (kp_min is now NaN
-    with a warning, the others are numbers). The root is the
+    """At u = 0 the reflexes cannot act (no fold gain): kp_min is NaN with a warning, the
+    others are numbers, so simulate_fmu asking for them all runs. The root is the
     passive pendulum's: the independent linearisation has A1 = 0 there (nothing is fed
     back), so the roots are the eigenvalues of A0. The simulation from a lean small enough
     that the reflex stays below the clip (kp r |theta| + kv r |omega| < a_min = 1e-5: theta
@@ -104,9 +104,9 @@ def test_saturated_reflexes_report_the_root_through_simulate_fmu(fmu_path, slave
 
 
 def test_short_delays_run_through_fmpy_and_approach_the_undelayed_model(fmu_path):
-    """Probe: tau = 1e-8 s once took 1 GB after 0.05 s of simulated time (steps were at most
-    tau long); the integrator now takes steps longer than such a delay. A 2 s run from a lean
-    at tau = 1e-8 s ends within 1e-7 rad of the undelayed model's."""
+    """The integrator takes steps longer than a tiny delay (steps of at most tau would need
+    ~1 GB by 0.05 s at tau = 1e-8 s). A 2 s run from a lean at tau = 1e-8 s ends within
+    1e-7 rad of the undelayed model's."""
     runs = {}
     for tau in (0.0, 1e-8):
         result = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=2.0, output_interval=1e-3,

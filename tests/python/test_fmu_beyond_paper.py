@@ -1,4 +1,4 @@
-"""The packed FMU beyond the paper's parameters (second beyond-paper probe), against the
+"""The packed FMU beyond the paper's parameters, against the
 independent jitcdde model of stance_jitcdde.py.
 """
 import numpy as np
@@ -15,9 +15,9 @@ def envelope_rate(times, theta, t_start):
 
 
 def test_no_root_where_the_excitation_sits_on_its_clip(slave_factory):
-    """Probe: at u = 1 the FMU reported lambda_re = -1.0394 (the root of the reflexes acting
-    both ways; now NaN with a warning), but at the clip a reflex can lower the excitation and not raise it: the
-    independent simulation decays at about -0.78 1/s. Next to the clip (u = 0.999, a push
+    """At u = 1 the excitation sits on its clip: a reflex can lower it and not raise it, so the
+    root of the reflexes acting both ways (-1.0394) does not describe the motion and lambda_re
+    is NaN with a warning; the independent simulation decays at about -0.78 1/s. Next to the clip (u = 0.999, a push
     small enough to stay off it) the reported root is the decay."""
     push, t_end, dt = independent.Pulse(1.0, 0.2, 0.3), 6.0, 1e-3
     slave = slave_factory("clip")

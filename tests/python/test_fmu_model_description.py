@@ -24,7 +24,7 @@ OUTPUT_UNITS = {
 }
 INPUT_UNITS = {"M_p": "N.m", "M_ext": "N.m", "du_ta": None, "du_sol": None}
 # M_p is held over each communication step (zero-order hold): declared discrete, so fmpy's
-# signal tables hand the FMU steps (issue 2's push table is a push). The others are
+# signal tables hand the FMU steps (a three-row table is a push). The others are
 # continuous: they follow the Taylor polynomial of the derivatives a master sets.
 INPUT_VARIABILITY = {"M_p": "discrete", "M_ext": "continuous", "du_ta": "continuous", "du_sol": "continuous"}
 

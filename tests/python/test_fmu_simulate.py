@@ -37,8 +37,8 @@ def on_reference_grid(result, ref):
     return result[idx]
 
 
-def test_issue_example_is_the_reference_push(fmu_path):
-    """The call of issue 2, literally. M_p is a discrete (zero-order hold) input, so fmpy
+def test_a_three_row_table_is_the_reference_push(fmu_path):
+    """The shortest simulate_fmu call of the push. M_p is a discrete (zero-order hold) input, so fmpy
     holds each row's value until the next row: this table is a 10 N.m push from 1.0 s to
     1.1 s, and the run must be the jitcdde reference pulse."""
     sig = np.array([(0.0, 0.0), (1.0, 10.0), (1.1, 0.0)], dtype=[("time", float), ("M_p", float)])

@@ -87,7 +87,7 @@ def test_every_real_variable_reads_without_error(slave_factory, model_descriptio
     after_step = read_everything(slave, variables, f"{case}, after a step")
     assert in_initialization == after_initialization == after_step
     assert set(after_step) <= CALCULATED, after_step
-    # The cases of the issue whose values do not exist do show it.
+    # The cases whose values do not exist (no fold gain, the excitation on its clip) do show it.
     if case in ("u = 0", "u = a_min", "u = 1", "SC = 1e10"):
         assert after_step, f"{case}: every calculated parameter exists?"
 

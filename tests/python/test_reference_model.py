@@ -5,7 +5,7 @@ import pytest
 
 import stance_jitcdde as model
 from fmu_helpers import reference
-from reference_cases import CASES
+from reference_cases import CASES, KP1000_ROOT, PAPER_ROOT
 
 
 def test_equilibrium_matches_the_paper():
@@ -18,9 +18,9 @@ def test_equilibrium_matches_the_paper():
 
 def test_rightmost_roots_and_fold():
     root = model.characteristic_roots(model.params())[0]
-    assert root.real == pytest.approx(-1.4559, abs=1e-4) and root.imag == pytest.approx(4.5393, abs=1e-4)
+    assert root == pytest.approx(PAPER_ROOT, abs=1e-4)
     root = model.characteristic_roots(model.params(kp=1000.0))[0]
-    assert root.real == pytest.approx(6.8791, abs=1e-4) and root.imag == pytest.approx(12.3115, abs=1e-4)
+    assert root == pytest.approx(KP1000_ROOT, abs=1e-4)
     assert model.fold_gain(model.params()) == pytest.approx(11.7, abs=0.05)  # paper, Sect. 3
     assert model.static_ankle_stiffness(model.params(kp=model.fold_gain(model.params()))) == pytest.approx(0.0, abs=1e-6)
 
