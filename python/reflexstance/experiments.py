@@ -389,17 +389,6 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
-def _options(parser, experiment):
-    """add_argument for `experiment`'s arguments, each default the function's own."""
-    defaults = {name: p.default for name, p in inspect.signature(experiment).parameters.items()}
-
-    def option(flag: str, kind, help: str | None = None):
-        default = defaults[flag.lstrip("-").replace("-", "_")]
-        parser.add_argument(flag, type=kind, default=list(default) if isinstance(default, tuple) else default, help=help)
-
-    return option
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reflexstance.experiments", description=__doc__.splitlines()[0])
     parser.add_argument("--fmu", default=None, help="run on this ReflexStance.fmu through fmpy (implies --backend fmu)")
@@ -413,43 +402,13 @@ def main(argv=None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="any other FMU parameter")
     parser.add_argument("--format", choices=("png", "svg"), default="png", help="plot file type")
     sub = parser.add_subparsers(dest="experiment", required=True)
-    for kind, experiment in (("pulse", pulse), ("step", step)):
-        s = sub.add_parser(kind, help=f"{kind} push on M_p")
-        option = _options(s, experiment)
-        option("--amplitude", float, "[N.m]")
-        if kind == "pulse":
-            option("--duration", float, "[s]")
-        option("--onset", float, "[s]")
-        option("--t-end", float)
-        option("--h", float, "communication step [s]")
-    option = _options(sub.add_parser("sine", help="sinusoidal torque, one run per frequency"), sine)
-    option("--frequencies", _floats, "comma-separated [Hz]")
-    option("--amplitude", float, "[N.m]")
-    option("--periods", int)
-    option("--settle", float, "transient to discard [s]")
-    option("--h", float)
-    option = _options(sub.add_parser("prts", help="pseudo-random ternary sequence torque"), prts)
-    option("--amplitude", float, "[N.m]")
-    option("--state-duration", float, "[s]")
-    option("--stages", int, "shift-register stages (length 3^n - 1)")
-    option("--periods", int)
-    option("--max-frequency", float, "[Hz]")
-    option("--h", float)
-    option = _options(sub.add_parser("noise", help="quiet stance: band-limited noise on du_ta, du_sol"), noise)
-    option("--rms", float)
-    option("--cutoff", float, "[Hz]")
-    option("--t-end", float)
-    option("--seed", int)
-    option("--h", float)
-    option = _options(sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it"),
-                      gain_change)
-    option("--low-kp", float)
-    option("--high-kp", float)
-    option("--raise-at", float)
-    option("--lower-at", float)
-    option("--t-end", float)
-    option("--kick", float, "seed push [N.m]")
-    option("--h", float)
+    for name, (experiment, help, options) in COMMANDS.items():
+        command = sub.add_parser(name, help=help)
+        defaults = {arg: p.default for arg, p in inspect.signature(experiment).parameters.items()}
+        for flag, kind, option_help in options:
+            value = defaults[flag[2:].replace("-", "_")]
+            command.add_argument(flag, type=kind, default=list(value) if isinstance(value, tuple) else value,
+                                 help=option_help)
     args = parser.parse_args(argv)
     global FIGURE_FORMAT
     FIGURE_FORMAT = args.format
@@ -469,21 +428,36 @@ def main(argv=None) -> int:
 
 
 def _run_experiment(args, common: dict) -> None:
-    e = args.experiment
-    if e == "pulse":
-        pulse(args.amplitude, args.duration, args.onset, args.t_end, args.h, kp=args.kp, **common)
-    elif e == "step":
-        step(args.amplitude, args.onset, args.t_end, args.h, kp=args.kp, **common)
-    elif e == "sine":
-        sine(args.frequencies, args.amplitude, args.periods, args.settle, args.h, kp=args.kp, **common)
-    elif e == "prts":
-        prts(args.amplitude, args.state_duration, args.periods, args.stages, args.max_frequency, args.h,
-             kp=args.kp, **common)
-    elif e == "noise":
-        noise(args.rms, args.cutoff, args.t_end, args.h, args.seed, kp=args.kp, **common)
-    elif e == "gain-change":
-        gain_change(args.low_kp, args.high_kp, args.raise_at, args.lower_at, args.t_end, args.kick, h=args.h,
-                    **common)
+    experiment, _, options = COMMANDS[args.experiment]
+    kwargs = {flag[2:].replace("-", "_"): getattr(args, flag[2:].replace("-", "_")) for flag, _, _ in options}
+    if "kp" in inspect.signature(experiment).parameters:
+        kwargs["kp"] = args.kp
+    experiment(**kwargs, **common)
+
+
+#: The command line's experiments: name -> (function, help, its options (flag, type, help));
+#: each option's default is the function's own.
+COMMANDS = {
+    "pulse": (pulse, "pulse push on M_p", (("--amplitude", float, "[N.m]"), ("--duration", float, "[s]"),
+                                           ("--onset", float, "[s]"), ("--t-end", float, None),
+                                           ("--h", float, "communication step [s]"))),
+    "step": (step, "step push on M_p", (("--amplitude", float, "[N.m]"), ("--onset", float, "[s]"),
+                                        ("--t-end", float, None), ("--h", float, "communication step [s]"))),
+    "sine": (sine, "sinusoidal torque, one run per frequency",
+             (("--frequencies", _floats, "comma-separated [Hz]"), ("--amplitude", float, "[N.m]"),
+              ("--periods", int, None), ("--settle", float, "transient to discard [s]"), ("--h", float, None))),
+    "prts": (prts, "pseudo-random ternary sequence torque",
+             (("--amplitude", float, "[N.m]"), ("--state-duration", float, "[s]"),
+              ("--stages", int, "shift-register stages (length 3^n - 1)"), ("--periods", int, None),
+              ("--max-frequency", float, "[Hz]"), ("--h", float, None))),
+    "noise": (noise, "quiet stance: band-limited noise on du_ta, du_sol",
+              (("--rms", float, None), ("--cutoff", float, "[Hz]"), ("--t-end", float, None), ("--seed", int, None),
+               ("--h", float, None))),
+    "gain-change": (gain_change, "raise kp mid-run to provoke clonus, then lower it",
+                    (("--low-kp", float, None), ("--high-kp", float, None), ("--raise-at", float, None),
+                     ("--lower-at", float, None), ("--t-end", float, None), ("--kick", float, "seed push [N.m]"),
+                     ("--h", float, None))),
+}
 
 
 if __name__ == "__main__":

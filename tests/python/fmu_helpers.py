@@ -6,9 +6,12 @@ accumulating h), the way most importers do.
 """
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,
                        fmi2CallbackLoggerTYPE)
 
@@ -99,3 +102,75 @@ def pulse_signal(amplitude: float, t_on: float, t_off: float, t_end: float):
     make the pulse exact for an importer that interpolates."""
     rows = [(0.0, 0.0), (t_on, 0.0), (t_on, amplitude), (t_off, amplitude), (t_off, 0.0), (t_end, 0.0)]
     return np.array(rows, dtype=[("time", float), ("M_p", float)])
+
+
+def packed_fmu(fmu_path: Path, name: str, fmi3: bool = False) -> Path:
+    """The FMU `name` packed beside the stance FMU (target/fmu, FMI 3.0 ones in its fmi3/):
+    `cargo run --release -- pack` writes all four; a missing one fails the test."""
+    path = (fmu_path.parent / "fmi3" if fmi3 else fmu_path.parent) / name
+    if not path.is_file():
+        pytest.fail(f"{'FMI 3.0 ' if fmi3 else ''}{name} not found at {path}: `cargo run --release -- pack` writes it")
+    return path
+
+
+def toolbox(*args, cwd=None):
+    """fmu-manipulation-toolbox (the fmutool command) in this Python."""
+    return subprocess.run([sys.executable, "-m", "fmu_manipulation_toolbox", *args],
+                          capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def assert_fmutool_finds_no_error(path: Path, fmi_version: str) -> None:
+    """fmutool -check: compliant with the standard, no semantic error, no line logged at
+    ERROR, CRITICAL or FATAL level ("INFO     | ..." lines)."""
+    done = toolbox("-input", str(path), "-check", "-summary")
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    assert f"compliant with FMI-{fmi_version}" in out, out
+    assert "No semantic error" in out, out
+    bad = [line for line in out.splitlines() if line.split("|")[0].strip().upper() in ("ERROR", "CRITICAL", "FATAL")]
+    assert not bad, "\n".join(bad)
+
+
+def wrap_in_container(fmu: Path, workdir: Path) -> Path:
+    """fmu-manipulation-toolbox's fmucontainer around `fmu` alone (steps of 1 ms, its
+    parameters exposed): the container FMU, an FMI 2.0 FMU whose own C runtime loads ours."""
+    workdir.mkdir()
+    (workdir / "ReflexStance.fmu").write_bytes(fmu.read_bytes())
+    (workdir / "wrapped.csv").write_text("rule;from_fmu;from_port;to_fmu;to_port\nFMU;ReflexStance.fmu;;;\n")
+    done = subprocess.run(
+        [sys.executable, "-c", "from fmu_manipulation_toolbox.cli.fmucontainer import fmucontainer; fmucontainer()",
+         "-container", "wrapped.csv:0.001", "-fmu-directory", str(workdir), "-auto-parameter"],
+        capture_output=True, text=True, timeout=300, cwd=workdir)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    container = workdir / "wrapped.fmu"
+    assert container.is_file(), out
+    return container
+
+
+def assert_container_follows_the_reference(container: Path, case):
+    """The case's push through the container (its ports are <fmu>.<variable>) lands on the
+    jitcdde reference's time points and follows its theta to 1e-3 of the peak; returns
+    (the result, the theta port, the reference's peak)."""
+    from fmpy import read_model_description, simulate_fmu
+
+    names = {v.name: v for v in read_model_description(str(container)).modelVariables}
+
+    def port(suffix, causality):
+        found = [n for n, v in names.items() if n.split(".")[-1] == suffix and v.causality == causality]
+        assert len(found) == 1, f"container port for {suffix}: {found} in {sorted(names)}"
+        return found[0]
+
+    m_p, theta = port("M_p", "input"), port("theta", "output")
+    rows = pulse_signal(case.amplitude, case.t_on, case.t_off, case.t_end)
+    sig = np.array(rows.tolist(), dtype=[("time", float), (m_p, float)])
+    res = simulate_fmu(str(container), fmi_type="CoSimulation", stop_time=case.t_end, output_interval=1e-3,
+                       input=sig, output=[theta])
+    ref = reference(case)
+    t = res["time"]
+    idx = np.minimum(np.searchsorted(t, ref["time"] - 1e-9), len(t) - 1)
+    assert np.all(np.abs(t[idx] - ref["time"]) < 1e-9)
+    peak = np.max(np.abs(ref["theta"]))
+    err = np.max(np.abs(res[theta][idx] - ref["theta"]))
+    assert err < 1e-3 * peak, f"container run: max |theta error| {err:.3e}, peak {peak:.3e}"
+    return res, theta, peak

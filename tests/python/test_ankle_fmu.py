@@ -13,8 +13,6 @@ packed FMU, in fmpy and libcosim.
   input is refused with the reason logged; instances of both FMUs share a process.
 """
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -22,6 +20,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import experiments_support  # noqa: F401  (python/ on sys.path)
+from fmu_helpers import assert_fmutool_finds_no_error
 from reflexstance import ankle_coupling as ac
 from reflexstance.fmu import FmuError, StanceFMU
 
@@ -48,11 +47,7 @@ def reference(fmu_path):
 
 def test_fmpy_and_fmutool_validate_it(ankle_fmu):
     assert validate_fmu(str(ankle_fmu)) == []
-    done = subprocess.run([sys.executable, "-m", "fmu_manipulation_toolbox", "-input", str(ankle_fmu), "-check"],
-                          capture_output=True, text=True, timeout=300)
-    out = done.stdout + done.stderr
-    assert done.returncode == 0, out
-    assert "compliant with FMI-2.0" in out and "No semantic error" in out, out
+    assert_fmutool_finds_no_error(ankle_fmu, "2.0")
 
 
 def test_its_variables_are_the_muscles_not_the_body(ankle_fmu, model_description):

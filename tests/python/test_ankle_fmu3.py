@@ -25,6 +25,8 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
+from fmu_helpers import assert_fmutool_finds_no_error, packed_fmu
+
 H = 1e-3
 N = 600
 OUTS = ["M_mus", "F_ta", "F_sol", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol"]
@@ -32,18 +34,12 @@ OUTS = ["M_mus", "F_ta", "F_sol", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol"]
 
 @pytest.fixture(scope="module")
 def ankle2_path(fmu_path):
-    path = fmu_path.with_name("ReflexAnkle.fmu")
-    if not path.is_file():
-        pytest.fail(f"ReflexAnkle.fmu not found at {path}: `cargo run --release -- pack` writes it")
-    return path
+    return packed_fmu(fmu_path, "ReflexAnkle.fmu")
 
 
 @pytest.fixture(scope="module")
 def ankle3_path(fmu_path):
-    path = fmu_path.parent / "fmi3" / "ReflexAnkle.fmu"
-    if not path.is_file():
-        pytest.fail(f"FMI 3.0 ReflexAnkle.fmu not found at {path}: `cargo run --release -- pack` writes it")
-    return path
+    return packed_fmu(fmu_path, "ReflexAnkle.fmu", fmi3=True)
 
 
 @pytest.fixture(scope="module")
@@ -101,11 +97,7 @@ def test_fmpy_and_fmutool_validate_it(ankle3_path, md3):
     assert md3.fmiVersion == "3.0" and md3.coSimulation.modelIdentifier == "ReflexAnkle"
     problems = validate_fmu(str(ankle3_path))
     assert problems == [], "\n".join(problems)
-    from test_fmu_second_importer import toolbox
-    done = toolbox("-input", str(ankle3_path), "-check", "-summary")
-    out = done.stdout + done.stderr
-    assert done.returncode == 0, out
-    assert "compliant with FMI-3.0" in out and "No semantic error against the FMI-3 standard" in out, out
+    assert_fmutool_finds_no_error(ankle3_path, "3.0")
 
 
 def test_same_interface_as_the_fmi2_ankle(md2, md3, model_description):

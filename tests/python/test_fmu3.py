@@ -21,7 +21,8 @@ from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from fmu_helpers import OUTPUTS, pulse_signal, reference
+from fmu_helpers import (OUTPUTS, assert_container_follows_the_reference, assert_fmutool_finds_no_error,
+                         pulse_signal, reference, wrap_in_container)
 from reference_cases import CASES
 
 HERE = Path(__file__).resolve().parent
@@ -259,48 +260,17 @@ def test_other_types_are_refused_with_the_reason(md3, unzip3):
 # FMI version").
 
 def test_fmutool_checks_the_fmi3_fmu(fmu3_path):
-    from test_fmu_second_importer import toolbox
-    done = toolbox("-input", str(fmu3_path), "-check", "-summary")
-    out = done.stdout + done.stderr
-    assert done.returncode == 0, out
-    assert "compliant with FMI-3.0" in out, out
-    assert "No semantic error against the FMI-3 standard" in out, out
-    bad = [line for line in out.splitlines() if line.split("|")[0].strip().upper() in ("ERROR", "CRITICAL", "FATAL")]
-    assert not bad, "\n".join(bad)
+    assert_fmutool_finds_no_error(fmu3_path, "3.0")
 
 
 def test_container_runtime_drives_the_fmi3_fmu(fmu3_path, tmp_path):
-    import subprocess
-    import sys
-    workdir = tmp_path / "container3"
-    workdir.mkdir()
-    (workdir / "ReflexStance.fmu").write_bytes(fmu3_path.read_bytes())
-    (workdir / "wrapped.csv").write_text("rule;from_fmu;from_port;to_fmu;to_port\nFMU;ReflexStance.fmu;;;\n")
-    done = subprocess.run(
-        [sys.executable, "-c", "from fmu_manipulation_toolbox.cli.fmucontainer import fmucontainer; fmucontainer()",
-         "-container", "wrapped.csv:0.001", "-fmu-directory", str(workdir), "-auto-parameter"],
-        capture_output=True, text=True, timeout=300, cwd=workdir)
-    assert done.returncode == 0, done.stdout + done.stderr
-    container = workdir / "wrapped.fmu"
+    container = wrap_in_container(fmu3_path, tmp_path / "container3")
     import zipfile
     inner = zipfile.ZipFile(container).namelist()
     assert "resources/00/binaries/x86_64-linux/ReflexStance.so" in inner, inner
-    md = read_model_description(str(container))
-    ports = [v.name for v in md.modelVariables]
-    m_p = next(n for n in ports if n.split(".")[-1] == "M_p")
-    theta = next(n for n in ports if n.split(".")[-1] == "theta")
     case = CASES["pulse_kp50_kv10"]
+    res, theta, peak = assert_container_follows_the_reference(container, case)
     rows = pulse_signal(case.amplitude, case.t_on, case.t_off, case.t_end)
-    sig = np.array(rows.tolist(), dtype=[("time", float), (m_p, float)])
-    res = simulate_fmu(str(container), fmi_type="CoSimulation", stop_time=case.t_end, output_interval=1e-3,
-                       input=sig, output=[theta])
-    ref = reference(case)
-    t = res["time"]
-    idx = np.minimum(np.searchsorted(t, ref["time"] - 1e-9), len(t) - 1)
-    assert np.all(np.abs(t[idx] - ref["time"]) < 1e-9)
-    peak = np.max(np.abs(ref["theta"]))
-    err = np.max(np.abs(res[theta][idx] - ref["theta"]))
-    assert err < 1e-3 * peak, f"container run: max |theta error| {err:.3e}, peak {peak:.3e}"
     # And the same motion as fmpy driving the FMI 3 FMU directly (to rounding).
     direct = simulate_fmu(str(fmu3_path), fmi_type="CoSimulation", stop_time=case.t_end, output_interval=1e-3,
                           start_values=dict(case.params), input=rows, output=["theta"])
