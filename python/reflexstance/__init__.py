@@ -1,8 +1,17 @@
 """Python tooling for ReflexStance.fmu: scripted perturbation experiments
 (`reflexstance.experiments`), coupling with other FMUs (`reflexstance.coupling`,
-`reflexstance.exoskeleton`) and parameter sweeps on Dask (`reflexstance.sweep`); the model itself at native speed
+`reflexstance.exoskeleton`, `reflexstance.ankle_coupling`, `reflexstance.two_segment`) and
+parameter sweeps on Dask (`reflexstance.sweep`); the model itself at native speed
 (`reflexstance.simulate`, `simulate_many`, `stability`, `roots`, `chart`, `variables`:
-reflexstance.native), which the experiments and sweeps use by default where it is installed."""
+reflexstance.native), which the experiments and sweeps use by default where it is installed.
+
+The layers, each importing only those below it (tools/module_cycles.py checks there is no
+circle): `runs` (the Run every simulation returns, the plan of an experiment's steps, the
+errors, the model's variable table); `slave` (any FMI 2 FMU through fmpy), `fmu` (the stance
+FMU and `run`), `native`; `ssp` (SSP files and their fmpy and libcosim runners); the
+experiments, couplings and sweeps, which compute and return data; `report`, which writes,
+plots and prints it. A body FMU of its own couples through `slave.Slave`, `ssp` and
+`runs.Run` the way `ankle_coupling` does."""
 from .fmu import Run, StanceFMU, run  # noqa: F401
 
 _NATIVE = ("simulate", "simulate_many", "stability", "roots", "chart", "variables", "NativeResult")
