@@ -36,7 +36,7 @@ import numpy as np
 
 from . import ssp
 from .fmu import StanceFMU, fmu_path
-from .runs import Run
+from .runs import Run, Trace
 from .signals import Push
 from .slave import Slave
 
@@ -73,23 +73,18 @@ def reference(stance_fmu: str | Path, push: Push, t_end: float, h: float = 1e-3)
     """ReflexStance.fmu (the whole model in one FMU) with the same push, at TOLERANCE."""
     n = round(t_end / h)
     on, off = round(push.onset / h), round((push.onset + push.duration) / h)
-    theta, moment = [0.0], [0.0]
+    trace = Trace("theta", "moment", master="ReflexStance.fmu")
     with StanceFMU(stance_fmu, name="reference") as stance:
         stance.initialize(tolerance=TOLERANCE)
-        theta[0], moment[0] = stance.get("theta", "M_mus")
+        theta, moment = stance.get("theta", "M_mus")
+        trace.add(0.0, theta=theta, moment=moment)
         for k in range(n):
             if k in (on, off):
                 stance.set(M_p=push.amplitude if k == on else 0.0)
             stance.step(k * h, h)
-            t, m = stance.get("theta", "M_mus")
-            theta.append(t)
-            moment.append(m)
-    return _run(np.arange(n + 1) * h, theta, moment, "ReflexStance.fmu")
-
-
-def _run(time, theta, moment, master: str) -> Run:
-    return Run(time=time, columns=dict(theta=np.array(theta), moment=np.array(moment)), master=master,
-               accepted=len(time) - 1)
+            theta, moment = stance.get("theta", "M_mus")
+            trace.accept((k + 1) * h, h, theta=theta, moment=moment)
+    return trace.run()
 
 
 def master(ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: float, h: float,
@@ -101,14 +96,16 @@ def master(ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: f
     try:
         body.initialize(tolerance=None, **push.pendulum_parameters())
         ankle.initialize(tolerance=TOLERANCE, **(ankle_params or {}))
-        theta, moment = [], []
+        trace = Trace("theta", "moment", master="fmpy, Taylor inputs (order 2)" if derivatives else "fmpy, held inputs")
         for k in range(n + 1):
             t = k * h
             th, om = body.get("theta", "omega")
             ankle.set(theta=th, omega=om)
             (m,) = ankle.get("M_mus")
-            theta.append(th)
-            moment.append(m)
+            if k == 0:
+                trace.add(t, theta=th, moment=m)
+            else:
+                trace.accept(t, h, theta=th, moment=m)
             if k == n:
                 break
             body.set(M_mus=m, dM_mus=0.0, ddM_mus=0.0)
@@ -124,8 +121,7 @@ def master(ankle_fmu: str | Path, pendulum_fmu: str | Path, push: Push, t_end: f
                 body.set(ddM_mus=ddm)
             body.step(t, h)
             ankle.step(t, h)
-        name = "fmpy, Taylor inputs (order 2)" if derivatives else "fmpy, held inputs"
-        return _run(np.arange(n + 1) * h, theta, moment, name)
+        return trace.run()
     finally:
         ankle.free()
         body.free()

@@ -4,7 +4,7 @@ Signals: stance.theta -> exo.theta, stance.omega -> exo.omega, exo.M -> stance.M
 M = push(t) - K theta - B omega (the platform push lives in the exo FMU, so the same
 system runs in every master).
 
-Three masters:
+Four ways to run it:
 (a) `write_ssp` + `simulate_ssp_fmpy`: an SSP 1.0 file (SystemStructure.ssd +
     resources/*.fmu, parameters as inline ParameterBindings) run by fmpy.ssp.simulation.
     simulate_ssp (a fixed-step Jacobi loop; what fmpy does with the file: `reflexstance.ssp`).
@@ -37,7 +37,7 @@ import numpy as np
 from . import ssp
 from .fmu import StanceFMU, fmu_path, run
 from .reference import monolithic_reference  # noqa: F401  (part of this module's interface)
-from .runs import Run
+from .runs import Run, Trace
 from .signals import Push
 from .slave import Slave
 from .ssp import ssp_parameter_set, write_system_ssp  # noqa: F401  (part of this module's interface)
@@ -83,28 +83,6 @@ def simulate_libcosim(ssp_file: str | Path, t_end: float, h: float) -> Run:
 # ------------------------------------------------------------------ Python masters
 
 
-class _Record:
-    """The rows of a master's accepted steps, as a Run at the end."""
-
-    def __init__(self, master: str, theta: float, omega: float, torque: float):
-        self.master = master
-        self.time, self.theta, self.omega, self.torque = [0.0], [theta], [omega], [torque]
-        self.accepted, self.rejected, self.steps = 0, 0, []
-
-    def accept(self, t: float, h: float, theta: float, omega: float, torque: float) -> None:
-        self.accepted += 1
-        self.steps.append(h)
-        self.time.append(t)
-        self.theta.append(theta)
-        self.omega.append(omega)
-        self.torque.append(torque)
-
-    def run(self) -> Run:
-        columns = dict(theta=np.array(self.theta), omega=np.array(self.omega), torque=np.array(self.torque))
-        return Run(time=np.array(self.time), columns=columns, master=self.master, accepted=self.accepted,
-                   rejected=self.rejected, steps=self.steps)
-
-
 def _exo(exo_fmu, K: float, B: float, push: Push) -> Slave:
     exo = Slave(exo_fmu, EXO)
     exo.initialize(tolerance=None, K=K, B=B, **push.exo_parameters())
@@ -131,7 +109,8 @@ def master(stance_fmu, exo_fmu, stance_params: Mapping[str, float], K: float, B:
         theta, omega = stance.get("theta", "omega")
         exo.set(theta=theta, omega=omega)
         (torque,) = exo.get("M")
-        out = _Record(f"python master, tolerance {tolerance:g}", theta, omega, torque)
+        out = Trace("theta", "omega", "torque", master=f"python master, tolerance {tolerance:g}")
+        out.add(0.0, theta=theta, omega=omega, torque=torque)
         n, width = 0, ratio
         while n < n_end:
             width = min(width, n_end - n)
@@ -155,7 +134,7 @@ def master(stance_fmu, exo_fmu, stance_params: Mapping[str, float], K: float, B:
             else:
                 n += width
                 torque = new_torque
-                out.accept(n * h_min, h, theta, omega, torque)
+                out.accept(n * h_min, h, theta=theta, omega=omega, torque=torque)
                 if feedback_change < tolerance / 4 and width < ratio:
                     width *= 2
             stance.free_state(saved[0])
@@ -209,7 +188,8 @@ def master_taylor(stance_fmu, exo_fmu, stance_params: Mapping[str, float], K: fl
         stance.initialize(**stance_params)
         theta, omega = stance.get("theta", "omega")
         torque = exo_moment(theta, omega)
-        out = _Record(f"python master, Taylor order {order}", theta, omega, torque)
+        out = Trace("theta", "omega", "torque", master=f"python master, Taylor order {order}")
+        out.add(0.0, theta=theta, omega=omega, torque=torque)
         for k in range(n_end):
             t = k * h
             stance.set(M_ext=torque)
@@ -231,7 +211,7 @@ def master_taylor(stance_fmu, exo_fmu, stance_params: Mapping[str, float], K: fl
             theta, omega = stance.get("theta", "omega")
             exo.step(t, h)
             torque = exo_moment(theta, omega)
-            out.accept((k + 1) * h, h, theta, omega, torque)
+            out.accept((k + 1) * h, h, theta=theta, omega=omega, torque=torque)
     finally:
         stance.free()
         exo.free()

@@ -1,6 +1,7 @@
 """What every simulation of this package shares: the `Run` it returns, the `plan` of an
-experiment's communication steps, the `Recorder` that fills a Run row by row or column by
-column, the errors (`FmuError`, `BodyFell`), the model's variable table (`variable_starts`)
+experiment's communication steps, the `Recorder` that fills a Run of fixed steps row by row
+or column by column and the `Trace` that records one point by point (a master's accepted
+steps), the errors (`FmuError`, `BodyFell`), the model's variable table (`variable_starts`)
 and the choice between the two simulations of the stance model (`choose_backend`).
 
 The stance model runs on two paths that give the same numbers: the FMU driven step by step
@@ -154,6 +155,32 @@ class Recorder:
         names = self.outputs + self.inputs
         columns = {name: self.data[:, i] for i, name in enumerate(names)}
         return Run(time=np.arange(self.n + 1) * self.h, columns=columns, **fields)
+
+
+class Trace:
+    """A run recorded point by point, where the points are not known in advance (a master's
+    accepted steps): `add` a row, then `run()`."""
+
+    def __init__(self, *columns: str, master: str = ""):
+        self.master = master
+        self.time: list[float] = []
+        self.values: dict[str, list[float]] = {name: [] for name in columns}
+        self.accepted, self.rejected, self.steps = 0, 0, []
+
+    def add(self, t: float, **values: float) -> None:
+        self.time.append(t)
+        for name, column in self.values.items():
+            column.append(values[name])
+
+    def accept(self, t: float, h: float, **values: float) -> None:
+        """A communication step of h accepted, its row at its end t."""
+        self.accepted += 1
+        self.steps.append(h)
+        self.add(t, **values)
+
+    def run(self) -> Run:
+        return Run(time=np.array(self.time), columns={name: np.array(v) for name, v in self.values.items()},
+                   master=self.master, accepted=self.accepted, rejected=self.rejected, steps=self.steps)
 
 
 def native_available() -> bool:
