@@ -182,9 +182,14 @@ def test_held_steps_refuse_a_stop_time_off_the_grid():
                                 held_steps=True)
 
 
-def test_the_experiments_command_line_runs_native_and_reports_refusals(tmp_path, capsys):
+def test_the_experiments_command_line_runs_native_and_reports_refusals(fmu_path, tmp_path, capsys):
     assert experiments.main(["--out", str(tmp_path), "pulse", "--t-end", "3"]) == 0
-    assert (tmp_path / "pulse.csv").is_file()
+    # the default pulse, on the native module, as the FMU runs it (bit for bit)
+    table = np.genfromtxt(tmp_path / "pulse.csv", delimiter=",", names=True)
+    on_fmu = fmu.run(3.0, 1e-3, inputs=experiments.push_input(10.0, 0.1, 1.0), fmu=fmu_path, backend="fmu")
+    np.testing.assert_array_equal(table["time"], on_fmu.time)
+    for name in ("theta", "omega", "F_ta", "F_sol", "M_p"):
+        np.testing.assert_array_equal(table[name], on_fmu[name], err_msg=name)
     assert experiments.main(["--out", str(tmp_path), "--backend", "native", "--tau", "-0.05", "pulse"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "tau" in err and "Traceback" not in err
