@@ -10,8 +10,8 @@ installed (`pip install ./python`), else on ReflexStance.fmu through fmpy (`--ba
 
 Every experiment is also a function (`pulse`, `step`, `sine`, `prts`, `noise`,
 `gain_change`) that returns a summary dict (its run under "run"); `reflexstance.report`
-writes <out>/<name>.csv and <name>.png (.svg with --format svg or FIGURE_FORMAT = "svg")
-and, unless quiet, prints the summary. This module only runs and measures. Units: SI (rad,
+writes <out>/<name>.csv and <name>.png (.svg with --format svg or FIGURE_FORMAT = "svg"),
+nothing with out=None, and, unless quiet, prints the summary. This module only runs and measures. Units: SI (rad,
 N.m, s); plots show degrees. Parameters not given are the model's defaults
 (`reflexstance.runs.default`, from its variable table).
 
@@ -69,8 +69,9 @@ def _model_params(p: Mapping[str, float]) -> dict:
     return {k: v for k, v in p.items() if k in known}
 
 
-def _figure(out, name: str):
-    return report.outdir(out) / f"{name}.{FIGURE_FORMAT}"
+def _figure(out, name: str, plot: bool):
+    """The plot's file in `out`, None when no plot is asked for (or no files: out None)."""
+    return report.outdir(out) / f"{name}.{FIGURE_FORMAT}" if plot and out is not None else None
 
 
 # ------------------------------------------------------------------ pushes
@@ -95,7 +96,7 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
     together by `simulate_many`); `out` None writes no files."""
     summary, fit = measure_push(name, res, amplitude, duration, onset, t_end, h, params, settle_band, fit_window)
     if out is not None:
-        report.push(summary, res, fit, out, _figure(out, name) if plot else None)
+        report.push(summary, res, fit, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
@@ -230,7 +231,11 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
     summary["max_sway_rad"] = max(float(np.max(np.abs(r[3]))) for r in rows_runs)
     _response_summary(summary, rows)
     title = f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}"
-    report.sine(summary, rows_runs, out, _analytic_curve(rows, p) if plot else None, _figure(out, name), title, quiet)
+    if out is not None:
+        report.sine(summary, rows_runs, out, _analytic_curve(rows, p) if plot else None, _figure(out, name, plot),
+                    title)
+    report.print_summary(summary, quiet)
+    report.print_frequency_rows(summary["rows"], quiet)
     return summary
 
 
@@ -257,8 +262,10 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
     _response_summary(summary, rows)
     sel = res.time >= (periods - 1) * period
     title = f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)"
-    report.frequency_response(summary, res, rows, out, _analytic_curve(rows, p) if plot else None, _figure(out, name),
-                              title, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
+    if out is not None:
+        report.frequency_response(summary, res, rows, out, _analytic_curve(rows, p) if plot else None,
+                                  _figure(out, name, plot), title,
+                                  extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
@@ -316,7 +323,8 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
                    root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
                    linear_sway_limit_rad=measures.linear_sway_limit(_param(p, "kp"), _param(p, "kv"),
                                                                     res.calculated["lambda_im"]))
-    report.noise(summary, res, (f, s_theta, predicted), rms, cutoff, out, _figure(out, name) if plot else None)
+    if out is not None:
+        report.noise(summary, res, (f, s_theta, predicted), rms, cutoff, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted, theta_linear=theta_linear)
     return summary
@@ -377,7 +385,8 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
                    final_sway_rad=float(np.max(np.abs(theta[t >= t_end - 0.5]))),
                    fell_at=res.fell_at if res.fell_at is not None else float("nan"))
     title = f"kp {low_kp:g} -> {high_kp:g} at {raise_at:g} s -> {low_kp:g} at {lower_at:g} s"
-    report.gain_change(summary, res, roots, title, out, _figure(out, name) if plot else None)
+    if out is not None:
+        report.gain_change(summary, res, roots, title, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary

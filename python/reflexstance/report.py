@@ -130,10 +130,10 @@ def bode(path: Path, title: str, rows: list[dict], analytic, extra=None):
     return _save(fig, path)
 
 
-def sine(summary: dict, segments, out, analytic, figure: Path, title: str, quiet: bool) -> None:
+def sine(summary: dict, segments, out, analytic, figure: Path | None, title: str):
     """<name>_response.csv (one row per frequency), <name>.csv (the analysed periods of
-    each run: frequency, time, M_p, theta), the Bode plot unless `analytic` is None, and
-    the printed summary with one line per frequency (`reflexstance.experiments.sine`)."""
+    each run: frequency, time, M_p, theta) and the Bode plot unless `figure` is None
+    (`reflexstance.experiments.sine`)."""
     name, rows = summary["experiment"], summary["rows"]
     out = outdir(out)
     write_rows(out / f"{name}_response.csv", rows)
@@ -142,24 +142,27 @@ def sine(summary: dict, segments, out, analytic, figure: Path, title: str, quiet
         for f_used, t, u, y in segments:
             for a, b, c in zip(t, u, y):
                 fcsv.write(f"{f_used!r},{a!r},{b!r},{c!r}\n")
-    if analytic is not None:
-        bode(figure, title, rows, analytic)
-    if not quiet:
-        print_summary(summary, quiet)
-        for r in rows:
-            print(f"  f = {r['frequency_Hz']:.4f} Hz: gain {r['gain_measured']:.5e} (model {r['gain_model']:.5e}, "
-                  f"{100 * r['gain_rel_error']:+.3f} %), phase {r['phase_measured_deg']:+.2f} deg "
-                  f"(model {r['phase_model_deg']:+.2f})")
+    return None if figure is None else bode(figure, title, rows, analytic)
 
 
-def frequency_response(summary: dict, res, rows: list[dict], out, analytic, figure: Path, title: str, extra):
-    """<name>.csv (the run), <name>_response.csv and the Bode plot unless `analytic` is None
+def print_frequency_rows(rows: list[dict], quiet: bool) -> None:
+    """One line per frequency: measured gain and phase beside the model's."""
+    if quiet:
+        return
+    for r in rows:
+        print(f"  f = {r['frequency_Hz']:.4f} Hz: gain {r['gain_measured']:.5e} (model {r['gain_model']:.5e}, "
+              f"{100 * r['gain_rel_error']:+.3f} %), phase {r['phase_measured_deg']:+.2f} deg "
+              f"(model {r['phase_model_deg']:+.2f})")
+
+
+def frequency_response(summary: dict, res, rows: list[dict], out, analytic, figure: Path | None, title: str, extra):
+    """<name>.csv (the run), <name>_response.csv and the Bode plot unless `figure` is None
     (`reflexstance.experiments.prts`)."""
     name = summary["experiment"]
     out = outdir(out)
     res.write_csv(out / f"{name}.csv")
     write_rows(out / f"{name}_response.csv", rows)
-    return None if analytic is None else bode(figure, title, rows, analytic, extra=extra)
+    return None if figure is None else bode(figure, title, rows, analytic, extra=extra)
 
 
 def noise(summary: dict, res, spectra, rms: float, cutoff: float, out, figure: Path | None):
