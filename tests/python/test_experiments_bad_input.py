@@ -1,4 +1,5 @@
-"""Bad input to the experiment tooling is a clear error carrying the FMU's own message."""
+"""Bad input to the experiment tooling is a clear error carrying the FMU's own message; out=None
+writes no file at all."""
 import pytest
 
 import experiments_support  # noqa: F401
@@ -35,3 +36,15 @@ def test_the_command_line_reports_a_refused_parameter_without_a_traceback(fmu_pa
     assert code == 1
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "theta_fall" in err and "Traceback" not in err
+
+
+def test_out_none_returns_the_data_and_writes_nothing(fmu_path, tmp_path, monkeypatch):
+    from reflexstance import experiments
+    monkeypatch.chdir(tmp_path)
+    runs = [experiments.pulse(t_end=3.0, fmu=fmu_path, out=None, quiet=True),
+            experiments.sine((0.5,), settle=2.0, periods=1, fmu=fmu_path, out=None, quiet=True),
+            experiments.prts(stages=3, fmu=fmu_path, out=None, quiet=True),
+            experiments.noise(t_end=15.0, discard=2.0, fmu=fmu_path, out=None, quiet=True),
+            experiments.gain_change(t_end=4.0, lower_at=2.5, fmu=fmu_path, out=None, quiet=True)]
+    assert list(tmp_path.iterdir()) == []
+    assert all(s["experiment"] for s in runs) and runs[1]["rows"][0]["frequency_Hz"] == 0.5
