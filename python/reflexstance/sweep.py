@@ -44,6 +44,13 @@ from .fmu import fmu_path
 from .runs import REPO_ROOT, choose_backend, native_available, plan
 
 _WORKER_FMUS: dict[str, str] = {}
+#: Each experiment of a sweep: a push of amplitude [N.m] for duration [s] from ONSET, run to
+#: t_end [s] in communication steps of h [s] (the defaults of every function here and of the
+#: command line).
+TASK = dict(amplitude=1.0, duration=0.1, t_end=8.0, h=2e-3)
+ONSET = 1.0
+#: The delays of a sweep unless given [s].
+TAUS = (0.05,)
 COLUMNS = ("kp", "kv", "tau", "status", "peak_sway_rad", "settling_time_s", "late_amplitude_rad", "sigma_fit",
            "omega_fit", "lambda_re", "lambda_im", "kp_min", "K_ankle", "fell_at")
 
@@ -58,8 +65,9 @@ def _local_fmu(fmu_bytes: bytes) -> str:
     return _WORKER_FMUS[digest]
 
 
-def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = 1.0,
-               duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, backend: str | None = None) -> dict:
+def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = TASK["amplitude"],
+               duration: float = TASK["duration"], t_end: float = TASK["t_end"], h: float = TASK["h"],
+               backend: str | None = None) -> dict:
     """One row, on the FMU given as bytes or, without one, on the native module where it is
     installed; a failure (bad parameters, the model refusing) is a row with status
     'error: ...' rather than an exception that would stop the whole gather."""
@@ -73,7 +81,7 @@ def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None,
         else:
             path = None
         from . import experiments
-        s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
+        s = experiments.pulse(amplitude, duration, ONSET, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
                               out=None, quiet=True, plot=False)
         return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -87,8 +95,8 @@ def error_row(kp: float, kv: float, tau: float, error: Exception) -> dict:
 
 
 def _check_t_end(t_end: float, duration: float) -> None:
-    if t_end < 1.0 + duration + 4.0:
-        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {1.0 + duration} s)")
+    if t_end < ONSET + duration + 4.0:
+        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {ONSET + duration} s)")
 
 
 def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
@@ -109,7 +117,8 @@ def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
                 kp_min=calc["kp_min"], K_ankle=calc["K_ankle"], fell_at=s["fell_at"])
 
 
-def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+def native_rows(grid, amplitude: float = TASK["amplitude"], duration: float = TASK["duration"],
+                t_end: float = TASK["t_end"], h: float = TASK["h"],
                 threads: int | None = None) -> list[dict]:
     """The rows of (tau, kp, kv) points in grid order: the simulations of each tau run
     together on the native module (`run_plan_many`, `threads` threads, theta recorded), and
@@ -122,7 +131,7 @@ def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: floa
         _check_t_end(t_end, duration)
     except ValueError as e:
         return [error_row(kp, kv, tau, e) for tau, kp, kv in grid]
-    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, ONSET), ())
     jobs = []
     for tau in dict.fromkeys(t for t, _, _ in grid):
         members = [(i, kp, kv) for i, (t, kp, kv) in enumerate(grid) if t == tau]
@@ -153,7 +162,7 @@ def _summary_row(job) -> dict:
         return error_row(kp, kv, tau, run)
     from . import experiments
     try:
-        s = experiments.push_summary("pulse", run, amplitude, duration, 1.0, t_end, h,
+        s = experiments.push_summary("pulse", run, amplitude, duration, ONSET, t_end, h,
                                      dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
         return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -169,8 +178,9 @@ def _package_zip() -> Path:
     return path
 
 
-def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int = 2, fmu=None,
-          amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+def sweep(kps, kvs, taus=TAUS, scheduler: str | None = None, n_workers: int = 2, fmu=None,
+          amplitude: float = TASK["amplitude"], duration: float = TASK["duration"], t_end: float = TASK["t_end"],
+          h: float = TASK["h"],
           ship_code: bool = True, backend: str | None = None) -> list[dict]:
     """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order. The
     backend as `runs.choose_backend` picks it (native where installed, unless an FMU is given)."""
@@ -231,7 +241,7 @@ def chart_curves(taus) -> dict | None:
 plot_map = report.sweep_map
 
 
-def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
+def run_sweep(kps, kvs, taus=TAUS, scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
     """sweep + sweep.csv + sweep.png (+ a printed table); returns rows and the chart used."""
     rows = sweep(kps, kvs, taus, scheduler=scheduler, n_workers=n_workers, **task)
     out = Path(out)
@@ -256,11 +266,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m reflexstance.sweep", description=__doc__.splitlines()[0])
     p.add_argument("--kp", type=floats, default=[30.0, 80.0, 130.0])
     p.add_argument("--kv", type=floats, default=[5.0, 15.0, 25.0])
-    p.add_argument("--tau", type=floats, default=[0.05])
+    p.add_argument("--tau", type=floats, default=list(TAUS))
     p.add_argument("--scheduler", default=None, help="address of a running dask scheduler (default: LocalCluster)")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (native: threads)")
-    p.add_argument("--amplitude", type=float, default=1.0, help="push [N.m] for 0.1 s at 1 s")
-    p.add_argument("--t-end", type=float, default=8.0)
+    p.add_argument("--amplitude", type=float, default=TASK["amplitude"],
+                   help=f"push [N.m] for {TASK['duration']:g} s at {ONSET:g} s")
+    p.add_argument("--t-end", type=float, default=TASK["t_end"])
     p.add_argument("--fmu", default=None, help="run on this FMU through fmpy (implies --backend fmu)")
     p.add_argument("--backend", choices=("native", "fmu"), default=None,
                    help="native (the default where the module is installed) or fmu (fmpy on Dask)")
