@@ -203,33 +203,29 @@ def test_state_restores_bit_for_bit_in_a_fresh_instance(md3, unzip3):
     a.setFloat64([vr(md3, k) for k in case.params], list(case.params.values()))
     a.exitInitializationMode()
     m_p, outs = vr(md3, "M_p"), [vr(md3, n) for n in OUTPUTS]
-    push = lambda t: case.amplitude if case.t_on <= t < case.t_off - 1e-12 else 0.0
-    for k in range(1050):
-        a.setFloat64([m_p], [push(k * H)])
-        a.doStep(k * H, H)
+    push = lambda t: case.amplitude if case.t_on <= t < case.t_off - 1e-12 else 0.0  # noqa: E731
+
+    def steps(slave, ks):
+        """The outputs after each step k of `ks`, the push set before it."""
+        out = []
+        for k in ks:
+            slave.setFloat64([m_p], [push(k * H)])
+            slave.doStep(k * H, H)
+            out.append(slave.getFloat64(outs))
+        return np.array(out)
+
+    steps(a, range(1050))
     state = a.getFMUState()
     blob = a.serializeFMUState(state)
-    rest = []
-    for k in range(1050, 2000):
-        a.setFloat64([m_p], [push(k * H)])
-        a.doStep(k * H, H)
-        rest.append(a.getFloat64(outs))
+    rest = steps(a, range(1050, 2000))
     a.setFMUState(state)
-    again = []
-    for k in range(1050, 2000):
-        a.setFloat64([m_p], [push(k * H)])
-        a.doStep(k * H, H)
-        again.append(a.getFloat64(outs))
-    assert np.array_equal(np.array(rest).view(np.uint64), np.array(again).view(np.uint64))
+    again = steps(a, range(1050, 2000))
+    assert np.array_equal(rest.view(np.uint64), again.view(np.uint64))
     a.freeFMUState(state)
     b = slave3(md3, unzip3, "b")
     restored = b.deserializeFMUState(blob)
     b.setFMUState(restored)
-    fresh = []
-    for k in range(1050, 2000):
-        b.setFloat64([m_p], [push(k * H)])
-        b.doStep(k * H, H)
-        fresh.append(b.getFloat64(outs))
+    fresh = steps(b, range(1050, 2000))
     assert np.array_equal(np.array(rest).view(np.uint64), np.array(fresh).view(np.uint64))
     # The output derivatives agree with the outputs' finite differences.
     d1 = b.getOutputDerivatives([outs[0]], [1])[0]
