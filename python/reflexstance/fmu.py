@@ -12,7 +12,7 @@ Communication points are computed as k * h (never by accumulating h), so a step 
 lands exactly on pulse edges and parameter changes.
 
 `Run`, `plan`, the errors and the backend choice live in `reflexstance.runs` (shared with
-the native path) and are importable from here as before.
+the native path) and are importable from here too.
 """
 from __future__ import annotations
 
