@@ -27,9 +27,16 @@ pub fn register(state: usize, tag: u64) {
     live().insert(state, tag);
 }
 
-/// Forgets `state` (it is being freed).
+/// Forgets `state` (it is being freed). The map's last node is dropped with its last
+/// entry: a BTreeMap keeps its emptied root leaf (192 bytes), which an importer that
+/// unloads the library after freeing every state would otherwise lose (valgrind reports it
+/// as definitely lost in tests/leaks).
 pub fn unregister(state: usize) {
-    live().remove(&state);
+    let mut live = live();
+    live.remove(&state);
+    if live.is_empty() {
+        *live = BTreeMap::new();
+    }
 }
 
 /// The tag of `state` if it is a live state.
