@@ -78,9 +78,11 @@ macro_rules! state_machine {
 }
 
 /// A standard's function list: `enum Function`, `Function::ALL` and each function's C name,
-/// written once. The standard implements [`CallTable`] for it.
+/// written once, and its [`CallTable`] over the standard's `$State`, which reads the
+/// inherent `legal_states` (a `StateMask` per function) and `illegal_call_hint` the
+/// standard writes beside it.
 macro_rules! functions {
-    ($(#[$meta:meta])* $($variant:ident => $name:literal,)*) => {
+    ($State:ident; $(#[$meta:meta])* $($variant:ident => $name:literal,)*) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum Function { $($variant,)* }
@@ -91,6 +93,23 @@ macro_rules! functions {
             /// The exported C name.
             pub fn name(self) -> &'static str {
                 match self { $(Function::$variant => $name,)* }
+            }
+        }
+
+        impl $crate::engine::table::CallTable for Function {
+            type State = $State;
+
+            fn name(self) -> &'static str {
+                Function::name(self)
+            }
+
+            #[inline(always)]
+            fn is_legal_in(self, state: $State) -> bool {
+                self.legal_states().contains(state)
+            }
+
+            fn illegal_call_hint(self) -> &'static str {
+                Function::illegal_call_hint(self)
             }
         }
     };

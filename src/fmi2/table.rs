@@ -9,7 +9,7 @@
 //! touching the instance.
 
 use crate::engine::phase::mask;
-use crate::engine::table::{functions, CallTable};
+use crate::engine::table::functions;
 
 pub use crate::engine::phase::{Phase as State, StateMask};
 use State::*;
@@ -28,6 +28,7 @@ const WRITABLE: StateMask = mask(&[Instantiated, InitializationMode, StepComplet
 const STATUS: StateMask = mask(&[StepComplete, StepInProgress, StepFailed, Terminated]);
 
 functions! {
+    State;
     /// The 34 functions of FMI 2.0 for Co-Simulation (the common ones and the co-simulation
     /// ones), in the order of `fmi2Functions.h`.
     GetTypesPlatform => "fmi2GetTypesPlatform",
@@ -100,22 +101,5 @@ impl Function {
             Function::DoStep => " (fmi2DoStep is legal only after fmi2ExitInitializationMode or a successful step)",
             _ => "",
         }
-    }
-}
-
-impl CallTable for Function {
-    type State = State;
-
-    fn name(self) -> &'static str {
-        Function::name(self)
-    }
-
-    #[inline(always)]
-    fn is_legal_in(self, state: State) -> bool {
-        self.legal_states().contains(state)
-    }
-
-    fn illegal_call_hint(self) -> &'static str {
-        Function::illegal_call_hint(self)
     }
 }

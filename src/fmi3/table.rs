@@ -8,7 +8,7 @@
 //! false`). The guard checks this table before any work; an illegal call is logged and
 //! returns fmi3Error, which (FMI 3.0, 2.3.1) moves the instance to terminated.
 
-use crate::engine::table::{functions, state_machine, CallTable};
+use crate::engine::table::{functions, state_machine};
 
 state_machine! {
     /// State of an instance in the FMI 3.0 co-simulation state machine.
@@ -52,6 +52,7 @@ const SETTABLE: StateMask = mask(&[
 ]);
 
 functions! {
+    State;
     /// The exported FMI 3.0 functions: the common ones and those of Co-Simulation in the
     /// order of `fmi3FunctionTypes.h`, then those of Model Exchange and Scheduled
     /// Execution, which importers such as fmpy load with the others: they exist, and are
@@ -189,22 +190,5 @@ impl Function {
             f if f.legal_states() == mask(&[]) => " (a Model Exchange function: this instance is Co-Simulation)",
             _ => "",
         }
-    }
-}
-
-impl CallTable for Function {
-    type State = State;
-
-    fn name(self) -> &'static str {
-        Function::name(self)
-    }
-
-    #[inline(always)]
-    fn is_legal_in(self, state: State) -> bool {
-        self.legal_states().contains(state)
-    }
-
-    fn illegal_call_hint(self) -> &'static str {
-        Function::illegal_call_hint(self)
     }
 }
