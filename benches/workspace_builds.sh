@@ -13,7 +13,7 @@ ls -l "$clean/release/libreflex_stance.so"
 rm -rf "$clean"
 echo "crates in the FMU's dependency tree: $(cargo tree -p reflex-stance -e normal --prefix none | sed 's/ (.*//' | sort -u | wc -l)"
 cargo test --release --workspace --no-run -q > /dev/null 2>&1
-for file in crates/model/src/rhs.rs src/fmi2/instance.rs; do
+for file in crates/model/src/rhs.rs src/engine/instance.rs; do
     package=$([[ $file == src/* ]] && echo reflex-stance || echo reflex-model)
     touch "$file"; echo "touch $file; cargo test --release -p $package --no-run: $(seconds cargo test --release -p "$package" --no-run) s"
     touch "$file"; echo "touch $file; cargo test --release --workspace --no-run: $(seconds cargo test --release --workspace --no-run) s"
