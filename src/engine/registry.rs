@@ -29,7 +29,14 @@ pub fn register(state: usize, tag: u64) {
 
 /// Forgets `state` (it is being freed).
 pub fn unregister(state: usize) {
-    live().remove(&state);
+    let mut live = live();
+    live.remove(&state);
+    if live.is_empty() {
+        // An emptied map keeps its root node; a new one holds no allocation, so that an
+        // importer that unloads the library after freeing every state leaks nothing
+        // (tests/leaks/run.sh: dlclose under valgrind).
+        *live = BTreeMap::new();
+    }
 }
 
 /// The tag of `state` if it is a live state.
