@@ -2,9 +2,10 @@
 //! instances hold and drive (the FMI 2 component is this engine with its tag; the FMI 3
 //! instance adds its own state machine).
 //!
-//! No global state: everything an instance needs is here, so any number of instances run
-//! side by side in one process and in parallel threads (each instance used by one thread
-//! at a time, as the standards require).
+//! Everything an instance needs is here, so any number of instances run side by side in
+//! one process and in parallel threads (each instance used by one thread at a time, as the
+//! standards require); the one structure they share is the registry of live FMU states
+//! ([`super::registry`]), which only the FMU-state functions lock.
 //!
 //! Life of the data:
 //! * before initialization ends, parameters and inputs are kept as pending [`Params`] and
