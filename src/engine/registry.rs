@@ -27,14 +27,14 @@ pub fn register(state: usize, tag: u64) {
     live().insert(state, tag);
 }
 
-/// Forgets `state` (it is being freed). The map's last node is dropped with its last
-/// entry: a BTreeMap keeps its emptied root leaf (192 bytes), which an importer that
-/// unloads the library after freeing every state would otherwise lose (valgrind reports it
-/// as definitely lost in tests/leaks).
+/// Forgets `state` (it is being freed).
 pub fn unregister(state: usize) {
     let mut live = live();
     live.remove(&state);
     if live.is_empty() {
+        // An emptied map keeps its root node; a new one holds no allocation, so that an
+        // importer that unloads the library after freeing every state leaks nothing
+        // (tests/leaks/run.sh: dlclose under valgrind).
         *live = BTreeMap::new();
     }
 }
