@@ -50,6 +50,20 @@ pub enum MarkerShape {
     Square,
     Triangle,
     Cross,
+    /// A hollow circle.
+    Ring,
+}
+
+/// The colour of a marker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Colour {
+    /// Index into [`PALETTE`].
+    Palette(usize),
+    /// A position on a blue (0) to red (1) ramp, e.g. a frequency between the chart's
+    /// lowest and highest.
+    Ramp(f64),
+    /// A light grey for points without a value.
+    Grey,
 }
 
 #[derive(Clone, Debug)]
@@ -57,7 +71,7 @@ pub struct Marker {
     pub x: f64,
     pub y: f64,
     pub shape: MarkerShape,
-    pub color: usize,
+    pub color: Colour,
     /// Text next to the marker.
     pub text: Option<String>,
     /// Legend entry (once per distinct label).
@@ -132,6 +146,32 @@ impl ChartSpec {
             root.present().map_err(chart_error)?;
         }
         Ok(svg)
+    }
+
+    /// Several charts stacked in one SVG document, each `panel_height` pixels high.
+    #[cfg(feature = "charts")]
+    pub fn stacked_svg(panels: &[ChartSpec], panel_height: u32) -> Result<String, AnalysisError> {
+        for panel in panels {
+            panel.check()?;
+        }
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (900, panel_height * panels.len().max(1) as u32)).into_drawing_area();
+            for (panel, area) in panels.iter().zip(root.split_evenly((panels.len().max(1), 1))) {
+                panel.draw(&area)?;
+            }
+            root.present().map_err(chart_error)?;
+        }
+        Ok(svg)
+    }
+
+    /// Several charts stacked in one SVG document.
+    #[cfg(not(feature = "charts"))]
+    pub fn stacked_svg(panels: &[ChartSpec], _panel_height: u32) -> Result<String, AnalysisError> {
+        match panels.first() {
+            Some(panel) => panel.to_svg(),
+            None => Err(AnalysisError::Chart("no chart to draw".into())),
+        }
     }
 
     /// Writes the SVG to `path`.
@@ -213,7 +253,7 @@ impl ChartSpec {
             if !(m.x.is_finite() && m.y.is_finite()) {
                 continue;
             }
-            let color = PALETTE[m.color % PALETTE.len()];
+            let color = marker_colour(m.color);
             let shape = m.shape;
             let at = (m.x, m.y);
             let fill = color.filled();
@@ -222,6 +262,7 @@ impl ChartSpec {
                 MarkerShape::Square => chart.draw_series(std::iter::once(EmptyElement::at(at) + Rectangle::new([(-5, -5), (5, 5)], fill))),
                 MarkerShape::Triangle => chart.draw_series(std::iter::once(EmptyElement::at(at) + Polygon::new(vec![(0, -7), (-6, 5), (6, 5)], fill))),
                 MarkerShape::Cross => chart.draw_series(std::iter::once(Cross::new(at, 6, color.stroke_width(2)))),
+                MarkerShape::Ring => chart.draw_series(std::iter::once(Circle::new(at, 6, color.stroke_width(2)))),
             }
             .map_err(chart_error)?;
             if let Some(legend) = &m.legend {
@@ -234,6 +275,7 @@ impl ChartSpec {
                         MarkerShape::Square => annotated.legend(move |(x, y)| Rectangle::new([(x + 5, y - 5), (x + 15, y + 5)], black)),
                         MarkerShape::Triangle => annotated.legend(move |(x, y)| Polygon::new(vec![(x + 10, y - 6), (x + 4, y + 5), (x + 16, y + 5)], black)),
                         MarkerShape::Cross => annotated.legend(move |(x, y)| Cross::new((x + 10, y), 5, BLACK.stroke_width(2))),
+                        MarkerShape::Ring => annotated.legend(move |(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2))),
                     };
                 }
             }
@@ -278,6 +320,19 @@ impl ChartSpec {
             .draw()
             .map_err(chart_error)?;
         Ok(())
+    }
+}
+
+#[cfg(feature = "charts")]
+fn marker_colour(colour: Colour) -> RGBColor {
+    match colour {
+        Colour::Palette(i) => PALETTE[i % PALETTE.len()],
+        Colour::Ramp(x) => {
+            let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.5 };
+            let rgb = HSLColor(0.66 * (1.0 - x), 0.85, 0.45).to_backend_color().rgb;
+            RGBColor(rgb.0, rgb.1, rgb.2)
+        }
+        Colour::Grey => RGBColor(150, 150, 150),
     }
 }
 

@@ -6,8 +6,10 @@ use reflex_analysis::figures::{gain_chart, GainChartRequest};
 use reflex_analysis::roots::{rightmost_roots, RootOptions};
 use reflex_analysis::ReflexLoop;
 use reflex_model::Params;
-use super::emit;
-use super::options::{count, list, non_default_parameters, parameter_map, range, show, Gains, ParameterOptions, SetOnly};
+use super::error::CliError;
+use super::options::{list, non_default_parameters, parameter_map, range, Gains, ParameterOptions, SetOnly};
+use super::{emit, emit_json};
+use reflex_model::show_number as show;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -16,10 +18,10 @@ use std::path::PathBuf;
 const CLI_NODES: usize = 24;
 
 /// Parameters from `--set` and the command's `--NAME X` options, validated.
-fn params_from<S>(options: &ParameterOptions<S>) -> Result<Params, String> {
+fn params_from<S>(options: &ParameterOptions<S>) -> Result<Params, CliError> {
     let mut p = Params::default();
     options.apply(&mut p)?;
-    p.validate().map_err(|e| e.to_string())?;
+    p.validate()?;
     Ok(p)
 }
 
@@ -30,12 +32,12 @@ fn params_from<S>(options: &ParameterOptions<S>) -> Result<Params, String> {
 pub struct RootsArgs {
     #[command(flatten)]
     parameters: ParameterOptions<Gains>,
-    /// number of roots (conjugate pairs count once; default 6)
-    #[arg(long, value_name = "N")]
-    count: Option<String>,
-    /// Chebyshev degree of the history discretisation (default 24)
-    #[arg(long, value_name = "N")]
-    nodes: Option<String>,
+    /// number of roots (conjugate pairs count once)
+    #[arg(long, value_name = "N", default_value_t = 6, value_parser = clap::value_parser!(u32).range(1..=100))]
+    count: u32,
+    /// Chebyshev degree of the history discretisation
+    #[arg(long, value_name = "N", default_value_t = CLI_NODES as u32, value_parser = clap::value_parser!(u32).range(1..=400))]
+    nodes: u32,
     /// also the rightmost root of the Padé models of Appendix C ([2/3] and [3/3])
     #[arg(long)]
     pade: bool,
@@ -85,7 +87,7 @@ pub struct ChartArgs {
 pub struct FiguresArgs {
     /// the directory to write into
     #[arg(short = 'o', value_name = "DIR", required = true)]
-    out: String,
+    out: PathBuf,
 }
 
 #[derive(serde::Serialize)]
@@ -97,21 +99,18 @@ struct ParamsJson {
     tau: f64,
 }
 
-pub fn run_roots(options: &RootsArgs) -> Result<(), String> {
+pub fn run_roots(options: &RootsArgs) -> Result<(), CliError> {
     let params = params_from(&options.parameters)?;
-    let count = count("--count", options.count.as_deref(), 6, 1, 100)?;
-    let nodes = super::options::count("--nodes", options.nodes.as_deref(), CLI_NODES, 1, 400)?;
-    let reflex_loop = ReflexLoop::new(&params).map_err(|e| e.to_string())?;
-    let dde = reflex_loop.dde_at_params().map_err(|e| e.to_string())?;
-    let roots = rightmost_roots(&dde, count, &RootOptions { nodes: nodes.max(count / 2) }).map_err(|e| e.to_string())?;
+    let (count, nodes) = (options.count as usize, options.nodes as usize);
+    let reflex_loop = ReflexLoop::new(&params)?;
+    let dde = reflex_loop.dde_at_params()?;
+    let roots = rightmost_roots(&dde, count, &RootOptions { nodes: nodes.max(count / 2) })?;
     let kp_min = reflex_loop.fold_kp().ok();
     let k_ankle = reflex_loop.ankle_stiffness(params.kp, params.kv);
     let eq = reflex_loop.equilibrium;
     let pade = if options.pade {
         let first = |order| {
-            reflex_analysis::pade::pade_roots(&dde, order)
-                .map(|r| r.first().map(|l| serde_json::json!({"re": l.re, "im": l.im})))
-                .map_err(|e| e.to_string())
+            reflex_analysis::pade::pade_roots(&dde, order).map(|r| r.first().map(|l| serde_json::json!({"re": l.re, "im": l.im})))
         };
         Some(serde_json::json!({
             "2/3": first(reflex_analysis::pade::PadeOrder::TwoThree)?,
@@ -132,7 +131,7 @@ pub fn run_roots(options: &RootsArgs) -> Result<(), String> {
         if let Some(p) = &pade {
             json["pade"] = p.clone();
         }
-        return emit(&(serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n"));
+        return emit_json(&json);
     }
     let mut out = String::new();
     let _ = writeln!(out, 
@@ -175,7 +174,7 @@ pub fn run_roots(options: &RootsArgs) -> Result<(), String> {
     emit(&out)
 }
 
-pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
+pub fn run_chart(options: &ChartArgs) -> Result<(), CliError> {
     options.parameters.refuse_assignments_to(&["kp", "kv"], "kp and kv are the chart's axes (--kp-range, --kv-range set its window)")?;
     let base = params_from(&options.parameters)?;
     let mut request = GainChartRequest::new(base.clone());
@@ -189,30 +188,30 @@ pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
         request.kfs = k;
     }
     request.check().map_err(|e| match e {
-        reflex_analysis::AnalysisError::InvalidInput(reason) => reason,
-        other => other.to_string(),
+        reflex_analysis::AnalysisError::InvalidInput(reason) => CliError::Usage(reason),
+        other => other.into(),
     })?;
     request.regions = !options.no_regions;
     let kp_range = range("--kp-range", options.kp_range.as_deref())?;
     let kv_range = range("--kv-range", options.kv_range.as_deref())?;
     let chart_probe = if kp_range.is_some() || kv_range.is_some() {
         // Fill the missing axis from the automatic window.
-        let probe = gain_chart(&GainChartRequest { regions: false, ..request.clone() }).map_err(|e| e.to_string())?;
+        let probe = gain_chart(&GainChartRequest { regions: false, ..request.clone() })?;
         Some((kp_range.unwrap_or(probe.spec.x_range), kv_range.unwrap_or(probe.spec.y_range)))
     } else {
         None
     };
     request.window = chart_probe;
     request.title = request.default_title();
-    let chart = gain_chart(&request).map_err(|e| e.to_string())?;
+    let chart = gain_chart(&request)?;
     if let Some(path) = options.out.as_ref() {
-        chart.spec.write_svg(&PathBuf::from(path)).map_err(|e| e.to_string())?;
+        chart.spec.write_svg(&PathBuf::from(path))?;
     }
     if let Some(path) = options.csv.as_ref() {
-        std::fs::write(path, chart.spec.to_csv()).map_err(|e| format!("cannot write {path}: {e}"))?;
+        std::fs::write(path, chart.spec.to_csv()).map_err(|source| CliError::Io { action: "write", path: path.into(), source })?;
     }
     if options.json {
-        return emit(&(serde_json::to_string_pretty(&chart).map_err(|e| e.to_string())? + "\n"));
+        return emit_json(&chart);
     }
     let mut out = String::new();
     let first = &chart.branches[0];
@@ -247,10 +246,10 @@ pub fn run_chart(options: &ChartArgs) -> Result<(), String> {
     emit(&out)
 }
 
-pub fn run_figures(options: &FiguresArgs) -> Result<(), String> {
-    let dir = PathBuf::from(&options.out);
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let written = reflex_analysis::figures::write_all(&dir).map_err(|e| e.to_string())?;
+pub fn run_figures(options: &FiguresArgs) -> Result<(), CliError> {
+    let dir = &options.out;
+    std::fs::create_dir_all(dir).map_err(|source| CliError::Io { action: "create", path: dir.clone(), source })?;
+    let written = reflex_analysis::figures::write_all(dir)?;
     let mut out = String::new();
     for f in written {
         let _ = writeln!(out, "wrote {}", f.display());

@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod cross_check;
 pub mod cycle;
 pub mod elf;
+pub mod error;
 pub mod importer;
 pub mod merge;
 pub mod options;
@@ -16,6 +17,7 @@ pub mod pulse;
 pub mod simulate;
 
 use clap::error::ErrorKind;
+use error::CliError;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -74,8 +76,8 @@ pub fn main(args: Vec<String>) -> ExitCode {
             };
         }
     };
-    let result = match &cli.command {
-        Commands::Pack(options) => pack_command::run_pack(options),
+    let result: Result<(), CliError> = match &cli.command {
+        Commands::Pack(options) => pack_command::run_pack(options).map_err(CliError::from),
         Commands::ModelDescription { ankle: false } => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
@@ -93,7 +95,7 @@ pub fn main(args: Vec<String>) -> ExitCode {
             Ok(())
         }
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),
-        Commands::Pulse(options) => pulse::run_pulse(options),
+        Commands::Pulse(options) => pulse::run_pulse(options).map_err(CliError::from),
         Commands::Simulate(options) => simulate::run_simulate(options),
         Commands::Roots(options) => analysis::run_roots(options),
         Commands::Chart(options) => analysis::run_chart(options),
@@ -116,14 +118,19 @@ pub fn main(args: Vec<String>) -> ExitCode {
 }
 
 /// Writes to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
-pub(crate) fn emit(text: &str) -> Result<(), String> {
+pub(crate) fn emit(text: &str) -> Result<(), CliError> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(format!("cannot write to stdout: {e}")),
+        Err(e) => Err(CliError::Stdout(e)),
     }
+}
+
+/// Writes `value` to stdout as pretty JSON (one object, a final newline).
+pub(crate) fn emit_json(value: &impl serde::Serialize) -> Result<(), CliError> {
+    emit(&(serde_json::to_string_pretty(value)? + "\n"))
 }
 
 /// A rightmost characteristic root as the commands print it ("a +- bj" or "a (real)", in

@@ -4,8 +4,9 @@
 //! parsers do not make (finite numbers, lists without repeats, whole numbers in a range),
 //! with the messages the commands have always given.
 
+use super::error::CliError;
 use clap::{Arg, ArgAction, ArgMatches, Args, Command, FromArgMatches};
-use reflex_model::Params;
+use reflex_model::{show_number, Params};
 use reflex_model::{parameter, ParamSpec, PARAMETERS};
 use std::marker::PhantomData;
 
@@ -66,7 +67,7 @@ fn selected<S: Selection>() -> impl Iterator<Item = &'static ParamSpec> {
 /// The help line of a parameter from its declaration: description, unit, default.
 fn parameter_help(spec: &ParamSpec) -> String {
     let unit = if spec.unit.is_empty() { String::new() } else { format!(" [{}]", spec.unit) };
-    format!("{}{unit} (default {})", spec.description, show(spec.default))
+    format!("{}{unit} (default {})", spec.description, show_number(spec.default))
 }
 
 impl<S: Selection> Args for ParameterOptions<S> {
@@ -132,15 +133,15 @@ impl<S> ParameterOptions<S> {
     /// Applies the values to `params`: the `--set` assignments, then the `--NAME X` options.
     /// A name given twice by `--set`, or also as its own option (e.g. `--kp` with
     /// `--set kp=...`), is an error rather than a silent choice.
-    pub(crate) fn apply(&self, params: &mut Params) -> Result<(), String> {
+    pub(crate) fn apply(&self, params: &mut Params) -> Result<(), CliError> {
         let mut seen: Vec<&str> = Vec::new();
         for assignment in self.given.iter().filter(|g| g.by_set) {
             let name = assignment.name.as_str();
             if seen.contains(&name) {
-                return Err(format!("--set {name} given twice"));
+                return Err(CliError::usage(format!("--set {name} given twice")));
             }
             if self.option(name).is_some() {
-                return Err(format!("{name} given both as --{name} and as --set {name}=..."));
+                return Err(CliError::usage(format!("{name} given both as --{name} and as --set {name}=...")));
             }
             *parameter_slot(params, name)? = assignment.value;
             seen.push(name);
@@ -153,9 +154,9 @@ impl<S> ParameterOptions<S> {
 
     /// Refuses `--set NAME=...` for the parameters the command sweeps itself (`what` says
     /// how): the value would be overwritten without a word.
-    pub(crate) fn refuse_assignments_to(&self, swept: &[&str], what: &str) -> Result<(), String> {
+    pub(crate) fn refuse_assignments_to(&self, swept: &[&str], what: &str) -> Result<(), CliError> {
         match self.given.iter().find(|g| g.by_set && swept.contains(&g.name.as_str())) {
-            Some(g) => Err(format!("--set {}=...: {what}", g.name)),
+            Some(g) => Err(CliError::usage(format!("--set {}=...: {what}", g.name))),
             None => Ok(()),
         }
     }
@@ -175,14 +176,9 @@ pub(crate) fn parse_number(name: &str, text: &str) -> Result<f64, String> {
     finite_number(text).map_err(|e| format!("{name}: {e}"))
 }
 
-/// The value of an optional number option, checked (an error names the option).
-pub(crate) fn number(name: &str, text: Option<&str>) -> Result<Option<f64>, String> {
-    text.map(|v| parse_number(name, v)).transpose()
-}
-
 /// A comma-separated list of finite numbers without repeats.
-pub(crate) fn list(name: &str, text: Option<&str>) -> Result<Option<Vec<f64>>, String> {
-    text.map(|v| {
+pub(crate) fn list(name: &str, text: Option<&str>) -> Result<Option<Vec<f64>>, CliError> {
+    text.map(|v| -> Result<Vec<f64>, String> {
         let items: Result<Vec<f64>, String> = v.split(',').map(|s| parse_number(name, s.trim())).collect();
         let items = items?;
         if items.is_empty() {
@@ -191,33 +187,20 @@ pub(crate) fn list(name: &str, text: Option<&str>) -> Result<Option<Vec<f64>>, S
         // A repeated value charted the same curves twice (and listed a saturated
         // combination twice in the error).
         if let Some(repeated) = items.iter().enumerate().find_map(|(i, v)| items[..i].contains(v).then_some(*v)) {
-            return Err(format!("{name}: {} is listed twice", show(repeated)));
+            return Err(format!("{name}: {} is listed twice", show_number(repeated)));
         }
         Ok(items)
     })
     .transpose()
-}
-
-/// A whole number in `min..=max`, or `default` when absent.
-pub(crate) fn count(name: &str, text: Option<&str>, default: usize, min: usize, max: usize) -> Result<usize, String> {
-    match text {
-        None => Ok(default),
-        Some(v) => {
-            let n: usize = v.parse().map_err(|_| format!("{name}: `{v}` is not a whole number"))?;
-            if n < min || n > max {
-                return Err(format!("{name} = {n} must be between {min} and {max}"));
-            }
-            Ok(n)
-        }
-    }
+    .map_err(CliError::Usage)
 }
 
 /// Two increasing numbers `A,B`.
-pub(crate) fn range(name: &str, text: Option<&str>) -> Result<Option<(f64, f64)>, String> {
+pub(crate) fn range(name: &str, text: Option<&str>) -> Result<Option<(f64, f64)>, CliError> {
     match list(name, text)? {
         None => Ok(None),
         Some(v) if v.len() == 2 && v[1] > v[0] => Ok(Some((v[0], v[1]))),
-        Some(_) => Err(format!("{name} takes two increasing numbers A,B")),
+        Some(_) => Err(CliError::usage(format!("{name} takes two increasing numbers A,B"))),
     }
 }
 
@@ -230,12 +213,12 @@ pub(crate) fn parse_assignment(text: &str) -> Result<(String, f64), String> {
 }
 
 /// The field of `params` behind the parameter `name` ([`PARAMETERS`]).
-pub(crate) fn parameter_slot<'a>(params: &'a mut Params, name: &str) -> Result<&'a mut f64, String> {
+pub(crate) fn parameter_slot<'a>(params: &'a mut Params, name: &str) -> Result<&'a mut f64, CliError> {
     match parameter(name) {
         Some(spec) => Ok((spec.field)(params)),
         None => {
             let names: Vec<&str> = PARAMETERS.iter().map(|spec| spec.name).collect();
-            Err(format!("`{name}` is not a parameter of the model; parameters: {}", names.join(", ")))
+            Err(CliError::usage(format!("`{name}` is not a parameter of the model; parameters: {}", names.join(", "))))
         }
     }
 }
@@ -246,18 +229,12 @@ pub(crate) fn parameter_map(params: &Params) -> serde_json::Map<String, serde_js
     PARAMETERS.iter().map(|spec| (spec.name.to_string(), serde_json::json!((spec.value)(params)))).collect()
 }
 
-/// A parameter value for text: as written when ordinary, in exponent form when very large
-/// or small (`{}` writes 1e-300 with 300 digits).
-pub(crate) fn show(value: f64) -> String {
-    reflex_model::show_number(value)
-}
-
 /// The parameters that differ from the defaults, as `name = value` (for text headers).
 pub(crate) fn non_default_parameters(params: &Params, shown_already: &[&str]) -> String {
     let changed: Vec<String> = PARAMETERS
         .iter()
         .filter(|spec| !shown_already.contains(&spec.name) && (spec.value)(params) != spec.default)
-        .map(|spec| format!("{} = {}", spec.name, show((spec.value)(params))))
+        .map(|spec| format!("{} = {}", spec.name, show_number((spec.value)(params))))
         .collect();
     changed.join(", ")
 }

@@ -117,8 +117,8 @@ pub fn experiment(options: &PulseArgs) -> Result<PulseExperiment, String> {
     if points > MAX_COMMUNICATION_POINTS {
         return Err(format!(
             "--stop-time {} s / --step {} s is {points:.3e} communication points; at most {MAX_COMMUNICATION_POINTS:e} (a longer --step or a shorter --stop-time)",
-            super::options::show(e.stop_time),
-            super::options::show(e.step)
+            reflex_model::show_number(e.stop_time),
+            reflex_model::show_number(e.step)
         ));
     }
     if e.duration == 0.0 {
@@ -298,7 +298,7 @@ pub fn run_pulse(options: &PulseArgs) -> Result<(), String> {
     let svg = experiment.out_dir.join("pulse.svg");
     write_csv(&csv, &run)?;
     write_svg(&svg, &run, &experiment)?;
-    let params: Vec<String> = experiment.parameters.iter().map(|(n, v)| format!("{n} = {}", super::options::show(*v))).collect();
+    let params: Vec<String> = experiment.parameters.iter().map(|(n, v)| format!("{n} = {}", reflex_model::show_number(*v))).collect();
     println!("pulse of {} N.m at {} s for {} s; {}", experiment.amplitude, experiment.onset, experiment.duration, params.join(", "));
     let (t_peak, peak) = run.peak_sway();
     println!("peak sway: {:.4} deg at t = {:.3} s", peak.to_degrees(), t_peak);

@@ -2,6 +2,7 @@
 //! integrator's work: steps per simulated second, rejections, Jacobians, wall time.
 //! Same options as `pulse`, plus `--rtol`.
 
+use super::error::CliError;
 use super::pulse::{experiment, PulseArgs, PulseExperiment};
 use reflex_model::Params;
 use reflex_model::rhs::THETA;
@@ -10,15 +11,15 @@ use reflex_sim::simulation::{Simulation, SimulationError, SimulationSettings, DE
 use reflex_sim::simulation::{LOOSEST_TOLERANCE, TIGHTEST_TOLERANCE};
 use reflex_sim::variables::{by_name, Binding};
 
-fn params_of(e: &PulseExperiment) -> Result<Params, String> {
+fn params_of(e: &PulseExperiment) -> Result<Params, CliError> {
     let mut params = Params::default();
     for (name, value) in &e.parameters {
         match by_name(name).map(|v| v.binding) {
             Some(Binding::Param(field)) => *field(&mut params) = *value,
-            _ => return Err(format!("`{name}` is not a parameter of the model")),
+            _ => return Err(CliError::usage(format!("`{name}` is not a parameter of the model"))),
         }
     }
-    params.validate().map_err(|e| e.to_string())?;
+    params.validate()?;
     Ok(params)
 }
 
@@ -27,38 +28,35 @@ fn params_of(e: &PulseExperiment) -> Result<Params, String> {
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true, args_override_self = true)]
 pub struct SimulateArgs {
-    /// relative tolerance of the integrator, 1e-12 <= X <= 1e-2 (default 1e-5): theta within
-    /// about X of its motion (BENCHMARKS.md, the tolerance table)
-    #[arg(long, value_name = "X")]
-    rtol: Option<String>,
+    /// relative tolerance of the integrator, 1e-12 <= X <= 1e-2: theta within about X of
+    /// its motion (BENCHMARKS.md, the tolerance table)
+    #[arg(long, value_name = "X", default_value_t = DEFAULT_RTOL, value_parser = super::options::finite_number)]
+    rtol: f64,
     #[command(flatten)]
     pulse: PulseArgs,
 }
 
-pub fn run_simulate(options: &SimulateArgs) -> Result<(), String> {
-    let mut rtol = DEFAULT_RTOL;
-    if let Some(v) = &options.rtol {
-        rtol = v.parse().map_err(|_| format!("--rtol: `{v}` is not a number"))?;
-        if rtol > LOOSEST_TOLERANCE {
-            return Err(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)"));
-        }
-        if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
-            return Err(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)"));
-        }
+pub fn run_simulate(options: &SimulateArgs) -> Result<(), CliError> {
+    let rtol = options.rtol;
+    if rtol > LOOSEST_TOLERANCE {
+        return Err(CliError::usage(format!("--rtol = {rtol} is too loose for this model (at most {LOOSEST_TOLERANCE}; the FMU caps it there)")));
     }
-    let e = experiment(&options.pulse)?;
+    if rtol > 0.0 && rtol < TIGHTEST_TOLERANCE {
+        return Err(CliError::usage(format!("--rtol = {rtol:e} is below what double precision resolves (at least {TIGHTEST_TOLERANCE:e}; the FMU raises it there)")));
+    }
+    let e = experiment(&options.pulse).map_err(CliError::Usage)?;
     let params = params_of(&e)?;
     // History for the delay whatever it is: the 1 s default is the FMU's allocation, and
     // `simulate --tau 1.5` was refused for exceeding it.
     let max_delay = params.tau.max(reflex_sim::simulation::DEFAULT_MAX_DELAY);
-    let mut sim = Simulation::new(params, SimulationSettings { rtol, max_delay, ..SimulationSettings::default() }).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(params, SimulationSettings { rtol, max_delay, ..SimulationSettings::default() }).map_err(|e| CliError::usage(e.to_string()))?;
     let times = e.communication_times();
     let started = std::time::Instant::now();
     let mut peak: f64 = 0.0;
     let mut fell = None;
     for pair in times.windows(2) {
         let m_p = e.moment_over(pair[0], pair[1]);
-        sim.set_inputs(Inputs { m_p, ..Inputs::default() }).map_err(|e| e.to_string())?;
+        sim.set_inputs(Inputs { m_p, ..Inputs::default() }).map_err(|e| CliError::usage(e.to_string()))?;
         match sim.advance(pair[1]) {
             Ok(()) => peak = peak.max(sim.state_component(THETA).abs()),
             Err(SimulationError::Fell { time, .. }) => {
@@ -68,7 +66,7 @@ pub fn run_simulate(options: &SimulateArgs) -> Result<(), String> {
                 fell = Some(time);
                 break;
             }
-            Err(other) => return Err(format!("at t = {} s: {other}", sim.time())),
+            Err(other) => return Err(CliError::usage(format!("at t = {} s: {other}", sim.time()))),
         }
     }
     let wall = started.elapsed().as_secs_f64();

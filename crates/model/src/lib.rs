@@ -15,5 +15,5 @@ pub use actuator::{AnkleActuator, JointInputs};
 pub use equilibrium::{Equilibrium, EquilibriumError, MuscleRest};
 pub use input_signal::{InputSet, InputSignal, MAX_INPUT_DERIVATIVE_ORDER};
 pub use linearization::Linearization;
-pub use params::{parameter, show_number, Constants, ParamError, ParamSpec, Params, Range, PARAMETERS};
+pub use params::{parameter, show_number, show_rounded, Constants, ParamError, ParamSpec, Params, Range, PARAMETERS};
 pub use rhs::{Inputs, Muscle, MuscleSwitches, Scalar, StanceModel, N_STATES};

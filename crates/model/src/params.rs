@@ -241,6 +241,13 @@ pub fn show_number(value: f64) -> String {
     if value == 0.0 || !value.is_finite() || (1e-4..1e9).contains(&value.abs()) { format!("{value}") } else { format!("{value:e}") }
 }
 
+/// A number for chart labels: rounded to `decimals` places, trailing zeros (and a trailing
+/// point) dropped: `show_rounded(50.000000000000004, 4)` is "50", `show_rounded(0.125, 1)` "0.1".
+pub fn show_rounded(value: f64, decimals: usize) -> String {
+    let s = format!("{value:.decimals$}");
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+}
+
 /// Why a parameter set cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {

@@ -9,6 +9,8 @@
 //! * [`floquet`]: multipliers from the discretised monodromy operator (DDE-BIFTOOL's method).
 //! * [`continuation`]: pseudo-arclength continuation from a Hopf point, with detection of
 //!   folds of cycles, period doublings and tori.
+//! * [`report`]: what is reported about orbits, branches and the region-IV map, typed
+//!   and serialisable (the command line's JSON).
 //! * [`stance`]: the stance model as a [`DelaySystem`], Hopf points in kp, kv, tau or u,
 //!   orbits from a simulated trajectory, and what the CLI reports (period, Hz, amplitude,
 //!   peak forces).
@@ -23,6 +25,7 @@ pub mod continuation;
 pub mod floquet;
 pub mod mesh;
 pub mod normal_form;
+pub mod report;
 pub mod sparse;
 pub mod stance;
 pub mod system;

@@ -453,6 +453,11 @@ pub fn cycle_from_simulation(params: &Params, settle_options: &SettleOptions, op
     Ok((cycle, settled))
 }
 
+/// Mesh intervals of a branch's orbits (adapted to every orbit).
+pub const BRANCH_INTERVALS: usize = 150;
+/// Most mesh adaptation passes per orbit of a branch.
+pub const BRANCH_REMESH_PASSES: usize = 4;
+
 /// Default continuation options for the stance model in `parameter` near `hopf_value`.
 pub fn stance_continuation_options(parameter: CycleParameter, hopf_value: f64, to: f64, max_points: usize) -> ContinuationOptions {
     let scale = match parameter {
@@ -462,7 +467,7 @@ pub fn stance_continuation_options(parameter: CycleParameter, hopf_value: f64, t
     };
     let (lo, hi) = if to >= hopf_value { (hopf_value - 0.5 * (to - hopf_value).abs() - scale, to) } else { (to, hopf_value + 0.5 * (to - hopf_value).abs() + scale) };
     ContinuationOptions {
-        intervals: 150,
+        intervals: BRANCH_INTERVALS,
         degree: 4,
         initial_step: 1e-3,
         max_step: 4.0,
@@ -476,7 +481,7 @@ pub fn stance_continuation_options(parameter: CycleParameter, hopf_value: f64, t
         floquet_keep: 6,
         remesh_every: 1,
         mesh_floor: MeshAdaptation::default().floor,
-        remesh_passes: 4,
+        remesh_passes: BRANCH_REMESH_PASSES,
         // The steep tanh switches (SC = 1000) keep Newton's quadratic basin small: 6-8
         // steps from the secant predictor are normal on the saturating orbits, a few more
         // when cheap chord steps (reused LU) replace Newton steps.
