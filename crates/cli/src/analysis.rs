@@ -8,6 +8,7 @@ use reflex_analysis::ReflexLoop;
 use reflex_model::Params;
 use super::error::CliError;
 use super::options::{list, non_default_parameters, parameter_map, range, Gains, ParameterOptions, SetOnly};
+use super::progress::Ui;
 use super::{emit, emit_json};
 use reflex_model::show_number as show;
 use std::fmt::Write as _;
@@ -99,7 +100,7 @@ struct ParamsJson {
     tau: f64,
 }
 
-pub fn run_roots(options: &RootsArgs) -> Result<(), CliError> {
+pub fn run_roots(options: &RootsArgs, ui: &Ui) -> Result<(), CliError> {
     let params = params_from(&options.parameters)?;
     let (count, nodes) = (options.count as usize, options.nodes as usize);
     let reflex_loop = ReflexLoop::new(&params)?;
@@ -119,7 +120,12 @@ pub fn run_roots(options: &RootsArgs) -> Result<(), CliError> {
     } else {
         None
     };
+    // Fewer roots than asked for: the others lie too far left to resolve.
+    let missing = (roots.len() < count).then(|| format!("{} of the {count} roots asked for: the others lie too far left to resolve for tau = {} s", roots.len(), params.tau));
     if options.json {
+        if let Some(note) = &missing {
+            ui.warn(note);
+        }
         let mut json = serde_json::json!({
             "params": ParamsJson { u: params.u, kp: params.kp, kv: params.kv, kf: params.kf, tau: params.tau },
             "parameters": parameter_map(&params),
@@ -162,8 +168,8 @@ pub fn run_roots(options: &RootsArgs) -> Result<(), CliError> {
             r.residual
         );
     }
-    if roots.len() < count {
-        let _ = writeln!(out, "({} of the {count} roots asked for: the others lie too far left to resolve for tau = {} s)", roots.len(), params.tau);
+    if let Some(note) = missing {
+        let _ = writeln!(out, "({note})");
     }
     if let Some(p) = pade {
         for order in ["2/3", "3/3"] {
@@ -246,10 +252,13 @@ pub fn run_chart(options: &ChartArgs) -> Result<(), CliError> {
     emit(&out)
 }
 
-pub fn run_figures(options: &FiguresArgs) -> Result<(), CliError> {
+pub fn run_figures(options: &FiguresArgs, ui: &Ui) -> Result<(), CliError> {
     let dir = &options.out;
     std::fs::create_dir_all(dir).map_err(|source| CliError::Io { action: "create", path: dir.clone(), source })?;
-    let written = reflex_analysis::figures::write_all(dir)?;
+    let figures = reflex_analysis::figures::FIGURES;
+    let progress = ui.bar(figures.len() as u64, "figures");
+    let written = reflex_analysis::figures::write_all_reporting(dir, &mut |index, figure| progress.set(index as u64 + 1, figure.name))?;
+    drop(progress);
     let mut out = String::new();
     for f in written {
         let _ = writeln!(out, "wrote {}", f.display());

@@ -6,12 +6,13 @@
 use super::emit_json;
 use super::error::CliError;
 use super::options::{finite_number, non_default_parameters, parameter_map, Gains, GainsOffAxes, ParameterOptions};
+use super::progress::Ui;
 use super::{emit, rightmost_root_and_verdict};
 use reflex_analysis::chart::{ChartSpec, Colour, Marker, MarkerShape, Series};
-use reflex_analysis::cycles::continuation::continue_from_hopf;
+use reflex_analysis::cycles::continuation::continue_from_hopf_observed;
 use reflex_analysis::cycles::report::{BranchReport, HopfCurvePoint, MapReport, MapRow, MULTIPLIERS_TRUSTED};
 use reflex_analysis::cycles::stance::{
-    analyse_orbit, cycle_map, find_hopf, rightmost_pair, settle, stance_continuation_options, CycleParameter, MapOptions,
+    analyse_orbit, cycle_map_observed, find_hopf, rightmost_pair, settle, stance_continuation_options, CycleParameter, MapOptions,
     OrbitOptions, SettleOptions, StanceCycleSystem, BRANCH_INTERVALS, BRANCH_REMESH_PASSES,
 };
 use reflex_analysis::cycles::{MeshAdaptation, PeriodicOrbit};
@@ -60,7 +61,9 @@ pub struct CycleArgs {
 
 /// Continues the limit cycles born at a Hopf point in one parameter (pseudo-arclength), with
 /// Floquet multipliers of every orbit. Exactly one of --kp-to, --kv-to, --tau-to, --u-to;
-/// --kp-from may be `hopf` (scan from the fold gain kp_min).
+/// --kp-from may be `hopf` (scan from the fold gain kp_min). A branch that stops short of
+/// the end asked for (its --points, a failed step, a turn) says so on stderr and in the
+/// JSON's `target`; the exit status stays 0, since its orbits are valid.
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct BranchArgs {
@@ -140,7 +143,7 @@ pub struct MapArgs {
     /// chart (SVG)
     #[arg(short = 'o', value_name = "FILE")]
     out: Option<PathBuf>,
-    /// one JSON object: {params, fold_kp, hopf_curve: [{kp, kv, frequency_hz}], points: [{kp, kv, start, failure, period_s, frequency_hz, theta_amplitude_deg, trivial_distance, dominant_multiplier, stable}]}
+    /// one JSON object: {params, fold_kp, hopf_curve: [{kp, kv, frequency_hz}], empty_rows: [kv], points: [{kp, kv, start, failure, period_s, frequency_hz, theta_amplitude_deg, trivial_distance, dominant_multiplier, stable}]}
     #[arg(long)]
     json: bool,
 }
@@ -262,7 +265,7 @@ pub fn run_cycle(options: &CycleArgs) -> Result<(), CliError> {
     emit(&out)
 }
 
-pub fn run_cycle_branch(options: &BranchArgs) -> Result<(), CliError> {
+pub fn run_cycle_branch(options: &BranchArgs, ui: &Ui) -> Result<(), CliError> {
     let params = params_from(&options.parameters, options.a_min, BRANCH_A_MIN)?;
     let ends = [("kp", &options.kp_from, options.kp_to), ("kv", &options.kv_from, options.kv_to), ("tau", &options.tau_from, options.tau_to), ("u", &options.u_from, options.u_to)];
     let chosen: Vec<_> = ends.iter().filter(|(_, _, to)| to.is_some()).collect();
@@ -288,8 +291,23 @@ pub fn run_cycle_branch(options: &BranchArgs) -> Result<(), CliError> {
         cont.remesh_every = 0;
     }
     let build = |value: f64| StanceCycleSystem::new(&parameter.with(&params, value));
-    let branch = continue_from_hopf(build, &hopf, &cont)?;
+    let progress = ui.bar(cont.max_points as u64, "cycle-branch: orbits");
+    let mut computed = 0;
+    let branch = continue_from_hopf_observed(build, &hopf, &cont, &mut |point| {
+        computed += 1;
+        progress.set(computed, format!("{name} = {:.4}", point.param));
+    })?;
+    drop(progress);
     let report = BranchReport::new(&params, parameter, &hopf, &branch, to)?;
+    if !report.target.reached {
+        let last = report.target.last.map_or("no orbit".to_string(), |v| format!("its last orbit is at {name} = {v:.4} {}", parameter.unit()));
+        let why = if branch.points.len() >= cont.max_points {
+            format!("all {} orbits of --points were used; more --points go further", cont.max_points)
+        } else {
+            report.stop_reason.clone()
+        };
+        ui.warn(&format!("the branch did not reach --{name}-to {}: {last} ({why})", show(to)));
+    }
     if let Some(path) = options.out.as_ref() {
         let chart = branch_chart(&report, parameter.unit())?;
         write_svg(path, ChartSpec::stacked_svg(&chart, 350))?;
@@ -369,7 +387,7 @@ fn branch_chart(report: &BranchReport, unit: &str) -> Result<Vec<ChartSpec>, Cli
         .collect())
 }
 
-pub fn run_cycle_map(options: &MapArgs) -> Result<(), CliError> {
+pub fn run_cycle_map(options: &MapArgs, ui: &Ui) -> Result<(), CliError> {
     options.parameters.refuse_assignments_to(&["kp", "kv"], "kp and kv are the map's axes (--kp-to, --kv-from, --kv-to set its window)")?;
     let params = params_from(&options.parameters, options.a_min, BRANCH_A_MIN)?;
     let (kv_from, kv_to, kp_to) = (options.kv_from, options.kv_to, options.kp_to);
@@ -383,7 +401,9 @@ pub fn run_cycle_map(options: &MapArgs) -> Result<(), CliError> {
     let kv_values: Vec<f64> = if kv_steps == 1 { vec![kv_from] } else { (0..kv_steps).map(|i| kv_from + (kv_to - kv_from) * i as f64 / (kv_steps - 1) as f64).collect() };
     let orbit = OrbitOptions { intervals: options.intervals as usize, ..Default::default() };
     let map_options = MapOptions { kv_values, kp_to, kp_steps, orbit };
-    let points = cycle_map(&params, &map_options)?;
+    let progress = ui.bar((kv_steps * kp_steps) as u64, "cycle-map: points");
+    let points = cycle_map_observed(&params, &map_options, &mut |done, _| progress.set(done as u64, ""))?;
+    drop(progress);
     let curve = reflex_analysis::hopf::hopf_branch(&params, &reflex_analysis::hopf::SweepOptions::default())?;
     let hopf_curve: Vec<HopfCurvePoint> = curve
         .hopf
@@ -392,17 +412,20 @@ pub fn run_cycle_map(options: &MapArgs) -> Result<(), CliError> {
         .map(|h| HopfCurvePoint { kp: h.kp, kv: h.kv, frequency_hz: h.omega / TWO_PI })
         .collect();
     let empty_rows: Vec<f64> = map_options.kv_values.iter().copied().filter(|&kv| !points.iter().any(|p| p.kv == kv)).collect();
-    let report = MapReport { fold_kp: curve.fold_kp, hopf_curve, points: points.iter().map(MapRow::from).collect() };
+    let report = MapReport { fold_kp: curve.fold_kp, hopf_curve, empty_rows, points: points.iter().map(MapRow::from).collect() };
     // Rows without a Hopf point (or without region-IV points) have no points: say so rather
     // than leave the reader to count rows.
-    let empty_note = (!empty_rows.is_empty()).then(|| {
-        let rows: Vec<String> = empty_rows.iter().map(|kv| format!("{kv}")).collect();
+    let empty_note = (!report.empty_rows.is_empty()).then(|| {
+        let rows: Vec<String> = report.empty_rows.iter().map(|kv| format!("{kv}")).collect();
         format!("no points at kv = {} s/m: no Hopf point for kp in ({:.3}, {kp_to}], or no region-IV point on the row", rows.join(", "), curve.fold_kp)
     });
     if let Some(path) = options.out.as_ref() {
         write_svg(path, map_chart(&params, &report, kp_to, kv_from, kv_to).to_svg())?;
     }
     if options.json {
+        if let Some(note) = &empty_note {
+            ui.warn(note);
+        }
         let mut json = serde_json::to_value(&report)?;
         json["params"] = serde_json::json!({"u": params.u, "kf": params.kf, "tau": params.tau, "a_min": params.a_min});
         json["parameters"] = serde_json::Value::Object(parameter_map(&params));

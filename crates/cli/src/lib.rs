@@ -13,11 +13,13 @@ pub mod pack;
 pub mod pack_command;
 pub mod platform;
 pub mod portable;
+pub mod progress;
 pub mod pulse;
 pub mod simulate;
 
 use clap::error::ErrorKind;
 use error::CliError;
+use progress::Ui;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -28,6 +30,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Commands,
+    /// no progress bars on stderr (they are drawn only when stderr is a terminal; warnings
+    /// are always printed)
+    #[arg(long, short = 'q', global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -76,8 +82,9 @@ pub fn main(args: Vec<String>) -> ExitCode {
             };
         }
     };
+    let ui = Ui::new(cli.quiet);
     let result: Result<(), CliError> = match &cli.command {
-        Commands::Pack(options) => pack_command::run_pack(options).map_err(CliError::from),
+        Commands::Pack(options) => pack_command::run_pack(options, &ui).map_err(CliError::from),
         Commands::ModelDescription { ankle: false } => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
@@ -97,12 +104,12 @@ pub fn main(args: Vec<String>) -> ExitCode {
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),
         Commands::Pulse(options) => pulse::run_pulse(options).map_err(CliError::from),
         Commands::Simulate(options) => simulate::run_simulate(options),
-        Commands::Roots(options) => analysis::run_roots(options),
+        Commands::Roots(options) => analysis::run_roots(options, &ui),
         Commands::Chart(options) => analysis::run_chart(options),
-        Commands::Figures(options) => analysis::run_figures(options),
+        Commands::Figures(options) => analysis::run_figures(options, &ui),
         Commands::Cycle(options) => cycle::run_cycle(options),
-        Commands::CycleBranch(options) => cycle::run_cycle_branch(options),
-        Commands::CycleMap(options) => cycle::run_cycle_map(options),
+        Commands::CycleBranch(options) => cycle::run_cycle_branch(options, &ui),
+        Commands::CycleMap(options) => cycle::run_cycle_map(options, &ui),
         Commands::Completions { shell } => {
             clap_complete::generate(*shell, &mut Cli::command(), "reflex-stance", &mut std::io::stdout());
             Ok(())

@@ -91,7 +91,7 @@ fn parse(args: &PackArgs) -> Result<PackRequest, String> {
     }
 }
 
-pub fn run_pack(args: &PackArgs) -> Result<(), String> {
+pub fn run_pack(args: &PackArgs, ui: &super::progress::Ui) -> Result<(), String> {
     match parse(args)? {
         PackRequest::Host { out } => {
             let out = match out {
@@ -116,7 +116,7 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
                 Some(path) => path,
                 None => default_fmu_path()?.parent().ok_or("no FMU directory")?.join("portable").join(format!("{MODEL_IDENTIFIER}.fmu")),
             };
-            let library = super::portable::build_portable_library()?;
+            let library = super::portable::build_portable_library(ui)?;
             let path = pack_fmu_with(&out, &library, super::portable::PORTABLE_PLATFORM)?;
             println!("packed {} (binaries/linux64 needs glibc {} at most)", path.display(), super::portable::GLIBC_VERSION);
         }

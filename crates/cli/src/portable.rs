@@ -12,6 +12,7 @@
 
 use super::elf::{newest_glibc, version_needs};
 use super::platform::Platform;
+use super::progress::Ui;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -75,7 +76,7 @@ fn check_rust_target() -> Result<(), String> {
 }
 
 /// `cargo-zigbuild` of the tools directory, installed there first if missing.
-fn zigbuild(dir: &Path) -> Result<PathBuf, String> {
+fn zigbuild(dir: &Path, ui: &Ui) -> Result<PathBuf, String> {
     let bin = venv_bin(dir);
     let zigbuild = bin.join(if cfg!(windows) { "cargo-zigbuild.exe" } else { "cargo-zigbuild" });
     let python = bin.join(if cfg!(windows) { "python.exe" } else { "python" });
@@ -90,11 +91,14 @@ fn zigbuild(dir: &Path) -> Result<PathBuf, String> {
         "creating a Python virtual environment for zig and cargo-zigbuild",
         "pack --portable needs Python 3 with the venv module (Debian/Ubuntu: apt-get install python3-venv; or set PYTHON=/path/to/python3)",
     )?;
+    // pip is quiet (its own bars would interleave with ours) for the ~1 min download.
+    let spinner = ui.spinner("installing zig and cargo-zigbuild from PyPI");
     run(
         Command::new(&python).args(["-m", "pip", "install", "--disable-pip-version-check", "--quiet"]).args(TOOLS),
         "installing zig and cargo-zigbuild from PyPI",
         "pack --portable needs network access to PyPI once (or REFLEXSTANCE_TOOLS_DIR pointing to a venv that has both)",
     )?;
+    drop(spinner);
     if !(zigbuild.is_file() && zig_works()) {
         return Err(format!("{} has no working cargo-zigbuild and zig after installing them", dir.display()));
     }
@@ -102,10 +106,14 @@ fn zigbuild(dir: &Path) -> Result<PathBuf, String> {
 }
 
 /// Builds the library for glibc 2.17 and checks it: returns its path.
-pub fn build_portable_library() -> Result<PathBuf, String> {
+/// Cargo draws its own progress (on a terminal) for the build, the long step when cold.
+pub fn build_portable_library(ui: &Ui) -> Result<PathBuf, String> {
     check_rust_target()?;
     let tools = tools_dir()?;
-    let zigbuild = zigbuild(&tools)?;
+    let zigbuild = zigbuild(&tools, ui)?;
+    if ui.progress {
+        eprintln!("building the library for glibc {GLIBC_VERSION} with cargo-zigbuild (the first build compiles every dependency: minutes)");
+    }
     let target_dir = super::pack::profile_dir()?.parent().ok_or("profile directory has no parent")?.to_path_buf();
     // The workspace root: the FMU is its root package, reflex-stance.
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../Cargo.toml");

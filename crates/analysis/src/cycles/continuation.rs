@@ -125,6 +125,9 @@ pub struct Branch {
     pub events: Vec<BranchEvent>,
     /// Why the continuation stopped.
     pub stop_reason: String,
+    /// The parameter of the first orbit outside `[param_min, param_max]`, when that is
+    /// what stopped the branch (the orbit itself is not kept).
+    pub left_range_at: Option<f64>,
 }
 
 /// Uniform mesh on `[0, 1]`.
@@ -172,6 +175,15 @@ where
     S: DelaySystem,
     F: Fn(f64) -> Result<S, CycleError>,
 {
+    continue_from_hopf_observed(build, hopf, options, &mut |_| {})
+}
+
+/// As [`continue_from_hopf`], calling `on_orbit` with each orbit as it is accepted (progress).
+pub fn continue_from_hopf_observed<S, F>(build: F, hopf: &HopfStart, options: &ContinuationOptions, on_orbit: &mut dyn FnMut(&BranchPoint)) -> Result<Branch, CycleError>
+where
+    S: DelaySystem,
+    F: Fn(f64) -> Result<S, CycleError>,
+{
     let dim = hopf.equilibrium.len();
     if options.state_scales.len() != dim || hopf.eigenvector.len() != dim {
         return Err(CycleError::InvalidInput(format!("{dim} states but {} scales / {} eigenvector entries", options.state_scales.len(), hopf.eigenvector.len())));
@@ -197,6 +209,7 @@ where
     let mut points: Vec<BranchPoint> = Vec::new();
     let mut events = Vec::new();
     let stop_reason;
+    let mut left_range_at = None;
     loop {
         if points.len() >= options.max_points {
             stop_reason = format!("computed {} orbits", points.len());
@@ -209,6 +222,7 @@ where
                 let (orbit, param) = unpack(&base, &z);
                 if !(param >= options.param_min && param <= options.param_max) {
                     stop_reason = format!("parameter left [{}, {}] at {param}", options.param_min, options.param_max);
+                    left_range_at = Some(param);
                     break;
                 }
                 let system = build(param)?;
@@ -287,6 +301,7 @@ where
                 }
                 previous = z;
                 points.push(BranchPoint { param, orbit, floquet, newton_iterations: iterations });
+                on_orbit(points.last().expect("just pushed"));
                 // Newton from the secant predictor needs ~6 steps to 1e-9 even for small ds on
                 // the saturating orbits (the kinks, on mesh points, cross nearby Gauss points
                 // as the orbit moves, so the Jacobian jumps): growing only after <= 3 kept the
@@ -309,7 +324,7 @@ where
             }
         }
     }
-    Ok(Branch { hopf_param: hopf.param, hopf_period, points, events, stop_reason })
+    Ok(Branch { hopf_param: hopf.param, hopf_period, points, events, stop_reason, left_range_at })
 }
 
 /// Weights of the arclength inner product: per node the share of `[0, 1]` it represents on

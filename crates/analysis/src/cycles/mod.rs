@@ -32,7 +32,7 @@ pub mod system;
 
 pub use collocation::{correct, Corrected, NewtonOptions, PeriodicOrbit};
 pub use mesh::correct_adaptive;
-pub use continuation::{continue_from_hopf, Branch, BranchEvent, BranchPoint, ContinuationOptions, CycleBifurcation, HopfStart};
+pub use continuation::{continue_from_hopf, continue_from_hopf_observed, Branch, BranchEvent, BranchPoint, ContinuationOptions, CycleBifurcation, HopfStart};
 pub use floquet::{floquet_multipliers, Floquet, Multiplier};
 pub use mesh::MeshAdaptation;
 pub use system::{DelaySystem, Hutchinson};

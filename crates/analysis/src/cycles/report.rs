@@ -134,6 +134,18 @@ pub struct HopfPointReport {
     pub frequency_hz: f64,
 }
 
+/// Where the branch was asked to go and how far it went: a branch stops at its point
+/// budget, when a step fails, or when it turns back, each short of `to`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BranchTarget {
+    /// The end asked for.
+    pub to: f64,
+    /// The parameter of the last orbit computed (`None`: no orbit).
+    pub last: Option<f64>,
+    /// Whether the branch went past `to` (it stops at the first orbit beyond it).
+    pub reached: bool,
+}
+
 /// A continued branch of limit cycles, as reported.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct BranchReport {
@@ -142,6 +154,7 @@ pub struct BranchReport {
     pub criticality: HopfCriticality,
     pub events: Vec<BranchEvent>,
     pub stop_reason: String,
+    pub target: BranchTarget,
     pub orbits: Vec<BranchOrbit>,
 }
 
@@ -178,12 +191,15 @@ impl BranchReport {
             effective: orbits.iter().find(|o| o.summary.theta_amplitude_deg > EFFECTIVE_AMPLITUDE_DEG).map(side_of),
             lyapunov,
         };
+        let last = branch.points.last().map(|p| p.param);
+        let reached = branch.left_range_at.is_some_and(|at| if to >= hopf.param { at >= to } else { at <= to });
         Ok(BranchReport {
             parameter: parameter.name(),
             hopf: HopfPointReport { value: hopf.param, omega: hopf.omega, frequency_hz: hopf.omega / (2.0 * std::f64::consts::PI) },
             criticality,
             events: branch.events.clone(),
             stop_reason: branch.stop_reason.clone(),
+            target: BranchTarget { to, last, reached },
             orbits,
         })
     }
@@ -237,5 +253,8 @@ impl From<&MapPoint> for MapRow {
 pub struct MapReport {
     pub fold_kp: f64,
     pub hopf_curve: Vec<HopfCurvePoint>,
+    /// The kv rows asked for that have no point (no Hopf point in range, or no region-IV
+    /// point on the row), [s/m].
+    pub empty_rows: Vec<f64>,
     pub points: Vec<MapRow>,
 }

@@ -530,6 +530,14 @@ pub struct MapPoint {
 /// instead of a 20 s simulation), falling back to a simulation if that fails. Points outside
 /// region IV are left out. Rows without a Hopf point in range are skipped.
 pub fn cycle_map(params: &Params, options: &MapOptions) -> Result<Vec<MapPoint>, CycleError> {
+    cycle_map_observed(params, options, &mut |_, _| {})
+}
+
+/// As [`cycle_map`], calling `on_slot(done, total)` after each of the `kv rows x kp_steps`
+/// slots of the map (a point, or one left out) for progress.
+pub fn cycle_map_observed(params: &Params, options: &MapOptions, on_slot: &mut dyn FnMut(usize, usize)) -> Result<Vec<MapPoint>, CycleError> {
+    let total = options.kv_values.len() * options.kp_steps;
+    let mut done = 0;
     if options.kv_values.is_empty() || options.kp_steps == 0 {
         return Err(CycleError::InvalidInput("the map needs at least one kv row and one kp step".into()));
     }
@@ -543,13 +551,17 @@ pub fn cycle_map(params: &Params, options: &MapOptions) -> Result<Vec<MapPoint>,
         let reflex_loop = crate::ReflexLoop::new(&row)?;
         let kp_min = reflex_loop.fold_kp()?;
         let Ok(hopf) = find_hopf(&row, CycleParameter::Kp, kp_min + 1e-6 * kp_min.abs().max(1.0), options.kp_to) else {
+            done += options.kp_steps;
+            on_slot(done, total);
             continue;
         };
         let mut neighbour: Option<PeriodicOrbit> = None;
         for j in (1..=options.kp_steps).rev() {
             let kp = hopf.param + (options.kp_to - hopf.param) * j as f64 / options.kp_steps as f64;
             let at = Params { kp, ..row.clone() };
+            done += 1;
             if crate::hopf::classify(&reflex_loop, kp, kv)? != crate::hopf::Region::IV {
+                on_slot(done, total);
                 continue;
             }
             let warm = neighbour.as_ref().map(|orbit| analyse_orbit(&at, orbit, &options.orbit));
@@ -567,6 +579,7 @@ pub fn cycle_map(params: &Params, options: &MapOptions) -> Result<Vec<MapPoint>,
                     points.push(MapPoint { kp, kv, summary: None, floquet: None, start: None, failure: Some(e.to_string()) });
                 }
             }
+            on_slot(done, total);
         }
     }
     Ok(points)

@@ -371,6 +371,6 @@ pub fn rightmost(reflex_loop: &ReflexLoop, kp: f64, kv: f64) -> Result<super::Ch
 
 mod paper;
 pub use paper::{
-    dominant_damping, fold_versus_u, u_for_constant_cocontraction, write_all, Book, Figure, FiguresSummary,
+    dominant_damping, fold_versus_u, u_for_constant_cocontraction, write_all, write_all_reporting, Book, Figure, FiguresSummary,
     ForceFeedbackBranch, FIGURES,
 };

@@ -172,11 +172,17 @@ impl Book {
 
 /// Writes every figure (SVG + CSV) and `figures.json` into `dir`; returns the files written.
 pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    write_all_reporting(dir, &mut |_, _| {})
+}
+
+/// As [`write_all`], calling `done(index, figure)` after each figure is written (progress).
+pub fn write_all_reporting(dir: &Path, done: &mut dyn FnMut(usize, &Figure)) -> Result<Vec<PathBuf>, AnalysisError> {
     let mut book = Book::new(Params::default())?;
     let mut written = Vec::new();
-    for figure in &FIGURES {
+    for (index, figure) in FIGURES.iter().enumerate() {
         let spec = (figure.draw)(&mut book)?;
         save(dir, figure.name, &spec, &mut written)?;
+        done(index, figure);
     }
     let summary = book.summary()?;
     let json_path = dir.join("figures.json");
