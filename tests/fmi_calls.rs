@@ -5,6 +5,7 @@
 
 use reflex_stance::fmi2::ffi::*;
 mod robust_common;
+mod paper;
 
 use robust_common::{vr, Fmu, Log};
 use reflex_stance::fmi2::*;
@@ -277,9 +278,8 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
     let fmu = Fmu::new("stability");
     assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
     // Rightmost characteristic roots of the paper's linearisation (Newton on
-    // det(lambda I - A0 - A1 e^{-lambda tau})): -1.4559 +- 4.5393j at kp = 50, kv = 10, and
-    // 6.8791 +- 12.3115j at kp = 1000.
-    for (kp, re, im) in [(50.0, -1.4559, 4.5393), (1000.0, 6.8791, 12.3115)] {
+    // det(lambda I - A0 - A1 e^{-lambda tau})) at kv = 10.
+    for (kp, (re, im)) in [(50.0, paper::ROOT_KP50_KV10), (1000.0, paper::ROOT_KP1000_KV10)] {
         assert_eq!(fmu.set("kp", kp), fmi2Status::fmi2OK);
         fmu.clear_log();
         match fmu.try_get("lambda_re") {
@@ -692,7 +692,9 @@ fn state_restored_mid_run_continues_bit_identically_also_in_another_instance() {
     let saved = fmu.get_state();
     let bytes = fmu.serialize(saved);
     // Go on, then roll back and go on again.
-    let _ = (50..80).map(|n| fmu.step(n as f64 * h, h)).collect::<Vec<_>>();
+    for n in 50..80 {
+        assert_eq!(fmu.step(n as f64 * h, h), fmi2Status::fmi2OK, "step {n} before the rollback");
+    }
     assert_eq!(fmu.set_state(saved), fmi2Status::fmi2OK);
     let continued: Vec<u64> = (50..100)
         .map(|n| {

@@ -8,6 +8,9 @@ use reflex_analysis::{rightmost_roots, stability_report, LinearDde, ReflexLoop, 
 use reflex_model::Params;
 use std::f64::consts::PI;
 
+#[path = "../../../tests/paper/mod.rs"]
+mod paper;
+
 // ---------------------------------------------------------------- Lambert W
 
 /// Branch `k` of the Lambert W function, `w e^w = z`, by Halley's iteration from the
@@ -162,10 +165,10 @@ fn reference_set_rightmost_pair_is_the_papers() {
 
 #[test]
 fn high_gain_rightmost_pair_is_the_papers() {
-    // Appendix C: 6.88 +- 12.31i from DDE-BIFTOOL at kp = 1000, kv = 10.
+    let (re, im) = paper::ROOT_KP1000_KV10;
     let (_, roots) = stance_roots(1000.0, 10.0, 3);
-    assert!((roots[0].re - 6.88).abs() < 0.005, "{:?}", roots[0]);
-    assert!((roots[0].im - 12.31).abs() < 0.005, "{:?}", roots[0]);
+    assert!((roots[0].re - re).abs() < paper::DIGITS, "{:?}", roots[0]);
+    assert!((roots[0].im - im).abs() < paper::DIGITS, "{:?}", roots[0]);
 }
 
 #[test]

@@ -62,8 +62,13 @@ fn stability_report_fields_are_consistent() {
     let params = Params { kp: 80.0, kv: 12.0, ..Params::default() };
     let report = stability_report(&params).unwrap();
     let reflex_loop = ReflexLoop::new(&params).unwrap();
-    assert_eq!(report.kp_min, Some(reflex_loop.fold_kp().unwrap()));
-    assert_eq!(report.k_ankle, reflex_loop.ankle_stiffness(80.0, 12.0));
+    // Against the hand-derived static equations (Sect. 2.3), not the linearisation the
+    // report uses: the stiffness at the report's gains, and zero stiffness at its fold gain.
+    let by_hand = reflex_loop.stiffness_breakdown(80.0).k_total;
+    assert!((report.k_ankle - by_hand).abs() < 1e-8 * by_hand.abs(), "{} vs {by_hand}", report.k_ankle);
+    let kp_min = report.kp_min.expect("a fold gain");
+    let at_fold = reflex_loop.stiffness_breakdown(kp_min).k_total;
+    assert!(at_fold.abs() < 1e-8 * by_hand.abs(), "K({kp_min}) = {at_fold} by hand");
     assert!(report.lambda_im >= 0.0);
     // Below the fold the stiffness is negative and a real root is in the right half plane.
     let below = stability_report(&Params { kp: 5.0, ..Params::default() }).unwrap();

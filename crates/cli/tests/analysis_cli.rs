@@ -4,6 +4,9 @@
 mod cli_common;
 use cli_common::run;
 
+#[path = "../../../tests/paper/mod.rs"]
+mod paper;
+
 #[test]
 fn roots_json_has_the_documented_schema() {
     let (code, stdout, stderr) = run(&["roots", "--kp", "1000", "--kv", "10", "--count", "4", "--json"]);
@@ -14,8 +17,9 @@ fn roots_json_has_the_documented_schema() {
     let roots = v["roots"].as_array().unwrap();
     assert_eq!(roots.len(), 4);
     let first = &roots[0];
-    assert!((first["re"].as_f64().unwrap() - 6.88).abs() < 0.005);
-    assert!((first["im"].as_f64().unwrap() - 12.31).abs() < 0.005);
+    let (re, im) = paper::ROOT_KP1000_KV10;
+    assert!((first["re"].as_f64().unwrap() - re).abs() < paper::DIGITS);
+    assert!((first["im"].as_f64().unwrap() - im).abs() < paper::DIGITS);
     let mut previous = f64::INFINITY;
     for r in roots {
         let (re, im, res) = (r["re"].as_f64().unwrap(), r["im"].as_f64().unwrap(), r["residual"].as_f64().unwrap());
@@ -211,7 +215,7 @@ fn pulse_says_when_its_communication_step_is_too_coarse_to_read_the_sway() {
     // "did not settle" when there was no push at all.
     use reflex_cli::pulse::{parse, sampling_note};
     let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let root = Some((-1.4559, 4.5393)); // period 1.384 s
+    let root = Some(paper::ROOT_KP50_KV10); // period 1.384 s
     assert!(sampling_note(1e-3, root).is_none());
     assert!(sampling_note(0.05, root).is_none());
     let note = sampling_note(100.0, root).expect("a note at 100 s steps");

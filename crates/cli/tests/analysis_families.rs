@@ -6,6 +6,9 @@ use reflex_analysis::hopf::{hopf_branch, SweepOptions};
 use reflex_analysis::ReflexLoop;
 use reflex_model::{Params, StanceModel};
 
+#[path = "../../../tests/paper/mod.rs"]
+mod paper;
+
 fn fh_hz(params: Params) -> f64 {
     let b = hopf_branch(&params, &SweepOptions::default()).unwrap();
     b.fold_hopf.unwrap().omega / (2.0 * std::f64::consts::PI)
@@ -65,9 +68,10 @@ fn readapted_u_keeps_the_equilibrium_and_the_fold_is_linear_in_kf() {
 #[test]
 fn damping_ratio_is_that_of_the_dominant_pair() {
     let reflex_loop = ReflexLoop::new(&Params::default()).unwrap();
-    // Reference set: -1.4559 +- 4.5393j -> zeta = 1.4559 / 4.767.
+    // zeta = -Re / |lambda| of the paper's rightmost pair at the reference gains.
+    let (re, im) = paper::ROOT_KP50_KV10;
     let zeta = dominant_damping(&reflex_loop, 50.0, 10.0).unwrap().unwrap();
-    assert!((zeta - 1.4559 / 1.4559f64.hypot(4.5393)).abs() < 1e-4, "{zeta}");
+    assert!((zeta + re / re.hypot(im)).abs() < 1e-4, "{zeta}");
 }
 
 #[test]

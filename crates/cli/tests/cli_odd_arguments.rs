@@ -101,10 +101,13 @@ fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
     refused(&["chart", "--set", "kv=3"], "kp and kv are the chart's axes");
     refused(&["chart", "--kp", "100"], "unexpected argument '--kp'");
     refused(&["cycle-map", "--set", "kv=3"], "kp and kv are the map's axes");
-    // Other parameters still reach the chart (fold gain with a heavier body).
+    // Other parameters still reach the chart: with a heavier body the fold gain is the
+    // library's for that body (and above the default body's 11.7342 1/m: more gravity to hold).
     let (code, out, err) = run(&["chart", "--set", "mass=90", "--no-regions"]);
     assert_eq!(code, 0, "{err}");
-    assert!(!out.contains("kp_min = 11.7342"), "{out}");
+    let heavier = reflex_analysis::ReflexLoop::new(&reflex_model::Params { mass: 90.0, ..Default::default() }).unwrap().fold_kp().unwrap();
+    assert!(heavier > 11.7342, "{heavier}");
+    assert!(out.contains(&format!("fold line kp_min = {heavier:.4} 1/m")), "{out}");
 }
 
 #[test]

@@ -3,12 +3,27 @@
 
 use reflex_model::{parameter, ParamError, Params, Range, PARAMETERS};
 
+/// The defaults, written again from the paper (Verdaasdonk et al., Table 1 and Sect. 2-3;
+/// n_legs = 2, SC = 1000 and a_min = 1e-5 are the readings of /work/shared/MODEL-NOTES.md
+/// that reproduce its numbers) and from the FMU's documented start values (theta_0,
+/// omega_0, theta_fall), independently of the declaration.
+const PAPER_DEFAULTS: &[(&str, f64)] = &[
+    ("u", 0.1), ("kp", 50.0), ("kv", 10.0), ("kf", 0.0), ("tau", 0.05), ("SC", 1000.0), ("n_legs", 2.0),
+    ("a_min", 1e-5), ("theta_0", 0.0), ("omega_0", 0.0), ("theta_fall", 0.5), ("mass", 80.0), ("inertia", 121.6),
+    ("l_com", 1.0), ("g", 9.81), ("r", 0.04), ("l_m0", 0.305), ("l_t", 0.27), ("l_ce0", 0.1), ("l_cesh", 0.03),
+    ("F_max", 8792.0), ("mv_er", 0.5), ("mv_vm", 2.0), ("mv_sh", 0.2), ("mv_shl", 0.5), ("mv_ml", 1.3),
+    ("se_sh", 4.4), ("se_xm", 0.043), ("tau_ac", 0.01133), ("tau_da", 0.03158),
+];
+
 #[test]
-fn defaults_are_the_declared_ones_and_valid() {
+fn defaults_are_the_papers_and_valid() {
+    assert_eq!(PAPER_DEFAULTS.len(), PARAMETERS.len(), "a parameter was added or removed: write its default here too");
     let params = Params::default();
-    for spec in PARAMETERS {
-        assert_eq!((spec.value)(&params), spec.default, "{}", spec.name);
-        assert!(spec.range.contains(spec.default), "{} default {} outside {:?}", spec.name, spec.default, spec.range);
+    for &(name, value) in PAPER_DEFAULTS {
+        let spec = parameter(name).unwrap_or_else(|| panic!("{name} is not declared"));
+        assert_eq!(spec.default, value, "{name}: declared default");
+        assert_eq!((spec.value)(&params), value, "{name}: Params::default()");
+        assert!(spec.range.contains(value), "{name} default {value} outside {:?}", spec.range);
     }
     params.validate().expect("the defaults are valid");
 }
@@ -28,14 +43,16 @@ fn every_field_is_declared_once() {
             assert_eq!(changed, other.name == spec.name, "setting {} changed {}", spec.name, other.name);
         }
     }
-    // The serialized form of Params (FMU states) has exactly the declared fields.
-    let json = serde_json_like_field_count();
-    assert_eq!(json, PARAMETERS.len());
+    // Params has exactly the declared fields: its serialized form (the FMU state's) holds
+    // one f64 per declaration, in the order the fields are declared.
+    let encoded = serde_value_count(&Params::default());
+    assert_eq!(encoded, PARAMETERS.len(), "Params has fields without a declaration (or the reverse)");
 }
 
-fn serde_json_like_field_count() -> usize {
-    // Debug lists every field as `name: value`.
-    format!("{:?}", Params::default()).matches(": ").count()
+/// The number of f64 values `value` serializes to (a serializer that counts them).
+fn serde_value_count<T: serde::Serialize>(value: &T) -> usize {
+    let json = serde_json::to_value(value).expect("serializes");
+    json.as_object().expect("a struct").values().filter(|v| v.is_number()).count()
 }
 
 #[test]
