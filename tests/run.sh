@@ -21,6 +21,16 @@ python3 tools/module_cycles.py
 echo "== Rust tests"
 cargo test --release --workspace
 
+echo "== everything else builds: the criterion benches, the cargo-fuzz targets, the scripts"
+# `cargo test` builds the tests and examples; nothing else would build the benches, the fuzz
+# crate (its own workspace) or the bench scripts, and what no test builds rots. The fuzz
+# targets are checked on stable (linking them needs nightly's sanitizers, fuzz/run.sh);
+# tests/fmi3_importer is built and run below.
+cargo build --release --quiet --workspace --benches
+CARGO_TARGET_DIR=target/fuzz-check cargo check --quiet --manifest-path fuzz/Cargo.toml --bins
+for script in benches/*.sh fuzz/run.sh tests/leaks/run.sh; do bash -n "$script"; done
+python3 -c 'import ast, sys; [ast.parse(open(f).read(), f) for f in sys.argv[1:]]' benches/*.py
+
 echo "== fuzzing, short form (stable driver, fixed seed, 20 s per target)"
 FUZZ_ENGINE=stable bash fuzz/run.sh 20
 
