@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# Before/after of BENCHMARKS.md: builds crates/cli/examples/experiment.rs (of HEAD) against an older
+# Before and after: builds crates/cli/examples/experiment.rs (of HEAD) against an older
 # commit of the crate and runs it alternately with HEAD's, thread CPU time and errors.
 #
-#   bash benches/before_after.sh [BASE_COMMIT]     # default db662b2, the branch point
+#   bash benches/before_after.sh [BASE_COMMIT [WORK_DIR]]     # default db662b2, a temporary dir
 #
-# The old crate is unpacked with `git archive` into $WORK (default /tmp/reflex-before) and
+# The old crate is unpacked with `git archive` into WORK_DIR (emptied first) and
 # built there with its own target directory (~5 min). If the old importer lacks
 # LoadedFmu::set_reals (used by the example), the same few lines are added to it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BASE=${1:-db662b2}
-WORK=${WORK:-/tmp/reflex-before}
+WORK=${2:-$(mktemp -d)}
 PY=${PYTHON:-/tmp/pyenv/bin/python}
 rm -rf "$WORK" && mkdir -p "$WORK"
 git archive "$BASE" | tar -x -C "$WORK"

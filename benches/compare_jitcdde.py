@@ -62,7 +62,7 @@ CASES = [
 OURS_TOL = 1e-5  # the FMU's default (crates/sim/src/simulation.rs DEFAULT_RTOL)
 # Dense near the operating point, so that "our cheapest run at least as accurate as
 # jitcdde's" is not a whole factor of 3 more accurate than needed. Since the error weights
-# follow each state's motion (issue 14), a tolerance buys about 10x more accuracy than it
+# follow each state's motion, a tolerance buys about 10x more accuracy than it
 # did: the ladder starts a decade looser.
 OURS_LADDER = [1e-4, 5e-5, 3e-5, 2e-5, 1.5e-5, 1.3e-5, 1.2e-5, 1e-5, 7e-6, 5e-6, 3e-6, 2e-6, 1e-6, 3e-7, 1e-7, 1e-8]
 REF_TOL = 1e-11

@@ -1,6 +1,8 @@
 """ReflexAnkle and ReflexStance, FMI 2 vs FMI 3 through fmpy: the time of set(theta) + doStep
 (ReflexAnkle) and of doStep (ReflexStance), best of 3 runs of 5,000 steps.
-Run after `cargo run --release -- pack`: .venv/bin/python benches/fmi3_ankle_overhead.py
+Run after `cargo run --release -- pack`:
+
+    .venv/bin/python benches/fmi3_ankle_overhead.py [FMU_DIR]   (default target/fmu)
 """
 import time, sys
 from fmpy import read_model_description, extract
@@ -24,5 +26,6 @@ def run(path, v3):
     dt=time.perf_counter()-t0
     s.terminate(); s.freeInstance()
     return dt/N*1e6
-for p,v3 in [("target/fmu/ReflexAnkle.fmu",False),("target/fmu/fmi3/ReflexAnkle.fmu",True),("target/fmu/ReflexStance.fmu",False),("target/fmu/fmi3/ReflexStance.fmu",True)]:
+root = sys.argv[1] if len(sys.argv) > 1 else "target/fmu"
+for p,v3 in [(f"{root}/ReflexAnkle.fmu",False),(f"{root}/fmi3/ReflexAnkle.fmu",True),(f"{root}/ReflexStance.fmu",False),(f"{root}/fmi3/ReflexStance.fmu",True)]:
     print(p, "%.1f us/step" % min(run(p,v3) for _ in range(3)))

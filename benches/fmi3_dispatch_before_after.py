@@ -1,15 +1,17 @@
-"""The stance FMI 3 FMU before and after the FMI 3 glue became generic over the hosted model
-(one more tag load and compare per call). The "before" FMU is the current one with the
-library of commit 2aa6b1c in place of its binary:
+"""Two stance FMI 3 FMUs side by side, interleaved: the time of a step (setFloat64(M_p) +
+fmi3DoStep through fmpy, 20,000 steps, 5 runs each) and theta after 20 s (bit for bit).
 
-    git archive 2aa6b1c | tar -x -C /tmp/base && (cd /tmp/base && cargo build --release -p reflex-stance --lib --target-dir /tmp/base-target)
-    cp target/fmu/fmi3/ReflexStance.fmu /tmp/fmi3a_base_stance3.fmu
-    mkdir -p /tmp/z/binaries/x86_64-linux && cp /tmp/base-target/release/libreflex_stance.so /tmp/z/binaries/x86_64-linux/ReflexStance.so
-    (cd /tmp/z && zip -q /tmp/fmi3a_base_stance3.fmu binaries/x86_64-linux/ReflexStance.so)
-    .venv/bin/python benches/fmi3_dispatch_before_after.py
+    .venv/bin/python benches/fmi3_dispatch_before_after.py BEFORE.fmu [AFTER.fmu]
 
-Prints the time a step (setFloat64(M_p) + fmi3DoStep through fmpy) and theta after 20 s.
+AFTER defaults to target/fmu/fmi3/ReflexStance.fmu. A "before" FMU from an older commit C
+is the current FMU with C's library in place of its binary (the GUID is the same):
+
+    git archive C | tar -x -C BASE && (cd BASE && cargo build --release -p reflex-stance --lib --target-dir BASE/target)
+    cp target/fmu/fmi3/ReflexStance.fmu BEFORE.fmu
+    mkdir -p Z/binaries/x86_64-linux && cp BASE/target/release/libreflex_stance.so Z/binaries/x86_64-linux/ReflexStance.so
+    (cd Z && zip -q BEFORE.fmu binaries/x86_64-linux/ReflexStance.so)
 """
+import sys
 import time
 from fmpy import read_model_description, extract
 from fmpy.fmi3 import FMU3Slave
@@ -27,7 +29,9 @@ def run(path, d):
     theta=s.getFloat64([th])[0]
     s.terminate(); s.freeInstance()
     return dt/N*1e6, theta
-paths={"before (2aa6b1c)":"/tmp/fmi3a_base_stance3.fmu","after":"target/fmu/fmi3/ReflexStance.fmu"}
+if len(sys.argv) not in (2, 3):
+    sys.exit(__doc__)
+paths={"before": sys.argv[1], "after": sys.argv[2] if len(sys.argv) > 2 else "target/fmu/fmi3/ReflexStance.fmu"}
 dirs={k:extract(p) for k,p in paths.items()}
 res={k:[] for k in paths}
 thetas={}

@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
-# Runs every benchmark of BENCHMARKS.md and writes the log to out/bench/run_all.log.
+# Runs the benchmarks of BENCHMARKS.md and writes the log to OUT_DIR/run_all.log.
 #
-#   bash benches/run_all.sh          # everything (~15 min on 2 cores, most of it jitcdde,
-#                                    # fmpy and the N = 10,000 sweep)
-#   bash benches/run_all.sh --quick  # shorter experiments, smaller sweeps (~3 min)
+#   bash benches/run_all.sh [--quick] [OUT_DIR]   # OUT_DIR default out/bench
+#       everything: ~15 min on 2 cores, most of it jitcdde, fmpy and the N = 10,000 sweep;
+#       --quick: shorter experiments, smaller sweeps (~3 min)
 #
 # Python: $PYTHON (default /tmp/pyenv/bin/python) with jitcdde, fmpy, numpy.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-/tmp/pyenv/bin/python}
-QUICK=${1:-}
-mkdir -p out/bench
-exec > >(tee out/bench/run_all.log) 2>&1
+QUICK=
+OUT=out/bench
+for arg in "$@"; do
+  if [ "$arg" = "--quick" ]; then QUICK=--quick; else OUT=$arg; fi
+done
+mkdir -p "$OUT"
+exec > >(tee "$OUT/run_all.log") 2>&1
 
 echo "== machine"; date -u; lscpu | grep -E "^Model name|^CPU\(s\)|^Thread"; uptime
 git log -1 --format="commit %h %s" 2>/dev/null || true
@@ -19,15 +23,15 @@ git log -1 --format="commit %h %s" 2>/dev/null || true
 cargo run --release -q -- pack
 cargo build --release -q --workspace --examples
 "$PY" -c "import sys; from pathlib import Path; sys.path.insert(0, 'benches'); \
-from compare_jitcdde import torque_values, write_torque; write_torque(Path('out/bench/torque.txt'), torque_values())"
+from compare_jitcdde import torque_values, write_torque; write_torque(Path('$OUT/torque.txt'), torque_values())"
 
-echo; echo "== 60 s perturbed stance, 1 ms communication steps, rtol 1e-6 (median of 7; wall and thread CPU)"
+echo; echo "== 60 s perturbed stance, 1 ms communication steps, the default tolerance (median of 7; wall and thread CPU)"
 for gains in "50 10" "200 20" "1000 10"; do
   set -- $gains
   echo "-- kp=$1 kv=$2, through the C API of the packed FMU"
-  ./target/release/examples/experiment --torque out/bench/torque.txt --kp "$1" --kv "$2" --repeat 7
+  ./target/release/examples/experiment --torque "$OUT/torque.txt" --kp "$1" --kv "$2" --repeat 7
   echo "-- kp=$1 kv=$2, in-process Simulation (solver counters)"
-  ./target/release/examples/experiment --torque out/bench/torque.txt --kp "$1" --kv "$2" --repeat 7 --direct
+  ./target/release/examples/experiment --torque "$OUT/torque.txt" --kp "$1" --kv "$2" --repeat 7 --direct
 done
 
 echo; echo "== cost per call, work per simulated second"
@@ -47,4 +51,4 @@ if [ "$QUICK" != "--quick" ]; then
   echo; echo "== criterion microbenchmarks"
   cargo bench -p reflex-dde --bench dde && cargo bench -p reflex-cli --bench fmu
 fi
-echo; echo "done: out/bench/run_all.log"
+echo; echo "done: $OUT/run_all.log"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The 1,000-experiment sweep of benches/sweep_native.py on an earlier commit's Python
 # package (default dd338b9: the FMU on Dask, before the native default), on the FMU packed
-# now: BENCHMARKS.md, 'Python module (issue 18)'. Run beside benches/sweep_native.py under
+# now: BENCHMARKS.md, 'The Python module'. Run beside benches/sweep_native.py under
 # the same load.
 #   bash benches/sweep_before.sh [COMMIT [KP_COLUMNS]]   (KP_COLUMNS of 40, 25 experiments each; needs .venv-native with dask: pip install './python[sweep]')
 set -euo pipefail

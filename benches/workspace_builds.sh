@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Build costs of the workspace (BENCHMARKS.md, "The workspace"): the FMU's clean build in an
+# Build costs of the workspace (BENCHMARKS.md, "The workspace: build costs"): the FMU's clean build in an
 # empty target dir, and `cargo test --no-run` after touching one model file and one FMI file.
 #
 #   bash benches/workspace_builds.sh

@@ -248,7 +248,7 @@ fn every_function_in_every_reachable_state_follows_the_standard() {
     assert_eq!(cells, 34 * 6);
 }
 
-/// The same matrix on ReflexAnkle.fmu (the same library's second model, issue 16), in the
+/// The same matrix on ReflexAnkle.fmu (the same library's second model), in the
 /// five states an actuator reaches (it has no fall, so no stepFailed).
 #[test]
 fn the_ankle_actuator_follows_the_standard_in_every_state_it_reaches() {

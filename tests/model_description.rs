@@ -79,7 +79,7 @@ fn derivative_support_is_declared_from_the_table() {
     let xml = generate();
     assert!(xml.contains("canInterpolateInputs=\"true\""), "{xml}");
     assert!(xml.contains("maxOutputDerivativeOrder=\"2\""), "{xml}");
-    // M_p is held (issue 2's push table); the continuous inputs take derivatives.
+    // M_p is held (a push is a table of steps); the continuous inputs take derivatives.
     let variability = |name: &str| by_name(name).unwrap().variability;
     assert_eq!(variability("M_p"), Variability::Discrete);
     for name in ["M_ext", "du_ta", "du_sol"] {

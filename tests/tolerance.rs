@@ -1,4 +1,4 @@
-//! The tolerance an importer passes means what it says (issue 14, item 2): the reference
+//! The tolerance an importer passes means what it says: the reference
 //! push's theta is within a stated factor of `rtol` of its motion from 1e-2 to 1e-8, and a
 //! tolerance the integrator cannot honour is capped with a warning in the FMI log.
 //!

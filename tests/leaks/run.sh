@@ -69,7 +69,7 @@ for run in "lifecycle ${LIFECYCLE3:-30}" "threads $THREADS"; do
     grep -E "ERROR SUMMARY|definitely lost|indirectly lost|possibly lost|All heap blocks|total heap usage" "$log" | sed 's/^==[0-9]*== /   /'
 done
 
-# ReflexAnkle.fmu (the same library's second model, issue 16), fewer cycles: the driver's
+# ReflexAnkle.fmu (the same library's second model), fewer cycles: the driver's
 # "push" goes to du_sol (full soleus drive), the output read is M_mus.
 ankle=target/fmu/ReflexAnkle.fmu
 mkdir -p "$work/ankle"

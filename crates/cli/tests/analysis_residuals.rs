@@ -1,5 +1,5 @@
-//! The residual reported with each characteristic root is measured (issue 14, item 5):
-//! `roots` printed exactly 0.0 for every root, because the SVD sets singular values below
+//! The residual reported with each characteristic root is measured: `roots` once printed
+//! exactly 0.0 for every root, because the SVD sets singular values below
 //! `eps * max|Delta_ij|` to 0. Here the residual of a converged root is small but positive,
 //! a point that is no root shows a large one, and both agree with two computations that
 //! share nothing with [`LinearDde::residual`]: `|det Delta|` over the product of the other

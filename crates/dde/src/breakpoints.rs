@@ -33,8 +33,8 @@ pub(crate) struct Breakpoints {
     sources: VecDeque<f64>,
     /// The last answer of [`Self::next_after`]: valid for later times before it, the same
     /// delay and the same sources (every step asks; the search is over every source and
-    /// multiple of the delay, a few percent of a step: BENCHMARKS.md, 'Figures formerly
-    /// quoted in code comments').
+    /// multiple of the delay, a few percent of a step: BENCHMARKS.md, 'Figures behind code
+    /// comments').
     #[serde(skip)]
     last_answer: Option<CachedNext>,
 }

@@ -82,7 +82,7 @@ pub(crate) fn attempt<const N: usize>(
 ) -> Result<Attempt<N>, AttemptFailure> {
     // The stages written out, zero entries of `A`, `E` and `D` left out: a loop over the
     // rows of `A` with a test per entry was a large share of the instructions of a step
-    // outside the right-hand side (BENCHMARKS.md, 'Figures formerly quoted in code comments').
+    // outside the right-hand side (BENCHMARKS.md, 'Figures behind code comments').
     // Sums are formed in the order of the rows (left to right).
     let mut stage = |i: usize, x_i: SVector<f64, N>| {
         if !super::all_finite(&x_i) {

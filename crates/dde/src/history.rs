@@ -15,7 +15,7 @@
 //! Horner evaluation with a stored `1/h`, with no division. The solver looks values up far
 //! more often than it stores them (every stage of every step at `t - tau`, and every
 //! communication point passed), and the two divisions of the Hermite form were the larger
-//! part of a lookup (BENCHMARKS.md). The polynomial is derived data: it is not serialized,
+//! part of a lookup (BENCHMARKS.md, 'Figures behind code comments'). The polynomial is derived data: it is not serialized,
 //! and is rebuilt from the stored points when a history is loaded.
 //!
 //! Before the start time the history is the constant initial function `x(t) = x0`
@@ -163,7 +163,7 @@ pub(crate) struct History<const N: usize> {
 /// step (`t_n + c_i h - tau`, `h <= tau`) and of consecutive steps lie in the same or the
 /// next segment, so most lookups check one or two segments instead of a binary search over
 /// the whole span (the search was a large share of a step with the default 1 s span:
-/// BENCHMARKS.md, 'First round', the profile table).
+/// BENCHMARKS.md, 'Figures behind code comments').
 /// An atomic (relaxed: plain loads and stores) so that the history stays `Sync` while
 /// `value` takes `&self`; any value is safe, a wrong one only costs the binary search.
 #[derive(Debug, Default)]

@@ -214,7 +214,7 @@ fn as_array<const N: usize>(v: &SVector<f64, N>) -> &[f64; N] {
 /// Whether every component is finite, without a branch per component: `|v| < inf` is
 /// false for infinities and NaN, and the comparisons fold into one test (the checks of
 /// each stage and each right-hand side had an early exit per component: BENCHMARKS.md,
-/// 'Figures formerly quoted in code comments').
+/// 'Figures behind code comments').
 #[inline(always)]
 pub(crate) fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
     v.iter().fold(true, |ok, c| ok & (c.abs() < f64::INFINITY))

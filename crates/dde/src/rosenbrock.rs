@@ -67,8 +67,8 @@ pub(crate) struct Factorization<const N: usize> {
     /// Row `i` of the factorised matrix is row `perm[i]` of the original.
     perm: [usize; N],
     /// `1 / U_ii`: the back substitution multiplies (a chain of six dependent divisions
-    /// was a large share of the integrator's own time: BENCHMARKS.md, 'Figures formerly
-    /// quoted in code comments').
+    /// was a large share of the integrator's own time: BENCHMARKS.md, 'Figures behind code
+    /// comments').
     inv_diag: [f64; N],
 }
 

@@ -6,10 +6,9 @@
 //!
 //! The model evaluates eight exponentials per right-hand side (force-length, SE springs,
 //! the four smoothed switches); through libm's `exp` (a call, its errno wrapper and the
-//! FMA kernel) they were a large share of the instructions of the 60 s benchmark
-//! (BENCHMARKS.md, 'Fourth round', 'Where the time went (before)'). Inlined, one costs
-//! much less and the eight interleave (BENCHMARKS.md, 'Figures formerly
-//! quoted in code comments').
+//! FMA kernel) they were a large share of the instructions of the 60 s benchmark.
+//! Inlined, one costs much less and the eight interleave (BENCHMARKS.md, 'Figures behind
+//! code comments').
 //!
 //! # Algorithm
 //! `exp(x) = 2^(k/N) exp(r)`, `N = 128`, `k = round(x N / ln 2)`, `r = x - k ln2 / N`

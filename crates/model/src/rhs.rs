@@ -39,7 +39,7 @@ impl<T: DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
 /// `fast(x)` for `f64`, `dual(x)` for dual numbers: the inlined functions of
 /// [`super::elementary`] where the right-hand side is evaluated in `f64` (its eight
 /// exponentials through libm were a large share of a simulation's instructions: BENCHMARKS.md,
-/// 'Fourth round'), the dual numbers'
+/// 'Figures behind code comments'), the dual numbers'
 /// own where derivatives are carried. The type test is resolved at compile time.
 #[inline(always)]
 fn elementary<T: Scalar>(x: T, fast: fn(f64) -> f64, dual: fn(&T) -> T) -> T {
@@ -183,7 +183,7 @@ fn smooth_step<T: Scalar>(x: T, sc: f64) -> T {
 /// `E = exp(-2 SC x)`, the odds against the smoothed step `w(x) = (1 + tanh(SC x)) / 2`
 /// (Appendix B): `w = 1 / (1 + E)` (equal to the tanh form to rounding, a few ulps, with one
 /// `exp` instead of libm's `tanh`, which goes through `expm1`; the four switches' share of a
-/// simulation's time is in BENCHMARKS.md, 'First round', c7fa116) and `1 - w = E / (1 + E)`,
+/// simulation's time: BENCHMARKS.md, 'Figures behind code comments') and `1 - w = E / (1 + E)`,
 /// so that a weighted mean `w p + (1 - w) q` is `(p + E q) / (1 + E)`, one division.
 ///
 /// The argument is clipped at +-40 first: past it the slope of `w` is below 1e-34, and the
@@ -306,8 +306,8 @@ impl StanceModel {
         // exp(x) - 1 cancels for small x: with a nearly linear tendon (se_sh -> 0, so c7 ~
         // F_max / se_sh is huge while x stays small) the force lost F_max eps / se_sh N,
         // and at se_sh = 1e-9 the equilibrium was not found. (libm's exp_m1 was a visible
-        // cost, the inlined one costs what exp does: BENCHMARKS.md, 'Figures formerly
-        // quoted in code comments'.)
+        // cost, the inlined one costs what exp does: BENCHMARKS.md, 'Figures behind code
+        // comments'.)
         exp_m1(stretch) * c.c7
     }
 

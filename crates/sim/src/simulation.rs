@@ -10,7 +10,7 @@
 //! solver to land on its end: the solver steps past it at the size its error control
 //! chose ([`Solver::set_stop_time_passing`]) and the state at the communication point is
 //! its dense output. At 1 ms communication steps and ~10 ms solver steps this saves most
-//! of the steps (BENCHMARKS.md). When an input or gain does change at a communication
+//! of the steps (BENCHMARKS.md, 'Cost per call'). When an input or gain does change at a communication
 //! point the solver is rolled back to it ([`Solver::rollback_to`]: the history after it
 //! is dropped, the dense output there becomes the new point). If it also changed at the
 //! previous point (a sampled signal, likely to change again), the next communication step
@@ -141,7 +141,7 @@ impl DdeSystem<N_STATES> for StanceSystem<'_> {
     }
     fn rhs(&self, t: f64, x: &[f64; N_STATES], xd: &[f64; N_STATES]) -> [f64; N_STATES] {
         // Held inputs by reference: copying the Option<Inputs> out cost instructions in
-        // every evaluation (BENCHMARKS.md, 'Figures formerly quoted in code comments').
+        // every evaluation (BENCHMARKS.md, 'Figures behind code comments').
         match &self.held {
             Some(inputs) => self.model.rhs(x, xd, inputs),
             None => self.model.rhs(x, xd, &self.inputs.at(t)),
@@ -191,7 +191,7 @@ pub struct Simulation {
 
 pub(crate) fn solver_options(rtol: f64) -> SolverOptions {
     // A Jacobian serves up to 20 accepted steps (the solver's default is 8): measured on
-    // the 60 s benchmark (BENCHMARKS.md), 20 halves the Jacobian evaluations at the
+    // the 60 s benchmark (BENCHMARKS.md, 'The 60 s perturbed-stance experiment'), 20 halves the Jacobian evaluations at the
     // reference gains and in the clonus case for the same or smaller error; much older
     // Jacobians cost more (rejected and shorter steps during clonus) than they save.
     //
@@ -200,7 +200,7 @@ pub(crate) fn solver_options(rtol: f64) -> SolverOptions {
     // where the explicit order-5 DOPRI5 needs a third of the steps and no linear algebra;
     // in clonus and falls a muscle switches off and the problem becomes stiff, where the
     // L-stable Rosenbrock-W method takes over (faster at kp=50 and in clonus, in-process,
-    // at comparable error: BENCHMARKS.md, 'Second round', bfaa026).
+    // at comparable error: BENCHMARKS.md, 'Figures behind code comments').
     //
     // Delays below 1 ms (far below the 30-150 ms of the reflex loop) do not cap the step:
     // with h <= tau a delay of 1e-7 s took 1e7 steps per simulated second; the overlapping
@@ -453,7 +453,7 @@ impl Simulation {
         if self.fallen_at.is_none() && !land && self.point.in_last_step() && t_end >= self.time && self.solver.t() > t_end {
             // The solver's last step passed t_end and nothing changed since: the
             // communication point is on its dense output, no step to take. Most of the
-            // communication steps of a 1 ms master are this (BENCHMARKS.md). Anywhere else
+            // communication steps of a 1 ms master are this (BENCHMARKS.md, 'Cost per call'). Anywhere else
             // (a restored solver further ahead: found by fuzzing fmi2DeSerializeFMUstate) the
             // stepping path reads and checks the state at once.
             self.time = t_end;

@@ -250,7 +250,8 @@ pub(crate) const fn parameter_row<I>(spec: &ParamSpec) -> Variable<I> {
 const NON_PARAMETER_ROWS: &[Variable] = &[
     // inputs. M_p stays discrete (held between communication points): pushes are given as
     // tables of steps, and an importer interpolates a continuous input linearly between
-    // the rows (fmpy does), which would turn issue 2's three-row push table into a ramp.
+    // the rows (fmpy does), which would turn a three-row push table (0, 10 N.m at 1.0 s, 0 at
+    // 1.1 s) into a ramp.
     // The continuous ones follow first and second derivatives (fmi2SetRealInputDerivatives);
     // M_ext (appended at the end) is the continuous moment input for coupled models.
     input!("M_p", m_p, Discrete, "N.m", "Perturbation moment about the ankle (Eq. 1), positive tilts forward; held between communication points (pushes)"),

@@ -5,8 +5,8 @@
 //!
 //! Why not nalgebra's `Schur`: for the 30-50 square generator matrices of `roots.rs` it
 //! is several times slower than this, which is what makes a stability report fit in a
-//! fraction of a millisecond (crates/analysis/benches/analysis.rs; the figures: BENCHMARKS.md, 'Figures
-//! formerly quoted in code comments', and '7. Analysis: roots, Hopf curves, figures').
+//! fraction of a millisecond (crates/analysis/benches/analysis.rs; the figures: BENCHMARKS.md,
+//! 'Figures behind code comments' and 'Analysis: roots, Hopf curves, figures').
 //! faer was tried and not faster at this size. Tests compare the two on random matrices.
 
 use super::linear_dde::C64;

@@ -68,7 +68,7 @@ pub enum AnalysisError {
 
 /// Stability of the upright equilibrium for `params`: the rightmost characteristic root,
 /// the fold gain (if the reflexes can act) and the static ankle stiffness. Its cost:
-/// crates/analysis/benches/analysis.rs, BENCHMARKS.md, '7. Analysis: roots, Hopf curves, figures'.
+/// crates/analysis/benches/analysis.rs, BENCHMARKS.md, 'Analysis: roots, Hopf curves, figures'.
 pub fn stability_report(params: &Params) -> Result<StabilityReport, AnalysisError> {
     let reflex_loop = ReflexLoop::new(params)?;
     let dde = reflex_loop.dde_at_params()?;

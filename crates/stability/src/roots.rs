@@ -323,7 +323,7 @@ fn rightmost_roots_at(dde: &LinearDde, count: usize, nodes: usize) -> Result<Vec
     // 2/tau, can lose them (tau = 3e-10 s, kv = -10: the unstable pair became two real
     // estimates and Newton went to a stable root). Only there: elsewhere they are no
     // estimates of the roots, and they cost a large share of a stability report
-    // (BENCHMARKS.md, 'Figures formerly quoted in code comments').
+    // (BENCHMARKS.md, 'Figures behind code comments').
     if dde.tau > 0.0 && delay_is_short(dde) {
         for root in roots_from_undelayed(dde)? {
             let duplicate = roots

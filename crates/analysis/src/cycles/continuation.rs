@@ -390,7 +390,7 @@ where
     for iteration in 1..=newton.max_iterations {
         // While the simplified (chord) corrections contract fast, reuse the factorisation:
         // the LU is most of the cost (its share of a branch: BENCHMARKS.md, 'Figures
-        // formerly quoted in code comments') and the tanh switches
+        // behind code comments') and the tanh switches
         // keep Newton near linear convergence anyway.
         let step = match pending.take() {
             Some((simplified, contraction)) if contraction < CHORD_CONTRACTION && lu.is_some() => simplified,

@@ -134,7 +134,7 @@ pub fn variational_solutions<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) 
 /// the monodromy matrix is the number of nodes in that window, and an adapted mesh crowds
 /// points at the kinks: on the stance clonus orbits a window on a kink cluster made the
 /// dense eigenvalue problem 6x larger (and its cost with it: BENCHMARKS.md, 'Figures
-/// formerly quoted in code comments').
+/// behind code comments').
 pub fn sparse_history_start<S: DelaySystem>(system: &S, orbit: &PeriodicOrbit) -> PeriodicOrbit {
     let delay_s = system.delay() / orbit.period;
     let intervals = orbit.intervals();

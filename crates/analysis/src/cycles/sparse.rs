@@ -76,7 +76,7 @@ impl SparseLu {
 /// `x = y - Z (I + D^T Z)^-1 D^T y` with `S y = b`, `S Z = [e_r]`. The collocation systems
 /// have dense rows (the integral phase condition, the arclength condition); left in the
 /// sparse factorisation they make the pivoting fill the LU (a step far slower:
-/// BENCHMARKS.md, 'Figures formerly quoted in code comments'), so `S` holds a sparse stand-in
+/// BENCHMARKS.md, 'Figures behind code comments'), so `S` holds a sparse stand-in
 /// for each (one entry of it) and the rest is put back here.
 pub struct BorderedLu {
     lu: SparseLu,

@@ -17,7 +17,7 @@ pub(super) enum CommunicationPoint {
     /// `time` was reached inside the solver's last step, whose dense output holds the
     /// state there: read when asked for, so that a communication step costs no
     /// interpolation of components nobody reads (a 1 ms master reading theta:
-    /// BENCHMARKS.md). The solver does not move back while this holds (a rollback settles
+    /// BENCHMARKS.md, 'Cost per call'). The solver does not move back while this holds (a rollback settles
     /// the state first); when it steps on, the point is set anew. `time` is then in the
     /// last step, as for `Settled { in_last_step: true }`.
     OnDenseOutput,
