@@ -107,3 +107,19 @@ fn cycle_map_in_json_names_its_empty_rows() {
     assert!(stderr.starts_with("warning: no points at kv = 20 s/m"), "{stderr}");
     assert!(!has_terminal_control(&stderr), "{stderr:?}");
 }
+
+#[test]
+fn roots_in_json_warn_when_fewer_than_asked_are_resolved() {
+    // A delay of 1 us: its own roots lie near Re ~ ln(tau)/tau, beyond any discretisation;
+    // the text said "(5 of the 20 roots asked for ...)", the JSON gave 5 roots without a word.
+    let (code, stdout, stderr) = run(&["roots", "--tau", "1e-6", "--count", "20", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("stdout is the JSON alone");
+    let found = v["roots"].as_array().unwrap().len();
+    assert!(found > 0 && found < 20, "{found}");
+    assert!(stderr.starts_with(&format!("warning: {found} of the 20 roots asked for")), "{stderr}");
+    // All resolved: nothing on stderr.
+    let (code, _, stderr) = run(&["roots", "--json"]);
+    assert_eq!(code, 0);
+    assert!(stderr.is_empty(), "{stderr}");
+}
