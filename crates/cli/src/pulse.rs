@@ -43,29 +43,29 @@ impl Default for PulseExperiment {
 
 pub const OUTPUTS: [&str; 9] = ["theta", "omega", "a_ta", "a_sol", "l_ce_ta", "l_ce_sol", "F_ta", "F_sol", "M_mus"];
 
-/// Pack the FMU, run the reference pulse experiment on it, write CSV and SVG. Defaults: 10
-/// N.m from 1.0 s for 0.1 s, 10 s at 1 ms steps, kp = 50 1/m, kv = 10 s/m, out-dir out/.
+/// Pack the FMU, run the reference pulse experiment on it (the defaults are its settings,
+/// with kp = 50 1/m and kv = 10 s/m), write CSV and SVG.
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true, args_override_self = true)]
 pub struct PulseArgs {
-    /// moment of the push [N.m] (default 10)
-    #[arg(long, value_name = "N.m")]
-    amplitude: Option<String>,
-    /// start of the push [s] (default 1)
-    #[arg(long, value_name = "s")]
-    onset: Option<String>,
-    /// length of the push [s] (default 0.1)
-    #[arg(long, value_name = "s")]
-    duration: Option<String>,
-    /// end of the run [s] (default 10)
-    #[arg(long, value_name = "s")]
-    stop_time: Option<String>,
-    /// communication step [s] (default 0.001)
-    #[arg(long, value_name = "s")]
-    step: Option<String>,
-    /// where the CSV and SVG go (default out)
-    #[arg(long, value_name = "DIR")]
-    out_dir: Option<PathBuf>,
+    /// moment of the push [N.m]
+    #[arg(long, value_name = "N.m", value_parser = any_number, default_value_t = PulseExperiment::default().amplitude)]
+    amplitude: f64,
+    /// start of the push [s]
+    #[arg(long, value_name = "s", value_parser = any_number, default_value_t = PulseExperiment::default().onset)]
+    onset: f64,
+    /// length of the push [s]
+    #[arg(long, value_name = "s", value_parser = any_number, default_value_t = PulseExperiment::default().duration)]
+    duration: f64,
+    /// end of the run [s]
+    #[arg(long, value_name = "s", value_parser = any_number, default_value_t = PulseExperiment::default().stop_time)]
+    stop_time: f64,
+    /// communication step [s]
+    #[arg(long, value_name = "s", value_parser = any_number, default_value_t = PulseExperiment::default().step)]
+    step: f64,
+    /// where the CSV and SVG go
+    #[arg(long, value_name = "DIR", default_value_os_t = PulseExperiment::default().out_dir)]
+    out_dir: PathBuf,
     /// Any model parameter as --NAME X (the last one given counts), e.g. --kp 80 --kv 15
     #[command(flatten)]
     parameters: ParameterOptions<AllParameters>,
@@ -83,20 +83,21 @@ pub fn parse(args: &[String]) -> Result<PulseExperiment, String> {
     experiment(&PulseArgs::from_arg_matches(&matches).map_err(|e| e.to_string())?)
 }
 
+/// A number, finite or not (the experiment's checks say which values it takes and why).
+fn any_number(text: &str) -> Result<f64, String> {
+    text.parse::<f64>().map_err(|_| format!("`{text}` is not a number"))
+}
+
 pub fn experiment(options: &PulseArgs) -> Result<PulseExperiment, String> {
-    let mut e = PulseExperiment::default();
-    let number = |flag: &str, value: &Option<String>, default: f64| match value {
-        None => Ok(default),
-        Some(value) => value.parse::<f64>().map_err(|_| format!("{flag}: `{value}` is not a number")),
+    let mut e = PulseExperiment {
+        amplitude: options.amplitude,
+        onset: options.onset,
+        duration: options.duration,
+        stop_time: options.stop_time,
+        step: options.step,
+        out_dir: options.out_dir.clone(),
+        ..PulseExperiment::default()
     };
-    e.amplitude = number("--amplitude", &options.amplitude, e.amplitude)?;
-    e.onset = number("--onset", &options.onset, e.onset)?;
-    e.duration = number("--duration", &options.duration, e.duration)?;
-    e.stop_time = number("--stop-time", &options.stop_time, e.stop_time)?;
-    e.step = number("--step", &options.step, e.step)?;
-    if let Some(dir) = &options.out_dir {
-        e.out_dir = dir.clone();
-    }
     // In the order given, the last value of a name counting: the order the run lists them.
     for given in &options.parameters.given {
         e.parameters.retain(|(n, _)| *n != given.name);
