@@ -13,6 +13,46 @@ type Component = *mut c_void;
 type Status = c_int;
 const STATUS_NAMES: [&str; 6] = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"];
 
+/// Why an FMU could not be opened or a call failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    #[error("{}: {source}", path.display())]
+    Open { path: PathBuf, source: std::io::Error },
+    #[error("{}: {source}", path.display())]
+    Archive { path: PathBuf, source: zip::result::ZipError },
+    #[error("unpacking {}: {source}", path.display())]
+    Unpack { path: PathBuf, source: zip::result::ZipError },
+    #[error("modelDescription.xml: {0}")]
+    ModelDescription(std::io::Error),
+    /// A required attribute of modelDescription.xml is missing.
+    #[error("{0}")]
+    MissingAttribute(&'static str),
+    #[error("{0}")]
+    Platform(String),
+    #[error("{} has no binary for this platform ({binary})", fmu.display())]
+    NoBinary { fmu: PathBuf, binary: String },
+    #[error("loading {}: {source}", path.display())]
+    Load { path: PathBuf, source: libloading::Error },
+    #[error("symbol {name} not found in the FMU binary: {source}")]
+    Symbol { name: &'static str, source: libloading::Error },
+    #[error(transparent)]
+    Nul(#[from] std::ffi::NulError),
+    #[error("fmi2Instantiate returned NULL")]
+    InstantiateReturnedNull,
+    #[error("the FMU has no variable `{0}`")]
+    NoVariable(String),
+    /// An FMI call returned Error or Fatal (or a status the standard does not define).
+    #[error("{function} returned fmi2{}", STATUS_NAMES.get(*status as usize).copied().unwrap_or("?"))]
+    Status { function: String, status: Status },
+}
+
+/// The command line's FMU steps (packing, experiments) report text.
+impl From<ImportError> for String {
+    fn from(error: ImportError) -> String {
+        error.to_string()
+    }
+}
+
 /// The C logger type (variadic in C). The FMU formats its messages itself and passes no
 /// variadic arguments, so the non-variadic [`print_log`] behind this pointer type is sound
 /// on the SysV x86_64 and AArch64 ABIs for the calls it receives.
@@ -98,15 +138,15 @@ fn value_references(xml: &str) -> HashMap<String, u32> {
         .collect()
 }
 
-fn symbol<T: Copy>(library: &libloading::Library, name: &str) -> Result<T, String> {
+fn symbol<T: Copy>(library: &libloading::Library, name: &'static str) -> Result<T, ImportError> {
     // SAFETY: the caller names the C function type of the symbol (the FMI 2.0 signature);
     // the copied pointer is used only while `library` stays loaded (LoadedFmu owns both).
-    unsafe { library.get::<T>(name.as_bytes()) }.map(|s| *s).map_err(|e| format!("symbol {name} not found in the FMU binary: {e}"))
+    unsafe { library.get::<T>(name.as_bytes()) }.map(|s| *s).map_err(|source| ImportError::Symbol { name, source })
 }
 
 /// Loads a shared library, resolving all its symbols now and keeping them out of the global
 /// namespace on Unix (instances of different FMUs must not bind to each other's functions).
-fn load_library(path: &Path) -> Result<libloading::Library, String> {
+fn load_library(path: &Path) -> Result<libloading::Library, ImportError> {
     #[cfg(unix)]
     // SAFETY: loading runs the library's initialisers; it is the FMU binary we just unpacked.
     let library = unsafe {
@@ -116,37 +156,37 @@ fn load_library(path: &Path) -> Result<libloading::Library, String> {
     #[cfg(not(unix))]
     // SAFETY: as above.
     let library = unsafe { libloading::Library::new(path) };
-    library.map_err(|e| format!("loading {}: {e}", path.display()))
+    library.map_err(|source| ImportError::Load { path: path.to_path_buf(), source })
 }
 
-fn check(status: Status, what: &str) -> Result<Status, String> {
+fn check(status: Status, what: &str) -> Result<Status, ImportError> {
     if status <= 1 {
         Ok(status)
     } else {
-        Err(format!("{what} returned fmi2{}", STATUS_NAMES.get(status as usize).copied().unwrap_or("?")))
+        Err(ImportError::Status { function: what.to_string(), status })
     }
 }
 
 impl LoadedFmu {
     /// Unpacks `fmu`, loads `binaries/<platform>/<modelIdentifier>.<so|dylib|dll>` for this
     /// platform and instantiates it for co-simulation.
-    pub fn open(fmu: &Path, instance_name: &str) -> Result<Self, String> {
-        let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
-        let mut archive = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    pub fn open(fmu: &Path, instance_name: &str) -> Result<Self, ImportError> {
+        let file = std::fs::File::open(fmu).map_err(|source| ImportError::Open { path: fmu.to_path_buf(), source })?;
+        let mut archive = zip::ZipArchive::new(file).map_err(|source| ImportError::Archive { path: fmu.to_path_buf(), source })?;
         let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
         let dir = TempDir(std::env::temp_dir().join(format!("reflexstance-{}-{stamp}", std::process::id())));
-        archive.extract(&dir.0).map_err(|e| format!("unpacking {}: {e}", fmu.display()))?;
+        archive.extract(&dir.0).map_err(|source| ImportError::Unpack { path: fmu.to_path_buf(), source })?;
         let mut xml = String::new();
         std::fs::File::open(dir.0.join("modelDescription.xml"))
             .and_then(|mut f| f.read_to_string(&mut xml))
-            .map_err(|e| format!("modelDescription.xml: {e}"))?;
-        let guid = attribute(&xml, "guid").ok_or("modelDescription.xml has no guid")?.to_string();
-        let identifier = attribute(&xml, "modelIdentifier").ok_or("no CoSimulation modelIdentifier")?.to_string();
-        let platform = super::platform::host_platform()?;
+            .map_err(ImportError::ModelDescription)?;
+        let guid = attribute(&xml, "guid").ok_or(ImportError::MissingAttribute("modelDescription.xml has no guid"))?.to_string();
+        let identifier = attribute(&xml, "modelIdentifier").ok_or(ImportError::MissingAttribute("no CoSimulation modelIdentifier"))?.to_string();
+        let platform = super::platform::host_platform().map_err(ImportError::Platform)?;
         let binary = platform.binary_path(&identifier);
         let library_path = dir.0.join(&binary);
         if !library_path.is_file() {
-            return Err(format!("{} has no binary for this platform ({binary})", fmu.display()));
+            return Err(ImportError::NoBinary { fmu: fmu.to_path_buf(), binary });
         }
         let library = load_library(&library_path)?;
         let api = Api {
@@ -168,22 +208,22 @@ impl LoadedFmu {
             step_finished: None,
             component_environment: std::ptr::null_mut(),
         });
-        let name = CString::new(instance_name).map_err(|e| e.to_string())?;
-        let cguid = CString::new(guid).map_err(|e| e.to_string())?;
-        let resources = CString::new(file_uri(&dir.0.join("resources"))).map_err(|e| e.to_string())?;
+        let name = CString::new(instance_name)?;
+        let cguid = CString::new(guid)?;
+        let resources = CString::new(file_uri(&dir.0.join("resources")))?;
         // SAFETY: all pointers are valid C strings / a live callbacks struct for the call.
         let component = unsafe { (api.instantiate)(name.as_ptr(), 1, cguid.as_ptr(), resources.as_ptr(), &*callbacks, 0, 0) };
         if component.is_null() {
-            return Err("fmi2Instantiate returned NULL".into());
+            return Err(ImportError::InstantiateReturnedNull);
         }
         Ok(LoadedFmu { api, component, callbacks, value_references: value_references(&xml), initialized: false, library: Some(library), _dir: dir })
     }
 
-    pub fn value_reference(&self, name: &str) -> Result<u32, String> {
-        self.value_references.get(name).copied().ok_or_else(|| format!("the FMU has no variable `{name}`"))
+    pub fn value_reference(&self, name: &str) -> Result<u32, ImportError> {
+        self.value_references.get(name).copied().ok_or_else(|| ImportError::NoVariable(name.to_string()))
     }
 
-    pub fn set_real(&mut self, name: &str, value: f64) -> Result<(), String> {
+    pub fn set_real(&mut self, name: &str, value: f64) -> Result<(), ImportError> {
         let vr = self.value_reference(name)?;
         // SAFETY: live component, one value.
         check(unsafe { (self.api.set_real)(self.component, &vr, 1, &value) }, &format!("fmi2SetReal({name})")).map(|_| ())
@@ -191,20 +231,20 @@ impl LoadedFmu {
 
     /// fmi2SetReal by value references (no name lookup or message formatting per call:
     /// for loops that set an input every step).
-    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), ImportError> {
         assert_eq!(vrs.len(), values.len());
         // SAFETY: live component, buffers of matching length.
         let status = unsafe { (self.api.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         if status <= 1 { Ok(()) } else { check(status, "fmi2SetReal").map(|_| ()) }
     }
 
-    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
+    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), ImportError> {
         assert_eq!(vrs.len(), values.len());
         // SAFETY: live component, buffers of matching length.
         check(unsafe { (self.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }, "fmi2GetReal").map(|_| ())
     }
 
-    pub fn initialize(&mut self, start_time: f64, tolerance: Option<f64>) -> Result<(), String> {
+    pub fn initialize(&mut self, start_time: f64, tolerance: Option<f64>) -> Result<(), ImportError> {
         // SAFETY: live component.
         unsafe {
             check((self.api.setup_experiment)(self.component, tolerance.is_some() as c_int, tolerance.unwrap_or(0.0), start_time, 0, 0.0), "fmi2SetupExperiment")?;
@@ -216,7 +256,7 @@ impl LoadedFmu {
     }
 
     /// One communication step; returns the status (Discard is not an error here).
-    pub fn do_step(&mut self, t: f64, h: f64) -> Result<Status, String> {
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<Status, ImportError> {
         // SAFETY: live component.
         let status = unsafe { (self.api.do_step)(self.component, t, h, 1) };
         if status == 2 { Ok(status) } else { check(status, "fmi2DoStep") }
@@ -226,7 +266,7 @@ impl LoadedFmu {
 impl LoadedFmu {
     /// fmi2GetRealStatus(fmi2LastSuccessfulTime): after a discarded step, the time the
     /// FMU reached (for this FMU: the fall).
-    pub fn last_successful_time(&mut self) -> Result<f64, String> {
+    pub fn last_successful_time(&mut self) -> Result<f64, ImportError> {
         let mut time = f64::NAN;
         // SAFETY: live component, one value.
         check(unsafe { (self.api.get_real_status)(self.component, LAST_SUCCESSFUL_TIME, &mut time) }, "fmi2GetRealStatus")?;
