@@ -178,6 +178,16 @@ fn the_native_simulation_takes_delays_beyond_the_fmus_history() {
     for tau in ["1.5", "5", "100"] {
         assert_eq!(peak(tau), reference, "tau {tau}");
     }
-    let (_, _, err) = run(&["cycle", "--tau", "2"]);
+    // `cycle` simulates with a history as long as its delay too: with tau = 2 s no reflex
+    // acts before t = 2 s, so the open loop falls first, and that is what it reports.
+    let (code, _, err) = run(&["cycle", "--tau", "2"]);
+    assert_eq!(code, 1, "{err}");
     assert!(!err.contains("exceeds the history"), "{err}");
+    let fell_at: f64 = err
+        .split("theta_fall = 0.5 rad at t = ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no fall time in {err}"));
+    assert!(fell_at > 0.0 && fell_at < 2.0, "fell at {fell_at} s, before the first reflex at 2 s");
 }
