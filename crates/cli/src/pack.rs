@@ -158,25 +158,37 @@ fn read_library(path: &Path) -> Result<Vec<u8>, String> {
 }
 
 /// An FMU being written: a zip archive whose entries are deflated in the order added (every
-/// FMU here is written by this one writer).
+/// FMU here is written by this one writer). It is written to a file of its own beside `out`
+/// and renamed onto `out` when complete, so that a command reading the FMU while another
+/// packs it (`pulse` packs before it runs: two at once, or the tests in parallel) never
+/// opens a half-written archive.
 struct FmuArchive {
     out: PathBuf,
-    zip: zip::ZipWriter<File>,
+    partial: PathBuf,
+    zip: Option<zip::ZipWriter<File>>,
 }
 
 impl FmuArchive {
     fn create(out: &Path) -> Result<FmuArchive, String> {
+        static SERIAL: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         if let Some(parent) = out.parent() {
             std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
         }
-        let file = File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
-        Ok(FmuArchive { out: out.to_path_buf(), zip: zip::ZipWriter::new(file) })
+        let name = out.file_name().map_or_else(|| "fmu".into(), |n| n.to_string_lossy().into_owned());
+        let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let partial = out.with_file_name(format!(".{name}.{}.{serial}.partial", std::process::id()));
+        let file = File::create(&partial).map_err(|e| format!("{}: {e}", partial.display()))?;
+        Ok(FmuArchive { out: out.to_path_buf(), partial, zip: Some(zip::ZipWriter::new(file)) })
+    }
+
+    fn zip(&mut self) -> &mut zip::ZipWriter<File> {
+        self.zip.as_mut().expect("an archive is written until finish takes it")
     }
 
     fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
         let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-        self.zip.start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
-        self.zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
+        self.zip().start_file(name, options).map_err(|e| format!("zip {name}: {e}"))?;
+        self.zip().write_all(bytes).map_err(|e| format!("zip {name}: {e}"))
     }
 
     /// Every file under the repository's `resources/` as `resources/...`.
@@ -191,9 +203,24 @@ impl FmuArchive {
         Ok(())
     }
 
-    fn finish(self) -> Result<PathBuf, String> {
-        self.zip.finish().map_err(|e| format!("zip: {e}"))?;
-        Ok(self.out)
+    fn finish(mut self) -> Result<PathBuf, String> {
+        let zip = self.zip.take().expect("finished once");
+        let written = zip.finish().map_err(|e| format!("zip: {e}")).and_then(|_| {
+            std::fs::rename(&self.partial, &self.out).map_err(|e| format!("{} -> {}: {e}", self.partial.display(), self.out.display()))
+        });
+        if written.is_err() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+        written.map(|()| self.out.clone())
+    }
+}
+
+impl Drop for FmuArchive {
+    /// An archive not finished (an error on the way) leaves no partial file behind.
+    fn drop(&mut self) {
+        if self.zip.is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }
 

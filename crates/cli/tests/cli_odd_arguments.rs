@@ -191,3 +191,27 @@ fn the_native_simulation_takes_delays_beyond_the_fmus_history() {
         .unwrap_or_else(|| panic!("no fall time in {err}"));
     assert!(fell_at > 0.0 && fell_at < 2.0, "fell at {fell_at} s, before the first reflex at 2 s");
 }
+
+#[test]
+fn commands_that_pack_the_fmu_can_run_at_once() {
+    // `pulse` packs target/fmu/ReflexStance.fmu before it loads it; run at the same time (two
+    // terminals, or these tests in parallel) one could open the archive while another was
+    // rewriting it in place, and fail on a truncated zip. The archive is now renamed into
+    // place when complete.
+    // Staggered starts, so that some read while others write.
+    let runs: Vec<_> = (0..8)
+        .map(|i| {
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(15 * i));
+                let dir = std::env::temp_dir().join(format!("reflex_pack_race_{}_{i}", std::process::id()));
+                let dir = dir.to_string_lossy().into_owned();
+                run(&["pulse", "--stop-time", "1.5", "--out-dir", &dir])
+            })
+        })
+        .collect();
+    for handle in runs {
+        let (code, out, err) = handle.join().unwrap();
+        assert_eq!(code, 0, "{out}{err}");
+        assert!(out.contains("peak sway"), "{out}");
+    }
+}
