@@ -11,4 +11,4 @@ mujoco, myo-sim, opensim, pythonfmu).
 * `python -m reflexstance.bodies mujoco|opensim|myoleg [options]`: one coupled push, its
   CSV and figure (docs/bodies.md).
 """
-from .coupled import BODIES, Push, Run, build_fmu, couple, convergence_table, error, reference  # noqa: F401
+from .coupled import BODIES, Push, Run, build_fmu, couple, convergence_table, error, open_body, reference  # noqa: F401

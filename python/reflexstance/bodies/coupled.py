@@ -73,6 +73,15 @@ def build_fmu(body: str, dest: str | Path = "target/fmu/bodies") -> Path:
                                      project_files=[SOURCES / "body_slave.py", *extra]))
 
 
+def open_body(path: str | Path, name: str = "body") -> StanceFMU:
+    """An instance of a body FMU with fmi2SetDebugLogging on: pythonfmu passes no message at
+    all to the logger otherwise, not even an error's reason (the FMU's `message` output
+    holds the last one either way)."""
+    slave = StanceFMU(path, name=name)
+    slave.fmu.setDebugLogging(True, [])
+    return slave
+
+
 def wiring(body: str, angle: str = "joint"):
     if body == "myoleg":
         if angle not in ("joint", "lean"):
@@ -109,7 +118,7 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
     if body == "myoleg":
         params.setdefault("n_legs", 1.0)
     wall = {"body": 0.0, **{w[0]: 0.0 for w in wires}}
-    body_slave = StanceFMU(body_fmu, name="body")
+    body_slave = open_body(body_fmu)
     ankles = {}
     try:
         for w in wires:

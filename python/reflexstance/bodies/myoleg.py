@@ -73,7 +73,7 @@ def roots(props, kp: float, kv: float) -> dict:
                          check=True, capture_output=True, text=True).stdout
     data = json.loads(out)
     root = data["roots"][0]
-    return dict(kp_min=data["kp_min"], re=root["re"], im=root["im"])
+    return dict(kp_min=data["kp_min"], k_ankle=data["k_ankle"], re=root["re"], im=root["im"])
 
 
 def hopf_gain(props, kv: float, lo: float, hi: float, tol: float = 1e-3) -> float:
@@ -116,14 +116,15 @@ def measure(time, lean, onset, fell_at, window) -> Measured:
 
 
 CASES = {
-    # name: (kp as a function of kp_min and kp_hopf, kv, fit window after the onset [s])
-    "1.5 kp_min": (lambda kmin, khopf: 1.5 * kmin, 10.0, (4.0, 9.0)),
-    "0.7 kp_min": (lambda kmin, khopf: 0.7 * kmin, 10.0, (1.0, 3.0)),
-    "1.2 kp_Hopf": (lambda kmin, khopf: 1.2 * khopf, 10.0, (0.5, 3.5)),
+    # name: (kp as a function of kp_min and kp_hopf, kv, fit window after the onset [s], stop [s])
+    "1.5 kp_min": (lambda kmin, khopf: 1.5 * kmin, 10.0, (4.0, 9.0), 10.0),
+    "0.7 kp_min": (lambda kmin, khopf: 0.7 * kmin, 10.0, (1.0, 6.0), 30.0),
+    "1.05 kp_Hopf": (lambda kmin, khopf: 1.05 * khopf, 10.0, (1.0, 9.0), 10.0),
+    "1.2 kp_Hopf": (lambda kmin, khopf: 1.2 * khopf, 10.0, (0.5, 2.5), 10.0),
 }
 
 
-def study(myoleg_fmu, ankle_fmu, stop: float = 10.0, h: float = 1e-3, push: Push = Push(), cases=CASES,
+def study(myoleg_fmu, ankle_fmu, h: float = 1e-3, push: Push = Push(), cases=CASES,
           angles=("joint", "lean")) -> dict:
     """For each case: kp, the predicted root, and the measured response of ReflexStance.fmu
     (MyoLeg's body) and of MyoLeg.fmu for each angle fed to the ankles."""
@@ -133,18 +134,39 @@ def study(myoleg_fmu, ankle_fmu, stop: float = 10.0, h: float = 1e-3, push: Push
     kp_hopf = hopf_gain(props, kv0, 2 * kp_min, 40 * kp_min)
     body = dict(mass=props.mass, l_com=props.l_com, inertia=props.inertia)
     results = {"props": props, "kp_min": kp_min, "kp_hopf": kp_hopf, "cases": {}}
-    for name, (kp_of, kv, window) in cases.items():
+    for name, (kp_of, kv, window, stop) in cases.items():
         kp = kp_of(kp_min, kp_hopf)
         gains = dict(kp=kp, kv=kv)
         window = (push.onset + window[0], push.onset + window[1])
         root = roots(props, kp, kv)
         ref = reference(push, stop, h, params={**body, **gains})
         runs = {"ReflexStance": (ref, measure(ref.time, ref["theta"], push.onset, ref.fell_at, window))}
+        case = dict(kp=kp, kv=kv, root=root, runs=runs, window=window)
         for angle in angles:
             run = couple(myoleg_fmu, ankle_fmu, "myoleg", stop, h, push, ankle_params=gains, angle=angle, record=RECORD)
             runs[f"MyoLeg ({angle})"] = (run, measure(run.time, run["theta_lean"], push.onset, run.fell_at, window))
-        results["cases"][name] = dict(kp=kp, kv=kv, root=root, runs=runs, window=window)
+            if angle == "joint":
+                case["k_foot"] = foot_stiffness(run, push.onset)
+                case["k_series"] = series_stiffness(root["k_ankle"], props, case["k_foot"])
+        results["cases"][name] = case
     return results
+
+
+def foot_stiffness(run, onset: float) -> float:
+    """[N.m/rad]: the moment of both ankles over the feet's rotation on the floor (the lean
+    less the ankle joint angle), least squares over the run after `onset` while standing."""
+    sel = (run.time >= onset) & np.isfinite(run["theta_lean"]) & (np.abs(run["theta_lean"]) < 0.05)
+    rotation = run["theta_lean"][sel] - run["theta"][sel]
+    return float(np.sum(run["M_mus"][sel] * rotation) / np.sum(rotation * rotation))
+
+
+def series_stiffness(k_ankle_net: float, props, k_foot: float) -> float:
+    """Net static stiffness [N.m/rad] of the lean when the muscles (stiffness k_ankle_net +
+    m g l, as the analysis reports it net of gravity) act through feet of rotational
+    stiffness k_foot: 1 / (1 / k_muscles + 1 / k_foot) - m g l; negative: it falls."""
+    mgl = props.mass * 9.81 * props.l_com
+    k_muscles = k_ankle_net + mgl
+    return 1.0 / (1.0 / k_muscles + 1.0 / k_foot) - mgl
 
 
 def _fmt(x, spec):
@@ -161,6 +183,9 @@ def table(results) -> str:
             head = f"| {name} | {case['kp']:.3f} | {root} |" if i == 0 else "| | | |"
             lines.append(f"{head} {run_name} | {_fmt(math.degrees(m.peak), '.4f')} | {_fmt(m.rate, '.3f')} | "
                          f"{_fmt(m.frequency, '.3f')} | {_fmt(m.fell_at, '.3f')} |")
+        if "k_foot" in case:
+            lines.append(f"| | | | (joint: feet {case['k_foot']:.0f} N.m/rad; net stiffness in series {case['k_series']:+.0f} N.m/rad, "
+                         f"lean-fed {r['k_ankle']:+.0f}) | | | | |")
     return "\n".join(lines)
 
 

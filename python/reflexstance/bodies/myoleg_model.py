@@ -63,10 +63,30 @@ class MassProperties:
     total_mass: float    # the whole model [kg]
 
 
+class MujocoMessages:
+    """MuJoCo's warnings collected (`messages`) instead of printed and appended to
+    MUJOCO_LOG.TXT in the working directory, while the context lasts."""
+
+    def __init__(self):
+        self.messages = []
+
+    def __enter__(self):
+        import mujoco
+
+        self._previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(self.messages.append)
+        return self
+
+    def __exit__(self, *exc):
+        import mujoco
+
+        mujoco.set_mju_user_warning(self._previous)
+
+
 def _load_spec():
     import myo_sim
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), MujocoMessages():
         # myo-sim attaches its parts with an empty prefix; MuJoCo warns that such a spec
         # may not save back to XML (never done here).
         warnings.simplefilter("ignore")
@@ -74,7 +94,7 @@ def _load_spec():
 
 
 def _compile(spec):
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), MujocoMessages():
         warnings.simplefilter("ignore")
         return spec.compile()
 
@@ -268,8 +288,9 @@ def _stand_upright(m, d, info, settle_time: float = 0.3):
     damping = m.dof_damping.copy()
     m.dof_damping[:] = SETTLE_DAMPING
     for attempt in range(8):
-        for _ in range(round(settle_time / m.opt.timestep)):
-            mujoco.mj_step(m, d)
+        with MujocoMessages():
+            for _ in range(round(settle_time / m.opt.timestep)):
+                mujoco.mj_step(m, d)
         if d.warning.number.any():
             raise RuntimeError(f"MyoLeg did not settle on the floor (MuJoCo warnings {list(d.warning.number)})")
         theta = lean(m, d, info)[0]

@@ -118,12 +118,16 @@ class MyoLegStanding(BodySlave):
                     f"({m.opt.timestep:g} s): got a substep of {dt:g} s")
         d.qfrc_applied[self.dofs[0]] = self.moment("M_ank_l")
         d.qfrc_applied[self.dofs[1]] = self.moment("M_ank_r")
-        d.xfrc_applied[self.info["upper_body"], 3:6] = push * self.info["axis"]
+        # The joint turns the foot about +axis against the shank: with the feet down, a
+        # forward lean turns the body above them about -axis.
+        d.xfrc_applied[self.info["upper_body"], 3:6] = -push * self.info["axis"]
         before = d.warning.number.copy()
-        mujoco.mj_step(m, d)
+        with self.mm.MujocoMessages() as said:
+            mujoco.mj_step(m, d)
         if (d.warning.number > before).any():
             names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number > before)]
-            return f"MuJoCo warned {', '.join(names)} at t = {d.time:g} s (it would reset the model and go on)"
+            return (f"MuJoCo warned {', '.join(names)} ({' '.join(said.messages)}) at t = {d.time:g} s "
+                    "(it would reset the model and go on)")
         return None
 
     def do_step(self, current_time, step_size):

@@ -1,9 +1,12 @@
 """What every body FMU of reflexstance.bodies shares (pythonfmu, FMI 2.0 Co-Simulation):
 the push, the checks on the moments it is handed, the fall, and fixed substeps.
 
-* Moments in [N.m] are inputs; each is refused when not finite (fmi2SetReal returns
-  fmi2Error with the variable, the value and the reason in the log; the body's state is
-  unchanged). A push `M_p` [N.m] about the ankle axis is an input too, and a rectangular
+* Moments in [N.m] are inputs; a value that is not finite is refused: the input keeps its
+  previous value, the FMU logs the variable, the value and the reason with status
+  fmi2Error, and every fmi2DoStep returns fmi2Discard, naming it, without advancing, until
+  a finite value is set. (pythonfmu maps any Python exception to fmi2Fatal and destroys the
+  instance, so no callback here raises; fmi2SetReal itself returns fmi2OK.) A model that
+  cannot be built from its parameters is reported the same way at the first step. A push `M_p` [N.m] about the ankle axis is an input too, and a rectangular
   push (`push_amplitude` [N.m] on [`push_onset`, `push_onset` + `push_duration`) [s], edges
   on communication points) is added to it, so an SSP system with no source runs the
   reference push.
@@ -17,7 +20,7 @@ the push, the checks on the moments it is handed, the fall, and fixed substeps.
 """
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 EDGE_TOLERANCE = 1e-9
@@ -36,6 +39,9 @@ class BodySlave(Fmi2Slave):
         self.max_substep = 1e-4
         self.fell = 0
         self.fall_time = math.nan
+        self.message = ""
+        self._refused = {}     # input -> why its last value was refused
+        self._broken = None    # why the model could not be built
         self._moments = {name: 0.0 for name, _ in self.MOMENTS + (("M_p", ""),)}
         tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
         for name, doc in (("push_amplitude", "rectangular push added to M_p [N.m]"),
@@ -49,8 +55,15 @@ class BodySlave(Fmi2Slave):
                                         setter=lambda v, n=name: self._set_moment(n, v)))
         self.register_variable(Integer("fell", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
                                        description="1 once the body has fallen (the run is over)"))
+        self.register_variable(String("message", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+                                      description="the last refusal, failure or fall, with its reason ('' while none)"))
         self.register_variable(Real("fall_time", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
                                     description="start of the step in which the body fell [s], NaN while standing"))
+
+    def report(self, text, status):
+        """Logs `text` (pythonfmu passes it on only with debug logging on) and keeps it in `message`."""
+        self.message = text
+        self.log(text, status)
 
     def register_outputs(self, outputs):
         """outputs: (name, description, getter) of continuous outputs."""
@@ -61,7 +74,11 @@ class BodySlave(Fmi2Slave):
     def _set_moment(self, name, value):
         value = float(value)
         if not math.isfinite(value):
-            raise ValueError(f"{name} = {value} refused: a moment must be finite [N.m]; the body keeps its state")
+            reason = f"{name} = {value} refused: a moment must be finite [N.m]; {name} stays {self._moments[name]!r}"
+            self._refused[name] = reason
+            self.report(reason, Fmi2Status.error)
+            return
+        self._refused.pop(name, None)
         self._moments[name] = value
 
     def moment(self, name):
@@ -89,15 +106,30 @@ class BodySlave(Fmi2Slave):
         self.start_time = start_time
 
     def exit_initialization_mode(self):
-        self.build()
+        try:
+            self.build()
+        except Exception as e:  # noqa: BLE001  (pythonfmu turns an exception into fmi2Fatal)
+            self._broken = f"the model could not be built: {e}"
+            self.report(self._broken, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as e:  # noqa: BLE001
+            self.report(f"fmi2DoStep({current_time:g}, {step_size:g}) failed: {type(e).__name__}: {e}", Fmi2Status.error)
+            return False
+
+    def _do_step(self, current_time, step_size):
+        if self._broken or self._refused:
+            reason = self._broken or "; ".join(self._refused.values())
+            self.report(f"fmi2DoStep({current_time:g}) not taken: {reason}", Fmi2Status.discard)
+            return False
         if self.fell:
-            self.log(f"fmi2DoStep({current_time:g}): the body fell at t = {self.fall_time:g} s; the run is over",
-                     Fmi2Status.discard)
+            self.report(f"fmi2DoStep({current_time:g}): the body fell at t = {self.fall_time:g} s; the run is over",
+                        Fmi2Status.discard)
             return False
         if not step_size > 0:
-            self.log(f"fmi2DoStep: step size {step_size} must be positive", Fmi2Status.error)
+            self.report(f"fmi2DoStep: step size {step_size} must be positive", Fmi2Status.error)
             return False
         n = max(1, math.ceil(step_size / self.max_substep - 1e-9))
         push = self.push(current_time)
@@ -110,6 +142,6 @@ class BodySlave(Fmi2Slave):
             failure = f"|lean| = {abs(self.lean()):.4g} rad reached theta_fall = {self.theta_fall:g} rad"
         if failure:
             self.fell, self.fall_time = 1, current_time
-            self.log(f"the body fell in the step from t = {current_time:g} s: {failure}", Fmi2Status.discard)
+            self.report(f"the body fell in the step from t = {current_time:g} s: {failure}", Fmi2Status.discard)
             return False
         return True
