@@ -166,6 +166,41 @@ impl AnkleActuator {
     }
 }
 
+/// The outputs with direct feedthrough, in the order of [`FeedthroughJacobian`]'s rows.
+pub const FEEDTHROUGH_OUTPUTS: [&str; 3] = ["M_mus", "F_ta", "F_sol"];
+/// The inputs they depend on at once, in the order of its columns.
+pub const FEEDTHROUGH_INPUTS: [&str; 2] = ["theta", "omega"];
+
+/// `d(M_mus, F_ta, F_sol) / d(theta, omega)` at fixed muscle states \[N.m/rad, N/rad;
+/// N.m.s/rad, N.s/rad\]: how the outputs move when the master sets another angle or velocity
+/// at the same point (fmi2GetDirectionalDerivative). The tendons follow the angle at once;
+/// nothing follows the velocity at once (it enters the CE velocity and the reflexes, i.e.
+/// the states' rates), so that column is zero. Every other output is a state and every
+/// other input (du_ta, du_sol) enters only the rates: their derivatives are zero too.
+pub type FeedthroughJacobian = [[f64; 2]; 3];
+
+impl AnkleActuator {
+    /// [`FeedthroughJacobian`] at the muscle state `x` (its joint components ignored) and
+    /// the inputs `theta`, `omega`: exact, the outputs' own expressions evaluated on dual
+    /// numbers (one seed per input). At a kink of the force (a tendon just slack, or the SE
+    /// force at its active limit) it is the one-sided derivative of the branch taken there.
+    pub fn feedthrough_jacobian(&self, x: &[f64; N_STATES], theta: f64, omega: f64) -> FeedthroughJacobian {
+        let mut jacobian = [[0.0; 2]; 3];
+        for (column, seed) in [[1.0, 0.0], [0.0, 1.0]].into_iter().enumerate() {
+            let mut xs: [Dual64; N_STATES] = std::array::from_fn(|i| Dual64::from(x[i]));
+            xs[THETA] = Dual64::new(theta, seed[0]);
+            xs[OMEGA] = Dual64::new(omega, seed[1]);
+            let f_ta = self.model.se_force(Muscle::TibialisAnterior, &xs);
+            let f_sol = self.model.se_force(Muscle::Soleus, &xs);
+            let m_mus = (f_ta - f_sol) * (self.model.params.n_legs * self.model.params.r);
+            for (row, value) in [m_mus, f_ta, f_sol].into_iter().enumerate() {
+                jacobian[row][column] = value.eps;
+            }
+        }
+        jacobian
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,5 +250,34 @@ mod tests {
             assert!(names.contains(&expected), "{expected}");
         }
         assert_eq!(names.len() + BODY_PARAMETERS.len(), PARAMETERS.len());
+    }
+    #[test]
+    fn the_feedthrough_jacobian_is_the_outputs_slope_in_theta() {
+        // Against central differences of the reported forces (f64 code path) near the
+        // muscles' rest, for the paper's parameters and beyond them.
+        for params in [Params::default(), Params { n_legs: 1.0, r: 0.05, se_sh: 2.0, u: 0.2, ..Params::default() }] {
+            let actuator = AnkleActuator::new(StanceModel::new(params));
+            let x = actuator.rest_state(0.01, 0.0).unwrap();
+            for (theta, omega) in [(0.0, 0.0), (0.02, -0.1), (-0.01, 0.3)] {
+                let j = actuator.feedthrough_jacobian(&x, theta, omega);
+                let outputs = |t: f64| {
+                    let mut xs = x;
+                    xs[THETA] = t;
+                    let m = &actuator.model;
+                    let (f_ta, f_sol) = (m.se_force(Muscle::TibialisAnterior, &xs), m.se_force(Muscle::Soleus, &xs));
+                    [m.muscle_moment(&xs), f_ta, f_sol]
+                };
+                let h = 1e-6;
+                let (up, down) = (outputs(theta + h), outputs(theta - h));
+                for row in 0..3 {
+                    let fd = (up[row] - down[row]) / (2.0 * h);
+                    assert!((j[row][0] - fd).abs() <= 1e-6 * fd.abs().max(1.0), "row {row}: {} vs {fd}", j[row][0]);
+                    assert_eq!(j[row][1], 0.0);
+                }
+                // Forward lean stretches the soleus: its force rises, the moment falls (the
+                // tibialis slackens, or holds at its active cap: slope <= 0).
+                assert!(j[2][0] > 0.0 && j[1][0] <= 0.0 && j[0][0] < 0.0, "{j:?}");
+            }
+        }
     }
 }
