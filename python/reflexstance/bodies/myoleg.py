@@ -120,7 +120,7 @@ CASES = {
     "1.5 kp_min": (lambda kmin, khopf: 1.5 * kmin, 10.0, (4.0, 9.0), 10.0),
     "0.7 kp_min": (lambda kmin, khopf: 0.7 * kmin, 10.0, (1.0, 6.0), 30.0),
     "1.05 kp_Hopf": (lambda kmin, khopf: 1.05 * khopf, 10.0, (1.0, 9.0), 10.0),
-    "1.2 kp_Hopf": (lambda kmin, khopf: 1.2 * khopf, 10.0, (0.5, 2.5), 10.0),
+    "1.2 kp_Hopf": (lambda kmin, khopf: 1.2 * khopf, 10.0, (0.1, 1.3), 10.0),
 }
 
 
@@ -153,11 +153,13 @@ def study(myoleg_fmu, ankle_fmu, h: float = 1e-3, push: Push = Push(), cases=CAS
 
 
 def foot_stiffness(run, onset: float) -> float:
-    """[N.m/rad]: the moment of both ankles over the feet's rotation on the floor (the lean
-    less the ankle joint angle), least squares over the run after `onset` while standing."""
+    """[N.m/rad]: the feet's rotational stiffness on the floor, K in M_mus = -K (lean - joint
+    angle): the ankle moment turns the feet back against the floor by M_mus / K, which the
+    joint angle sees and the lean does not. Least squares over the run after `onset` while
+    standing (|lean| < 0.05 rad), from a run fed the joint angle."""
     sel = (run.time >= onset) & np.isfinite(run["theta_lean"]) & (np.abs(run["theta_lean"]) < 0.05)
     rotation = run["theta_lean"][sel] - run["theta"][sel]
-    return float(np.sum(run["M_mus"][sel] * rotation) / np.sum(rotation * rotation))
+    return float(-np.sum(run["M_mus"][sel] * rotation) / np.sum(rotation * rotation))
 
 
 def series_stiffness(k_ankle_net: float, props, k_foot: float) -> float:
@@ -174,18 +176,23 @@ def _fmt(x, spec):
 
 
 def table(results) -> str:
-    lines = ["| case | kp [1/m] | predicted root [1/s] | run | peak lean [deg] | rate [1/s] | frequency [Hz] | fell at [s] |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| case | kp [1/m] | predicted root [1/s] | run | peak lean [deg] | rate [1/s] | frequency [Hz] | fell at [s] | centre of pressure [cm] |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, case in results["cases"].items():
         r = case["root"]
         root = f"{r['re']:.3f}" + (f" ± {r['im']:.3f}j ({r['im'] / (2 * math.pi):.3f} Hz)" if r["im"] > 1e-9 else "")
-        for i, (run_name, (_, m)) in enumerate(case["runs"].items()):
+        for i, (run_name, (run, m)) in enumerate(case["runs"].items()):
             head = f"| {name} | {case['kp']:.3f} | {root} |" if i == 0 else "| | | |"
+            cop = "-"
+            if "cop" in run.columns:
+                # Until the feet leave the floor (then there is no pressure to centre).
+                c = run["cop"][np.isfinite(run["cop"]) & (run["foot_lift"] < 1e-3)] * 100
+                cop = f"{c.min():+.1f} .. {c.max():+.1f}"
             lines.append(f"{head} {run_name} | {_fmt(math.degrees(m.peak), '.4f')} | {_fmt(m.rate, '.3f')} | "
-                         f"{_fmt(m.frequency, '.3f')} | {_fmt(m.fell_at, '.3f')} |")
+                         f"{_fmt(m.frequency, '.3f')} | {_fmt(m.fell_at, '.3f')} | {cop} |")
         if "k_foot" in case:
-            lines.append(f"| | | | (joint: feet {case['k_foot']:.0f} N.m/rad; net stiffness in series {case['k_series']:+.0f} N.m/rad, "
-                         f"lean-fed {r['k_ankle']:+.0f}) | | | | |")
+            lines.append(f"| | | | feet on the floor {case['k_foot']:.3g} N.m/rad: net static stiffness seen through them "
+                         f"{case['k_series']:+.0f} N.m/rad (lean-fed: {r['k_ankle']:+.0f}) | | | | | |")
     return "\n".join(lines)
 
 

@@ -24,9 +24,12 @@ torso without arms or lumbar joints, on a free joint), and why:
 * Floor: myo-sim's floor at z = -0.4 and its pedestal are replaced by a plane at z = 0. The
   feet stand on it through contacts (not welded): a foot can then rock, lift and slip, as
   a real one can, and the run can tell when it does; under the reference push the centre
-  of pressure moves a few mm and the feet neither lift nor slip. The contact's solref
-  time constant is `contact_timeconst` (stiffer than MuJoCo's default 0.02 s: the feet
-  then follow the floor more closely).
+  of pressure moves a few mm and the feet neither lift nor slip. The floor's contact
+  parameters decide (priority 1; else MuJoCo averages them with the feet's solref of
+  0.02 s): solref time constant `contact_timeconst` (0.002 s, eight MuJoCo steps of 0.25
+  ms) and solimp `contact_solimp`. The softer the contact, the more the feet rock under the
+  ankle moment (rotational stiffness ~5e3 N.m/rad at 0.004 s, ~4e4 at 0.002 s), which an
+  ankle fed the joint angle sees and the paper's pendulum, whose foot is the ground, has not.
 * Pose: the body is turned about the ankle line, the feet kept flat, until the centre of
   mass above the ankles is straight over the ankle axis (the paper's theta = 0), then let
   settle into the contacts with its ankles held.
@@ -99,7 +102,8 @@ def _compile(spec):
         return spec.compile()
 
 
-def build(timestep: float = 5e-4, contact_timeconst: float = 0.004, integrator: str = "implicitfast"):
+def build(timestep: float = 2.5e-4, contact_timeconst: float = 0.002, contact_solimp=(0.9, 0.95, 0.001),
+          integrator: str = "implicitfast"):
     """(model, data, info): the standing MyoLeg (module text), at rest upright on the floor.
 
     info: dict with `ankle_dofs` (dof indices, left, right), `q_upright` (ankle angles of
@@ -120,8 +124,11 @@ def build(timestep: float = 5e-4, contact_timeconst: float = 0.004, integrator: 
             spec.delete(joint)
     for geom in list(spec.worldbody.geoms):
         spec.delete(geom)
+    # priority 1: the floor's solref and solimp decide every foot contact (MuJoCo would
+    # otherwise average them with the feet's own, solref 0.02 s).
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
-                            contype=1, conaffinity=1, solref=[contact_timeconst, 1.0])
+                            contype=1, conaffinity=1, priority=1, solref=[contact_timeconst, 1.0],
+                            solimp=list(contact_solimp) + [0.5, 2.0])
     spec.option.timestep = timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
 

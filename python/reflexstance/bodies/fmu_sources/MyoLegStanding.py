@@ -19,7 +19,7 @@ Outputs, in the stance model's convention (forward positive, zero upright):
   feet stay down).
 
 Parameters: timestep (MuJoCo's, 0.25 ms; each communication step is a whole number of
-them, `max_substep`), contact_timeconst (solref of the floor, 0.004 s), theta_fall (0.5 rad
+them, `max_substep`), contact_timeconst (solref of the floor, 0.002 s), theta_fall (0.5 rad
 as ReflexStance). A MuJoCo warning (a bad acceleration: MuJoCo would reset the data and go
 on) ends the run as a fall does, with the warning as the reason.
 """
@@ -39,7 +39,7 @@ class MyoLegStanding(BodySlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.timestep = 2.5e-4
-        self.contact_timeconst = 0.004
+        self.contact_timeconst = 0.002
         for name, doc in (("timestep", "MuJoCo's time step [s]"),
                           ("contact_timeconst", "time constant of the floor contact (solref) [s]")):
             self.register_variable(Real(name, description=doc, causality=Fmi2Causality.parameter,
