@@ -54,3 +54,15 @@ if [[ ! -x .venv-native/bin/python ]]; then
 fi
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py tests/python/test_native_experiments.py tests/python/test_doors.py -q
+
+# reflexstance.bodies: body FMUs built with pythonfmu on MuJoCo (with myo-sim's MyoLeg) and
+# OpenSim, balanced by ReflexAnkle.fmu, in a venv of their own (.venv-bodies, ~0.9 GB: the
+# opensim, mujoco and myo-sim wheels); the tests import reflexstance from the source tree.
+# Cost (BENCHMARKS.md, "Body FMUs"): the install from an empty venv with pip's cache warm,
+# a few seconds with the venv kept; the tests about 2 min.
+echo "== body FMUs (MuJoCo, OpenSim, MyoLeg) with ReflexAnkle (.venv-bodies)"
+if [[ ! -x .venv-bodies/bin/python ]]; then
+    python3 -m venv .venv-bodies
+fi
+.venv-bodies/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements-bodies.txt
+REFLEXSTANCE_BODIES=1 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-bodies/bin/python -m pytest tests/python/test_bodies_segments.py tests/python/test_bodies_myoleg.py -q

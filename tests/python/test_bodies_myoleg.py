@@ -20,7 +20,7 @@ require_bodies()
 
 from reflexstance.bodies import Push, build_fmu, couple, myoleg, open_body, reference, ssp  # noqa: E402
 from reflexstance.bodies import myoleg_model  # noqa: E402
-from reflexstance.fmu import BodyFell  # noqa: E402
+from reflexstance.runs import BodyFell  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ require_bodies()
 
 from reflexstance.bodies import Push, build_fmu, couple, error, open_body, reference  # noqa: E402
 from reflexstance.bodies import ssp  # noqa: E402
-from reflexstance.fmu import BodyFell  # noqa: E402
+from reflexstance.runs import BodyFell  # noqa: E402
 
 T_END = 2.0
 
@@ -148,3 +148,23 @@ def test_the_mujoco_segment_is_the_pendulum_of_appendix_a(bodies):
         a4, b4 = f(th + dt * a3, om + dt * b3)
         th, om = th + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4), om + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
     assert theta == pytest.approx([th, om], rel=1e-9)
+
+
+def test_the_command_line_writes_csv_and_figure_and_says_whether_it_stood(ankle, tmp_path):
+    import csv
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "reflexstance.bodies", "mujoco", "--stop", "3", "--out-dir", str(tmp_path),
+                          "--ankle", str(ankle), "--fmu-dir", str(tmp_path / "fmu")],
+                         capture_output=True, text=True, cwd=str(ankle.parents[2] / "python"))
+    assert out.returncode == 0, out.stderr
+    # The reference push on the paper's body: 0.0953 deg at 1.362 s (resources/reference).
+    assert "peak sway +0.09" in out.stdout and "at t = 1.36" in out.stdout and "stood: yes" in out.stdout, out.stdout
+    with open(tmp_path / "mujoco.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0][:4] == ["time", "theta", "omega", "M_mus"] and len(rows) == 3002
+    assert (tmp_path / "mujoco.png").stat().st_size > 10000
+    bad = subprocess.run([sys.executable, "-m", "reflexstance.bodies", "mujoco", "--step", "3e-3", "--stop", "3"],
+                         capture_output=True, text=True, cwd=str(ankle.parents[2] / "python"))
+    assert bad.returncode == 2 and "not on the communication grid" in bad.stderr

@@ -26,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmu import BodyFell, StanceFMU, fmu_path
+from ..fmu import StanceFMU, fmu_path
+from ..runs import BodyFell
+from ..slave import Slave
 
 SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 BODIES = {
@@ -73,11 +75,11 @@ def build_fmu(body: str, dest: str | Path = "target/fmu/bodies") -> Path:
                                      project_files=[SOURCES / "body_slave.py", *extra]))
 
 
-def open_body(path: str | Path, name: str = "body") -> StanceFMU:
+def open_body(path: str | Path, name: str = "body") -> Slave:
     """An instance of a body FMU with fmi2SetDebugLogging on: pythonfmu passes no message at
     all to the logger otherwise, not even an error's reason (the FMU's `message` output
     holds the last one either way)."""
-    slave = StanceFMU(path, name=name)
+    slave = Slave(path, name=name)
     slave.fmu.setDebugLogging(True, [])
     return slave
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmu import REPO_ROOT
+from ..runs import REPO_ROOT
 from .coupled import Push, couple, reference
 
 RECORD = ("theta_lean", "omega_lean", "theta_r", "com_sway", "cop", "foot_lift")
