@@ -29,6 +29,7 @@ use reflex_model::linearization::Matrix6;
 use reflex_model::rhs::{A_SOL, A_TA, L_SOL, L_TA, OMEGA, THETA};
 use reflex_model::time_derivatives::curve;
 use reflex_model::{AnkleActuator, InputSignal, JointInputs, ParamError, Params, StanceModel, N_STATES, PARAMETERS};
+use reflex_model::actuator::{FeedthroughJacobian, FEEDTHROUGH_INPUTS, FEEDTHROUGH_OUTPUTS};
 use serde::{Deserialize, Serialize};
 
 /// The model identifier (and file name) of the ankle actuator FMU.
@@ -286,6 +287,13 @@ impl AnkleSimulation {
         Ok([as_reported(outputs.map(|g| g.v1)), as_reported(outputs.map(|g| g.v2))])
     }
 
+    /// The outputs' slopes in `theta` and `omega` now, the muscle states held
+    /// ([`FeedthroughJacobian`]: what fmi2/fmi3GetDirectionalDerivative return).
+    pub fn feedthrough_jacobian(&mut self) -> FeedthroughJacobian {
+        let (x, now) = (self.state, self.inputs());
+        self.actuator().feedthrough_jacobian(&x, now.theta, now.omega)
+    }
+
     /// Whether times, state and history are finite (a restored snapshot must be).
     pub fn is_finite(&self) -> bool {
         let finite = |x: &[f64; N_STATES]| x.iter().all(|v| v.is_finite());
@@ -319,6 +327,27 @@ pub fn initial_outputs(params: &Params, inputs: &InputSignal<JointInputs>) -> Re
     let actuator = AnkleActuator::new(StanceModel::new(params.clone()));
     let x = actuator.rest_state(start.theta, start.omega)?;
     Ok(as_reported(outputs_of(&actuator.model, &x)))
+}
+
+/// [`FeedthroughJacobian`] at the initial state [`AnkleSimulation::new`] would start from
+/// (initialization mode), the muscle states held at their rest for the angle set.
+pub fn initial_feedthrough_jacobian(params: &Params, inputs: &InputSignal<JointInputs>) -> Result<FeedthroughJacobian, SimulationError> {
+    params.validate()?;
+    let start = inputs.at(inputs.anchor());
+    let actuator = AnkleActuator::new(StanceModel::new(params.clone()));
+    let x = actuator.rest_state(start.theta, start.omega)?;
+    Ok(actuator.feedthrough_jacobian(&x, start.theta, start.omega))
+}
+
+/// `sum_j d(unknown)/d(known_j) seed_j` from `jacobian`, by variable name: zero for an
+/// unknown without direct feedthrough or a known it does not depend on at once.
+pub fn directional_derivative(jacobian: &FeedthroughJacobian, unknown: &str, knowns: &[&str], seed: &[f64]) -> f64 {
+    let Some(row) = FEEDTHROUGH_OUTPUTS.iter().position(|n| *n == unknown) else { return 0.0 };
+    knowns
+        .iter()
+        .zip(seed)
+        .filter_map(|(known, s)| FEEDTHROUGH_INPUTS.iter().position(|n| n == known).map(|col| jacobian[row][col] * s))
+        .sum()
 }
 
 /// The rows after the parameters.
@@ -455,5 +484,33 @@ mod tests {
         // The delayed angle is read from the received piece.
         assert_eq!(joint_at(sim.pieces(), 0.2 - 0.05, 0).theta, 0.01);
         assert_eq!(joint_at(sim.pieces(), 0.005, 0).theta, 0.0);
+    }
+
+    #[test]
+    fn the_directional_derivative_is_the_moments_answer_to_a_new_angle() {
+        // After a run, at one communication point: the slope of M_mus in theta against the
+        // moment read at theta +- h set there (the muscle states stay: the same point).
+        let mut sim = AnkleSimulation::new(Params::default(), SimulationSettings::default(), InputSignal::default()).unwrap();
+        let mut signal = *sim.input_signal();
+        signal.set_value(|i| &mut i.theta, 0.0, 0.01);
+        sim.set_input_signal(signal).unwrap();
+        sim.advance(0.3).unwrap();
+        let jacobian = sim.feedthrough_jacobian();
+        let moment_at = |sim: &mut AnkleSimulation, theta: f64| {
+            let mut signal = *sim.input_signal();
+            signal.set_value(|i| &mut i.theta, 0.3, theta);
+            sim.set_input_signal(signal).unwrap();
+            sim.outputs().m_mus
+        };
+        let h = 1e-6;
+        let fd = (moment_at(&mut sim, 0.01 + h) - moment_at(&mut sim, 0.01 - h)) / (2.0 * h);
+        let dd = directional_derivative(&jacobian, "M_mus", &["theta"], &[1.0]);
+        assert!((dd - fd).abs() < 1e-6 * fd.abs(), "{dd} vs {fd}");
+        // Seeds combine linearly; omega, du_* and the state outputs have no feedthrough.
+        assert_eq!(directional_derivative(&jacobian, "M_mus", &["theta", "omega", "du_ta"], &[2.0, 5.0, 7.0]), 2.0 * dd);
+        assert_eq!(directional_derivative(&jacobian, "a_ta", &["theta"], &[1.0]), 0.0);
+        // At the initial rest (upright) the tendons alone: -n_legs r^2 (k_ta + k_sol), ~ -2040 N.m/rad.
+        let initial = initial_feedthrough_jacobian(&Params::default(), &InputSignal::default()).unwrap();
+        assert!((initial[0][0] + 2039.6).abs() < 1.0, "{initial:?}");
     }
 }

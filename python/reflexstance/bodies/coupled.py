@@ -11,9 +11,11 @@ Bodies:
 The master (`couple`): at each communication point t_k = k h, the body's outputs (states:
 no feedthrough) go to the ankles (fmi2SetReal, held over the step), the ankles' M_mus at
 t_k (direct feedthrough: the tendons feel the new angle) go to the body (held), all step.
-Each side sees the other's signal held: error O(h). With `stiffness=True` the master also
-asks each ankle for dM_mus/dtheta (fmi2GetDirectionalDerivative) and hands the body the
-moment the tendons will give along the body's motion over the step (docs/bodies.md).
+Each side sees the other's signal held: error O(h). With `stiffness=True` (the MuJoCo
+segment) the master also asks the ankle for dM_mus/dtheta (fmi2GetDirectionalDerivative)
+and hands it to the body's dM_mus_dtheta input: over the step the body feels
+M_mus + dM_mus/dtheta (theta - theta_k), the tendons' answer to its own motion
+(docs/bodies.md).
 
 The push is the body's own (push_* parameters), so the SSP systems (`ssp.py`) run it too.
 """
@@ -114,6 +116,8 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
     if n < 1 or abs(n * h - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"t_end = {t_end} is not a positive multiple of h = {h}")
     wires = wiring(body, angle)
+    if stiffness and body != "mujoco":
+        raise ValueError("stiffness=True needs a body with a dM_mus_dtheta input: the MuJoCo segment has one")
     if tolerance is None:
         tolerance = TOLERANCE if body != "myoleg" else MYOLEG_TOLERANCE
     params = dict(ankle_params or {})
@@ -150,9 +154,9 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
                 else:
                     ankle.set(theta=th, omega=om)
                 m, f_ta, f_sol = ankle.get("M_mus", "F_ta", "F_sol")
-                if stiffness and k < n:
-                    m += _stiffness_correction(ankle, th, om, h)
                 moments[w[3]] = m
+                if stiffness:
+                    moments[f"d{w[3]}_dtheta"] = interface_stiffness(ankle)
                 row += [m, f_ta, f_sol]
                 wall[w[0]] += clock() - c
             started = True
@@ -180,9 +184,12 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
         body_slave.free()
 
 
-def _stiffness_correction(ankle, theta, omega, h) -> float:
-    """Placeholder replaced where ReflexAnkle provides directional derivatives (docs/bodies.md)."""
-    raise NotImplementedError("ReflexAnkle.fmu provides no directional derivatives in this build")
+def interface_stiffness(ankle) -> float:
+    """dM_mus/dtheta [N.m/rad] of a ReflexAnkle instance at its current point, with the
+    inputs as set: fmi2GetDirectionalDerivative of M_mus along theta (seed 1)."""
+    vr = ankle.vr
+    return float(ankle._call("fmi2GetDirectionalDerivative of M_mus along theta", ankle.fmu.getDirectionalDerivative,
+                             [vr["M_mus"]], [vr["theta"]], [1.0])[0])
 
 
 def reference(push: Push, t_end: float, h: float = 1e-3, params: dict | None = None,

@@ -119,7 +119,6 @@ CASES = {
     # name: (kp as a function of kp_min and kp_hopf, kv, fit window after the onset [s], stop [s])
     "1.5 kp_min": (lambda kmin, khopf: 1.5 * kmin, 10.0, (4.0, 9.0), 10.0),
     "0.7 kp_min": (lambda kmin, khopf: 0.7 * kmin, 10.0, (1.0, 6.0), 30.0),
-    "1.05 kp_Hopf": (lambda kmin, khopf: 1.05 * khopf, 10.0, (1.0, 9.0), 10.0),
     "1.2 kp_Hopf": (lambda kmin, khopf: 1.2 * khopf, 10.0, (0.1, 1.3), 10.0),
 }
 
@@ -145,7 +144,7 @@ def study(myoleg_fmu, ankle_fmu, h: float = 1e-3, push: Push = Push(), cases=CAS
         for angle in angles:
             run = couple(myoleg_fmu, ankle_fmu, "myoleg", stop, h, push, ankle_params=gains, angle=angle, record=RECORD)
             runs[f"MyoLeg ({angle})"] = (run, measure(run.time, run["theta_lean"], push.onset, run.fell_at, window))
-            if angle == "joint":
+            if angle == "joint" and root["im"] == 0.0:  # quasi-static: the feet's stiffness means something
                 case["k_foot"] = foot_stiffness(run, push.onset)
                 case["k_series"] = series_stiffness(root["k_ankle"], props, case["k_foot"])
         results["cases"][name] = case

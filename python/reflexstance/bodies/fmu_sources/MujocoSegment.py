@@ -11,6 +11,12 @@ as the hinge's generalised force (qfrc_applied), M_mus + M_p [N.m], positive til
 
 Inputs M_mus (the muscles: ReflexAnkle.M_mus) and M_p [N.m]; outputs theta [rad], omega
 [rad/s]; the push, refusals and fall as body_slave.py says.
+
+Interface stiffness: the input dM_mus_dtheta [N.m/rad] (ReflexAnkle's directional derivative
+of M_mus along theta, from fmi2GetDirectionalDerivative) makes the held moment follow the
+body's motion over the step, M_mus + dM_mus_dtheta (theta - theta_k) with theta_k the angle
+at the communication point: a joint spring in MuJoCo's terms (jnt_stiffness =
+-dM_mus_dtheta, qpos_spring = theta_k), evaluated at every RK4 stage. 0 (the default): held.
 """
 from body_slave import BodySlave
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
@@ -30,6 +36,7 @@ class MujocoSegment(BodySlave):
     author = "ReflexStance"
     description = "The stance model's body as a MuJoCo hinge: I theta'' = M_p + M_mus + m g l sin(theta), in MuJoCo's own terms"
     MOMENTS = (("M_mus", "muscle moment of both legs, positive tilts forward [N.m]"),)
+    OTHER_INPUTS = (("dM_mus_dtheta", "slope of M_mus in theta over the step (0: held) [N.m/rad]"),)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -54,6 +61,10 @@ class MujocoSegment(BodySlave):
         self.data = mujoco.MjData(self.model)
         self.data.qpos[0] = self.theta_0
         mujoco.mj_forward(self.model, self.data)
+
+    def begin_step(self):
+        self.model.jnt_stiffness[0] = -self.moment("dM_mus_dtheta")
+        self.model.qpos_spring[0] = self.data.qpos[0]
 
     def advance(self, t, dt, push):
         import mujoco

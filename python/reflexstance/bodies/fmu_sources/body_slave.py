@@ -29,6 +29,8 @@ EDGE_TOLERANCE = 1e-9
 class BodySlave(Fmi2Slave):
     #: (name, description) of the moment inputs [N.m], set by the subclass before super().__init__
     MOMENTS = ()
+    #: (name, description) of further inputs that must be finite (e.g. an interface stiffness)
+    OTHER_INPUTS = ()
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -42,14 +44,14 @@ class BodySlave(Fmi2Slave):
         self.message = ""
         self._refused = {}     # input -> why its last value was refused
         self._broken = None    # why the model could not be built
-        self._moments = {name: 0.0 for name, _ in self.MOMENTS + (("M_p", ""),)}
+        self._moments = {name: 0.0 for name, _ in self.MOMENTS + self.OTHER_INPUTS + (("M_p", ""),)}
         tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
         for name, doc in (("push_amplitude", "rectangular push added to M_p [N.m]"),
                           ("push_onset", "its start [s]"), ("push_duration", "its length [s]"),
                           ("theta_fall", "lean at which the body has fallen [rad]"),
                           ("max_substep", "longest internal step of the simulator [s]")):
             self.register_variable(Real(name, description=doc, **tunable))
-        for name, doc in self.MOMENTS + (("M_p", "external push about the ankle axis, positive tilts forward [N.m]"),):
+        for name, doc in self.MOMENTS + self.OTHER_INPUTS + (("M_p", "external push about the ankle axis, positive tilts forward [N.m]"),):
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=doc,
                                         getter=lambda n=name: self._moments[n],
                                         setter=lambda v, n=name: self._set_moment(n, v)))
@@ -74,7 +76,8 @@ class BodySlave(Fmi2Slave):
     def _set_moment(self, name, value):
         value = float(value)
         if not math.isfinite(value):
-            reason = f"{name} = {value} refused: a moment must be finite [N.m]; {name} stays {self._moments[name]!r}"
+            what = "a moment must be finite [N.m]" if name not in dict(self.OTHER_INPUTS) else "it must be finite"
+            reason = f"{name} = {value} refused: {what}; {name} stays {self._moments[name]!r}"
             self._refused[name] = reason
             self.report(reason, Fmi2Status.error)
             return
@@ -92,6 +95,9 @@ class BodySlave(Fmi2Slave):
     def build(self):
         """Creates the simulator's model at the parameters set (before initialization ends)."""
         raise NotImplementedError
+
+    def begin_step(self):
+        """Called once at the communication point, before the substeps."""
 
     def advance(self, t, dt, push):
         """Integrates [t, t + dt] with the inputs held; returns None or the reason it failed."""
@@ -133,6 +139,7 @@ class BodySlave(Fmi2Slave):
             return False
         n = max(1, math.ceil(step_size / self.max_substep - 1e-9))
         push = self.push(current_time)
+        self.begin_step()
         failure = None
         for i in range(n):
             failure = self.advance(current_time + i * step_size / n, step_size / n, push)
