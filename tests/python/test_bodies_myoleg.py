@@ -195,3 +195,28 @@ def test_it_runs_offline(body_fmu, ankle, fmu_path, tmp_path):
     out = subprocess.run(["unshare", "-n", sys.executable, "-c", script], capture_output=True, text=True,
                          env={**os.environ, "NO_PROXY": "*"})
     assert out.returncode == 0 and "offline ok" in out.stdout, out.stderr[-2000:]
+
+
+def test_the_fmus_lean_and_its_velocity_are_the_models():
+    # The FMU computes the lean per step from the rigid upper body (cheap); against the
+    # model's own centre-of-mass sum, and its velocity against the lean's differences.
+    here = os.path.dirname(myoleg_model.__file__)
+    sys.path[:0] = [os.path.join(here, "fmu_sources"), here]  # as in the FMU's resources
+    import MyoLegStanding
+
+    slave = MyoLegStanding.MyoLegStanding(instance_name="check", resources=".")
+    slave.setup_experiment(0.0, None, None)
+    slave.exit_initialization_mode()
+    assert slave._broken is None
+    slave._set_moment("M_p", 20.0)
+    worst, lean, omega = 0.0, [], []
+    for k in range(300):
+        slave.do_step(k * 1e-3, 1e-3)
+        out = slave._out
+        worst = max(worst, abs(myoleg_model.lean(slave.model, slave.data, slave.info)[0] - out["theta_lean"]))
+        lean.append(out["theta_lean"])
+        omega.append(out["omega_lean"])
+    assert worst < 1e-14 and lean[-1] > 0.005  # pushed forward: leans forward
+    lean, omega = np.array(lean), np.array(omega)
+    central = (lean[2:] - lean[:-2]) / 2e-3
+    assert np.max(np.abs(central - omega[1:-1])) < 0.01 * np.max(np.abs(omega))

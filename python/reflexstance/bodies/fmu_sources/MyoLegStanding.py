@@ -71,9 +71,14 @@ class MyoLegStanding(BodySlave):
         self.feet = [m.body(b).id for b in ("calcn_l", "calcn_r")]
         self.feet_z0 = d.xpos[self.feet, 2].copy()
         self.com0 = myoleg_model.lean(m, d, info)[1].copy()
+        self.root = info["upper_body"]
+        self.com_local = d.xmat[self.root].reshape(3, 3).T @ (self.com0 - d.xpos[self.root])
+        self.fwd = np.asarray(info["forward"], float)
+        self._f6 = np.zeros(6)
         self._update()
 
     def _update(self):
+        """All outputs from the current state (once per communication point)."""
         import mujoco
 
         m, d, info = self.model, self.data, self.info
@@ -81,31 +86,36 @@ class MyoLegStanding(BodySlave):
         out = self._out
         out["theta_l"], out["theta_r"] = float(q[0]), float(q[1])
         out["omega_l"], out["omega_r"] = float(d.qvel[self.dofs[0]]), float(d.qvel[self.dofs[1]])
-        theta, com = self.mm.lean(m, d, info)
-        point, axis = self.mm.ankle_line(d, info)
-        # The body above the ankles is one rigid body (hips and knees locked): its angular
-        # velocity is the free joint's, whose qvel[3:6] is in the body's frame.
-        root = info["upper_body"]
-        w = d.xmat[root].reshape(3, 3) @ d.qvel[3:6]
-        r = com - point
-        r -= (r @ axis) * axis
-        v = np.cross(w, r)
-        up = np.array([0.0, 0.0, 1.0]) - axis[2] * axis
-        fwd = np.cross(axis, up)
-        if fwd @ info["forward"] < 0:
-            fwd = -fwd
-        rf, ru, vf, vu = r @ fwd, r @ up, v @ fwd, v @ up
-        out["theta_lean"] = theta
-        out["omega_lean"] = float((vf * ru - vu * rf) / (rf * rf + ru * ru))
-        out["com_sway"] = float((com - self.com0) @ info["forward"])
+        # The body above the ankles is one rigid body (hips and knees locked): its centre of
+        # mass is fixed in the free joint's frame, and its angular velocity is the free
+        # joint's (qvel[3:6], in that frame). The same lean as myoleg_model.lean, cheaper.
+        rot = d.xmat[self.root].reshape(3, 3)
+        com = d.xpos[self.root] + rot @ self.com_local
+        w = rot @ d.qvel[3:6]
+        left, right = info["ankle_joints"]
+        point = 0.5 * (d.xanchor[left] + d.xanchor[right])
+        ax, ay, az = d.xaxis[left]
+        rx, ry, rz = com - point
+        ra = rx * ax + ry * ay + rz * az
+        rx, ry, rz = rx - ra * ax, ry - ra * ay, rz - ra * az
+        ux, uy, uz = -az * ax, -az * ay, 1.0 - az * az            # up, normal to the axis
+        fx, fy, fz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux  # axis x up
+        if fx * self.fwd[0] + fy * self.fwd[1] + fz * self.fwd[2] < 0:
+            fx, fy, fz = -fx, -fy, -fz
+        vx, vy, vz = w[1] * rz - w[2] * ry, w[2] * rx - w[0] * rz, w[0] * ry - w[1] * rx  # w x r
+        rf, ru = rx * fx + ry * fy + rz * fz, rx * ux + ry * uy + rz * uz
+        vf, vu = vx * fx + vy * fy + vz * fz, vx * ux + vy * uy + vz * uz
+        out["theta_lean"] = math.atan2(rf, ru)
+        out["omega_lean"] = (vf * ru - vu * rf) / (rf * rf + ru * ru)
+        out["com_sway"] = float((com - self.com0) @ self.fwd)
         # Centre of pressure: the floor's normal forces on the feet, weighted by position.
         force, moment = 0.0, 0.0
-        f6 = np.zeros(6)
+        f6 = self._f6
         for i in range(d.ncon):
             mujoco.mj_contactForce(m, d, i, f6)
             fn = f6[0]  # along the contact normal (the floor's z)
             force += fn
-            moment += fn * float((d.contact[i].pos - point) @ info["forward"])
+            moment += fn * float((d.contact[i].pos - point) @ self.fwd)
         out["cop"] = moment / force if force > 0 else math.nan
         out["foot_lift"] = float(np.max(d.xpos[self.feet, 2] - self.feet_z0))
 
@@ -132,8 +142,10 @@ class MyoLegStanding(BodySlave):
 
     def do_step(self, current_time, step_size):
         ok = super().do_step(current_time, step_size)
-        self._update()
+        if self.model is not None:
+            self._update()
         return ok
 
     def lean(self):
-        return self.mm.lean(self.model, self.data, self.info)[0]
+        self._update()
+        return self._out["theta_lean"]
