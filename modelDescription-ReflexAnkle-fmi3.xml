@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="ReflexAnkle"
-  instantiationToken="{ab1a0cb1-62b5-6dc8-bd0d-c04dabe9bf58}"
+  instantiationToken="{0124f48e-39ff-4902-4dc8-b72bb74f6ebb}"
   description="Reflex-controlled ankle muscles (tibialis anterior and soleus of both legs, Hill-type, with delayed reflex feedback of muscle length, velocity and force; Verdaasdonk et al.) as an actuator: joint angle and velocity in, muscle moment out"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -13,7 +13,7 @@
     canBeInstantiatedOnlyOncePerProcess="false"
     canGetAndSetFMUState="true"
     canSerializeFMUState="true"
-    providesDirectionalDerivatives="false"
+    providesDirectionalDerivatives="true"
     providesAdjointDerivatives="false"
     canHandleVariableCommunicationStepSize="true"
     maxOutputDerivativeOrder="2"

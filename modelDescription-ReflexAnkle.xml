@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ReflexAnkle"
-  guid="{07485c6e-d035-c33c-11b6-8907b0544bf5}"
+  guid="{7fe20e71-b038-5eb9-fb89-90e0d2cffeee}"
   description="Reflex-controlled ankle muscles (tibialis anterior and soleus of both legs, Hill-type, with delayed reflex feedback of muscle length, velocity and force; Verdaasdonk et al.) as an actuator: joint angle and velocity in, muscle moment out"
   version="0.1.0"
   generationTool="reflex-stance 0.1.0"
@@ -16,7 +16,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"
+    providesDirectionalDerivative="true"
     canInterpolateInputs="true"
     maxOutputDerivativeOrder="2"/>
 

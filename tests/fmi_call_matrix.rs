@@ -270,7 +270,7 @@ fn matrix(ankle: bool) -> usize {
             assert!(is_synchronous_status(status));
             let entries = fmu.entries();
             let cell = format!("{function} in {}", state.name());
-            match expected(function, state) {
+            match expected_for(function, state, ankle) {
                 Some(outcome) => {
                     legal_cells += 1;
                     let illegal_logged = entries.iter().any(|e| e.message.contains("illegal call sequence"));

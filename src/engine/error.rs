@@ -51,6 +51,8 @@ pub enum FmiError {
     NoSimulation { state: &'static str, exit: &'static str },
     #[error("argument {argument} is NULL")]
     NullArgument { argument: &'static str },
+    #[error("{0}; nothing was written")]
+    InvalidArguments(String),
     #[error("unknown value reference {vr}")]
     UnknownValueReference { vr: u32 },
     #[error("{name} = {value} is not a finite number; the value is unchanged")]

@@ -124,6 +124,8 @@ pub struct Vocabulary {
     pub exit_initialization_mode: &'static str,
     /// How the importer learns, after the body fell, that the run is over.
     pub terminated: &'static str,
+    /// Why a model without directional derivatives refuses them (the capability flag's name).
+    pub no_directional_derivatives: &'static str,
 }
 
 /// The engine of one instance.

@@ -32,6 +32,7 @@
 //! them.
 
 pub mod args;
+pub mod derivatives;
 pub mod error;
 pub mod guard;
 pub mod instance;

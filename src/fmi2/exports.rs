@@ -143,7 +143,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, serializedSta
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, vUnknown_ref: *const fmi2ValueReference, nUnknown: usize, vKnown_ref: *const fmi2ValueReference, nKnown: usize, dvKnown: *const fmi2Real, dvUnknown: *mut fmi2Real) -> fmi2Status {
-    on_instance!(Fmi2, c, F::GetDirectionalDerivative, |_| unsupported("providesDirectionalDerivative is false: this FMU provides no directional derivatives", (vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)))
+    on_instance!(Fmi2, c, F::GetDirectionalDerivative, |i| i.engine.directional_derivative(slice(vUnknown_ref, nUnknown, "vUnknown_ref[]")?, slice(vKnown_ref, nKnown, "vKnown_ref[]")?, slice(dvKnown, nKnown, "dvKnown[]")?, slice_mut(dvUnknown, nUnknown, "dvUnknown[]")?))
 }
 
 #[no_mangle]

@@ -27,6 +27,7 @@ pub const VOCABULARY: Vocabulary = Vocabulary {
     setup_experiment: "fmi2SetupExperiment",
     exit_initialization_mode: "fmi2ExitInitializationMode",
     terminated: "fmi2GetBooleanStatus(fmi2Terminated) is true",
+    no_directional_derivatives: "providesDirectionalDerivative is false: this FMU provides no directional derivatives",
 };
 
 impl<S: Hosted> Instance<S> {

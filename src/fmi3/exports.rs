@@ -186,7 +186,13 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, serializedStat
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, unknowns: *const fmi3ValueReference, nUnknowns: usize, knowns: *const fmi3ValueReference, nKnowns: usize, seed: *const fmi3Float64, nSeed: usize, sensitivity: *mut fmi3Float64, nSensitivity: usize) -> fmi3Status {
-    on_instance!(Fmi3, c, F::GetDirectionalDerivative, |_| unsupported("providesDirectionalDerivatives is false: this FMU provides no directional derivatives", (unknowns, nUnknowns, knowns, nKnowns, seed, nSeed, sensitivity, nSensitivity)))
+    on_instance!(Fmi3, c, F::GetDirectionalDerivative, |i| {
+        // Scalar variables only: one seed per known, one sensitivity per unknown.
+        if nSeed != nKnowns || nSensitivity != nUnknowns {
+            return Err(FmiError::InvalidArguments(format!("nSeed = {nSeed} must equal nKnowns = {nKnowns}, and nSensitivity = {nSensitivity} nUnknowns = {nUnknowns} (all variables are scalars)")));
+        }
+        i.engine.directional_derivative(slice(unknowns, nUnknowns, "unknowns[]")?, slice(knowns, nKnowns, "knowns[]")?, slice(seed, nSeed, "seed[]")?, slice_mut(sensitivity, nSensitivity, "sensitivity[]")?)
+    })
 }
 
 #[no_mangle]

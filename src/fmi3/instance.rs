@@ -69,6 +69,7 @@ pub const VOCABULARY: Vocabulary = Vocabulary {
     setup_experiment: "fmi3EnterInitializationMode",
     exit_initialization_mode: "fmi3ExitInitializationMode",
     terminated: "fmi3DoStep returned terminateSimulation = true",
+    no_directional_derivatives: "providesDirectionalDerivatives is false: this FMU provides no directional derivatives",
 };
 
 /// What fmi3DoStep hands back besides its status.

@@ -97,6 +97,19 @@ pub fn expected(function: &str, state: St) -> Option<Legal> {
     legal.then_some(outcome)
 }
 
+/// [`expected`] for one of the two models of the library: ReflexAnkle declares
+/// providesDirectionalDerivative="true", so there fmi2GetDirectionalDerivative answers where
+/// it is legal, except in the error state this table reaches (an instance whose parameters
+/// were refused at initialization: no state to differentiate at).
+#[allow(dead_code)]
+pub fn expected_for(function: &str, state: St, ankle: bool) -> Option<Legal> {
+    match function {
+        "fmi2GetDirectionalDerivative" if ankle => expected(function, state)
+            .map(|_| if state == St::Error { Legal::Unavailable("could not be computed") } else { Legal::Succeeds }),
+        _ => expected(function, state),
+    }
+}
+
 /// The 34 functions of FMI 2.0 for Co-Simulation, spelled out here (not taken from the
 /// crate): the common functions and the co-simulation functions of `fmi2Functions.h`.
 pub const FUNCTIONS: [&str; 34] = [

@@ -436,6 +436,7 @@ pub const DESCRIPTION: crate::model_description::Description<JointInputs> = crat
     model_identifier: MODEL_IDENTIFIER,
     text: "Reflex-controlled ankle muscles (tibialis anterior and soleus of both legs, Hill-type, with delayed reflex feedback of muscle length, velocity and force; Verdaasdonk et al.) as an actuator: joint angle and velocity in, muscle moment out",
     variables: VARIABLES,
+    provides_directional_derivative: true,
 };
 
 // Silence "unused" for the imports the macros name.

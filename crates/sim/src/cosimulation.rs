@@ -38,6 +38,20 @@ pub trait CoSimulation: Clone + std::fmt::Debug + Serialize + DeserializeOwned +
     /// Component `index` of the state now.
     fn state_component(&self, index: usize) -> f64;
     fn output_derivatives(&mut self) -> Result<[Reported; MAX_OUTPUT_DERIVATIVE_ORDER], SimulationError>;
+    /// Whether the model answers [`Self::directional_derivative`] (its model description's
+    /// providesDirectionalDerivative).
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
+    /// `sum_j d(unknown)/d(known_j) seed_j` now, by variable name, the states held: the
+    /// outputs' answer to inputs set anew at this point (zero where there is no direct
+    /// feedthrough). Only called where [`Self::PROVIDES_DIRECTIONAL_DERIVATIVE`].
+    fn directional_derivative(&mut self, _unknown: &str, _knowns: &[&str], _seed: &[f64]) -> f64 {
+        0.0
+    }
+    /// The same at the initial state `start` would begin from (initialization mode).
+    fn initial_directional_derivative(_params: &Params, _inputs: &InputSignal<Self::Inputs>, _unknown: &str, _knowns: &[&str],
+                                      _seed: &[f64]) -> Result<f64, SimulationError> {
+        Ok(0.0)
+    }
     /// Makes a snapshot self-contained (see [`Simulation::settle_state`]).
     fn settle_state(&mut self);
     fn is_finite(&self) -> bool;
@@ -105,6 +119,7 @@ impl CoSimulation for Simulation {
     fn settle_state(&mut self) {
         Simulation::settle_state(self)
     }
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = crate::model_description::STANCE.provides_directional_derivative;
     fn is_finite(&self) -> bool {
         Simulation::is_finite(self)
     }
@@ -161,5 +176,13 @@ impl CoSimulation for AnkleSimulation {
     fn settle_state(&mut self) {}
     fn is_finite(&self) -> bool {
         AnkleSimulation::is_finite(self)
+    }
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = ankle::DESCRIPTION.provides_directional_derivative;
+    fn directional_derivative(&mut self, unknown: &str, knowns: &[&str], seed: &[f64]) -> f64 {
+        ankle::directional_derivative(&self.feedthrough_jacobian(), unknown, knowns, seed)
+    }
+    fn initial_directional_derivative(params: &Params, inputs: &InputSignal<JointInputs>, unknown: &str, knowns: &[&str],
+                                      seed: &[f64]) -> Result<f64, SimulationError> {
+        Ok(ankle::directional_derivative(&ankle::initial_feedthrough_jacobian(params, inputs)?, unknown, knowns, seed))
     }
 }

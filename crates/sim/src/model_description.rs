@@ -145,6 +145,9 @@ pub struct Description<I: 'static> {
     /// The `description` attribute.
     pub text: &'static str,
     pub variables: &'static [Variable<I>],
+    /// Whether fmi2/fmi3GetDirectionalDerivative answer (providesDirectionalDerivative(s)):
+    /// the derivatives of the outputs with direct feedthrough (`Variable::depends_on`).
+    pub provides_directional_derivative: bool,
 }
 
 /// The stance FMU's.
@@ -152,6 +155,7 @@ pub const STANCE: Description<reflex_model::Inputs> = Description {
     model_identifier: MODEL_IDENTIFIER,
     text: "Human stance: inverted pendulum with tibialis anterior and soleus Hill-type muscles and delayed reflex feedback of muscle length, velocity and force (Verdaasdonk et al.)",
     variables: VARIABLES,
+    provides_directional_derivative: false,
 };
 
 fn document(guid: &str) -> String {
@@ -176,8 +180,9 @@ fn document_of<I: InputSet>(description: &Description<I>, guid: &str) -> String 
         out,
         "  <CoSimulation\n    modelIdentifier=\"{model_identifier}\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
          canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
-         canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"false\"\n    \
+         canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"{}\"\n    \
          canInterpolateInputs=\"{}\"\n    maxOutputDerivativeOrder=\"{}\"/>\n\n",
+        description.provides_directional_derivative,
         crate::variables::can_interpolate_inputs_of(variables),
         crate::variables::max_output_derivative_order_of(variables),
     );

@@ -118,10 +118,11 @@ fn document<I: InputSet>(description: &Description3<I>, token: &str) -> String {
     let _ = write!(
         out,
         "  <CoSimulation\n    modelIdentifier=\"{model_identifier}\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    \
-         canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"false\"\n    \
+         canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"{}\"\n    \
          providesAdjointDerivatives=\"false\"\n    canHandleVariableCommunicationStepSize=\"true\"\n    \
          maxOutputDerivativeOrder=\"{}\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"{}\"\n    \
          canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"/>\n\n",
+        description.base.provides_directional_derivative,
         crate::variables::max_output_derivative_order_of(variables),
         description.might_return_early,
     );
