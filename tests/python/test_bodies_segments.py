@@ -168,3 +168,17 @@ def test_the_command_line_writes_csv_and_figure_and_says_whether_it_stood(ankle,
     bad = subprocess.run([sys.executable, "-m", "reflexstance.bodies", "mujoco", "--step", "3e-3", "--stop", "3"],
                          capture_output=True, text=True, cwd=str(ankle.parents[2] / "python"))
     assert bad.returncode == 2 and "not on the communication grid" in bad.stderr
+
+
+def test_the_interface_stiffness_cuts_the_coupling_error(bodies, ankle, ref):
+    # ReflexAnkle's dM_mus/dtheta (fmi2GetDirectionalDerivative) handed to the MuJoCo
+    # segment makes the held moment follow the body over the step: the error of the held
+    # coupling falls by a third at every step (the rest is the muscles' own change of the
+    # moment over the step, which only output derivatives carry: docs/coupling.md).
+    peak = np.max(np.abs(ref["theta"]))
+    for h in (1e-3, 5e-3):
+        errors = []
+        for stiffness in (False, True):
+            theta = couple(bodies["mujoco"], ankle, "mujoco", T_END, h, stiffness=stiffness)["theta"]
+            errors.append(np.max(np.abs(theta - ref["theta"][:: round(h / 1e-3)])) / peak)
+        assert errors[1] < 0.75 * errors[0], (h, errors)
