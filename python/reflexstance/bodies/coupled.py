@@ -100,7 +100,9 @@ class Run:
     columns: dict
     h: float
     fell_at: float | None = None
-    wall: dict = field(default_factory=dict)  # seconds spent in each FMU's calls, and in all
+    #: wall time [s]: "body initialization" (building the body's model), then over the steps
+    #: "body" and each ankle (their calls) and "total" (the whole loop, the master included)
+    wall: dict = field(default_factory=dict)
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.columns[name]
@@ -132,7 +134,7 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
         clock = _time.perf_counter
         t0 = clock()
         body_slave.initialize(tolerance=None, **push.parameters(), **(body_params or {}))
-        wall["body"] += clock() - t0
+        wall["body initialization"] = clock() - t0
         names = ["theta", "omega", "M_mus", *record] + [f"{a}.{v}" for a in ankles for v in ("M_mus", "F_ta", "F_sol")]
         data = np.full((n + 1, len(names)), np.nan)
         started = False
