@@ -5,8 +5,9 @@ Bodies:
 * "mujoco", "opensim": the paper's single segment (MujocoSegment.py, OpensimSegment.py);
   one ReflexAnkle (n_legs = 2, its default) on theta, omega; its M_mus drives the body.
 * "myoleg": MyoLeg standing (MyoLegStanding.py); two ReflexAnkle instances, left and
-  right, n_legs = 1 each, fed that ankle's angle and velocity (`angle="joint"`) or the
-  lean of the body about the ankle axis (`angle="lean"`); their M_mus are M_ank_l, M_ank_r.
+  right, n_legs = 1 each, fed the lean of the body about the ankle axis (`angle="lean"`,
+  the default: the paper's theta) or that ankle's joint angle and velocity
+  (`angle="joint"`; docs/bodies.md says why both); their M_mus are M_ank_l, M_ank_r.
 
 The master (`couple`): at each communication point t_k = k h, the body's outputs (states:
 no feedthrough) go to the ankles (fmi2SetReal, held over the step), the ankles' M_mus at
@@ -86,7 +87,7 @@ def open_body(path: str | Path, name: str = "body") -> Slave:
     return slave
 
 
-def wiring(body: str, angle: str = "joint"):
+def wiring(body: str, angle: str = "lean"):
     if body == "myoleg":
         if angle not in ("joint", "lean"):
             raise ValueError(f"angle {angle!r}: 'joint' (each ankle's angle) or 'lean' (the body's about the ankle axis)")
@@ -110,7 +111,7 @@ class Run:
 
 def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float, h: float,
            push: Push = Push(), ankle_params: dict | None = None, body_params: dict | None = None,
-           angle: str = "joint", stiffness: bool = False, record=(), tolerance: float | None = None) -> Run:
+           angle: str = "lean", stiffness: bool = False, record=(), tolerance: float | None = None) -> Run:
     """fmpy master (module text). Columns: theta (the angle the ankles see, left one for
     MyoLeg), omega, M_mus (sum of the ankles), the body's `record` outputs, and for each ankle
     its M_mus, F_ta, F_sol. A fall ends the run (rows after it NaN, `fell_at` its time)."""
@@ -245,3 +246,24 @@ def convergence_table(bodies: dict, ankle_fmu, steps=(2e-3, 1e-3, 5e-4, 2.5e-4),
         lines.append(f"| {h * 1e3:g} | " + " | ".join(f"{errors[n][i]:.2e}" for n in bodies) + " |")
     lines.append("| fitted order | " + " | ".join(f"{fitted_order(steps, errors[n]):.2f}" for n in bodies) + " |")
     return "\n".join(lines), errors
+
+
+def stiffness_table(segment_fmu, ankle_fmu, steps=(1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2), push: Push = Push(),
+                    t_end: float = 4.0) -> str:
+    """Markdown: the MuJoCo segment + ReflexAnkle, held and with the interface stiffness,
+    error against ReflexStance.fmu at each step (its points every h; docs/bodies.md)."""
+    ref = reference(push, t_end, 1e-3)
+    peak = float(np.max(np.abs(ref["theta"])))
+    lines = ["| h [ms] | held | held + interface stiffness |", "|---|---|---|"]
+    for h in steps:
+        cells = []
+        for stiffness in (False, True):
+            try:
+                run = couple(segment_fmu, ankle_fmu, "mujoco", t_end, h, push, stiffness=stiffness)
+            except BodyFell as failed:  # ReflexAnkle's integrator gave up on the stairs
+                cells.append(f"ReflexAnkle's step fails at {failed.time:g} s")
+                continue
+            theta = run["theta"]
+            cells.append(f"{np.nanmax(np.abs(theta - ref['theta'][:: round(h / 1e-3)][: len(theta)])) / peak:.2e}")
+        lines.append(f"| {h * 1e3:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
