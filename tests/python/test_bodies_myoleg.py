@@ -220,3 +220,18 @@ def test_the_fmus_lean_and_its_velocity_are_the_models():
     lean, omega = np.array(lean), np.array(omega)
     central = (lean[2:] - lean[:-2]) / 2e-3
     assert np.max(np.abs(central - omega[1:-1])) < 0.01 * np.max(np.abs(omega))
+
+
+def test_a_mujoco_warning_ends_the_run_instead_of_a_reset(body_fmu, tmp_path, monkeypatch):
+    # A moment MuJoCo cannot integrate (its acceleration overflows): MuJoCo warns and would
+    # reset the model and go on from the initial pose; the FMU ends the run there, with the
+    # warning as the reason, and writes no MUJOCO_LOG.TXT into the working directory.
+    monkeypatch.chdir(tmp_path)
+    with open_body(body_fmu) as slave:
+        slave.initialize(tolerance=None)
+        slave.set(M_ank_l=1e14)
+        with pytest.raises(BodyFell, match="MuJoCo warned mjWARN_BADQACC .* it would reset the model and go on"):
+            slave.step(0.0, 1e-3)
+        assert slave.fmu.getInteger([slave.vr["fell"]]) == [1]
+        assert slave.get("fall_time") == [0.0]
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -101,6 +101,8 @@ class Run:
     columns: dict
     h: float
     fell_at: float | None = None
+    #: why the body FMU ended the run (its logged reason), None while it stood
+    fell_reason: str | None = None
     #: wall time [s]: "body initialization" (building the body's model), then over the steps
     #: "body" and each ankle (their calls) and "total" (the whole loop, the master included)
     wall: dict = field(default_factory=dict)
@@ -139,7 +141,7 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
         names = ["theta", "omega", "M_mus", *record] + [f"{a}.{v}" for a in ankles for v in ("M_mus", "F_ta", "F_sol")]
         data = np.full((n + 1, len(names)), np.nan)
         started = False
-        fell_at = None
+        fell_at = fell_reason = None
         start = clock()
         for k in range(n + 1):
             t = k * h
@@ -173,14 +175,14 @@ def couple(body_fmu: str | Path, ankle_fmu: str | Path, body: str, t_end: float,
                 body_slave.step(t, h)
                 wall["body"] += clock() - c
             except BodyFell as fell:
-                fell_at = fell.time
+                fell_at, fell_reason = fell.time, str(fell)
                 break
             for w in wires:
                 c = clock()
                 ankles[w[0]].step(t, h)
                 wall[w[0]] += clock() - c
         wall["total"] = clock() - start
-        return Run(np.arange(n + 1) * h, {nm: data[:, i] for i, nm in enumerate(names)}, h, fell_at, wall)
+        return Run(np.arange(n + 1) * h, {nm: data[:, i] for i, nm in enumerate(names)}, h, fell_at, fell_reason, wall)
     finally:
         for a in ankles.values():
             a.free()

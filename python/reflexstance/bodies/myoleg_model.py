@@ -103,7 +103,7 @@ def _compile(spec):
 
 
 def build(timestep: float = 2.5e-4, contact_timeconst: float = 0.002, contact_solimp=(0.9, 0.95, 0.001),
-          integrator: str = "implicitfast"):
+          integrator: str = "implicitfast", ankle_armature: float | None = None):
     """(model, data, info): the standing MyoLeg (module text), at rest upright on the floor.
 
     info: dict with `ankle_dofs` (dof indices, left, right), `q_upright` (ankle angles of
@@ -146,6 +146,8 @@ def build(timestep: float = 2.5e-4, contact_timeconst: float = 0.002, contact_so
         joint = spec.joint(name)
         joint.axis = body_rot.T @ (sign * line)
         joint.damping = [0.0, 0.0, 0.0]
+        if ankle_armature is not None:
+            joint.armature = ankle_armature
     m = _compile(spec)
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)

@@ -19,8 +19,8 @@ Outputs, in the stance model's convention (forward positive, zero upright):
   feet stay down).
 
 Parameters: timestep (MuJoCo's, 0.25 ms; each communication step is a whole number of
-them, `max_substep`), contact_timeconst (solref of the floor, 0.002 s), theta_fall (0.5 rad
-as ReflexStance). A MuJoCo warning (a bad acceleration: MuJoCo would reset the data and go
+them, `max_substep`), contact_timeconst (solref of the floor, 0.002 s), ankle_armature
+(myo-sim's 0.01 kg.m^2), theta_fall (0.5 rad as ReflexStance). A MuJoCo warning (a bad acceleration: MuJoCo would reset the data and go
 on) ends the run as a fall does, with the warning as the reason.
 """
 import math
@@ -40,8 +40,10 @@ class MyoLegStanding(BodySlave):
         super().__init__(**kwargs)
         self.timestep = 2.5e-4
         self.contact_timeconst = 0.002
+        self.ankle_armature = 0.01
         for name, doc in (("timestep", "MuJoCo's time step [s]"),
-                          ("contact_timeconst", "time constant of the floor contact (solref) [s]")):
+                          ("contact_timeconst", "time constant of the floor contact (solref) [s]"),
+                          ("ankle_armature", "armature of each ankle joint (myo-sim's: 0.01) [kg.m2]")):
             self.register_variable(Real(name, description=doc, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed))
         self.model = None
@@ -64,7 +66,8 @@ class MyoLegStanding(BodySlave):
         self.mm = myoleg_model
         self.max_substep = self.timestep
         self.model, self.data, self.info = myoleg_model.build(timestep=self.timestep,
-                                                              contact_timeconst=self.contact_timeconst)
+                                                              contact_timeconst=self.contact_timeconst,
+                                                              ankle_armature=self.ankle_armature)
         m, d, info = self.model, self.data, self.info
         self.dofs = list(info["ankle_dofs"])
         self.qadr = list(info["ankle_qpos"])
