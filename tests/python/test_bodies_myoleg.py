@@ -230,7 +230,7 @@ def test_a_mujoco_warning_ends_the_run_instead_of_a_reset(body_fmu, tmp_path, mo
     with open_body(body_fmu) as slave:
         slave.initialize(tolerance=None)
         slave.set(M_ank_l=1e14)
-        with pytest.raises(BodyFell, match="MuJoCo warned mjWARN_BADQACC .* it would reset the model and go on"):
+        with pytest.raises(BodyFell, match=r"MuJoCo warned mjWARN_BADQACC .*\(it would reset the model and go on\)"):
             slave.step(0.0, 1e-3)
         assert slave.fmu.getInteger([slave.vr["fell"]]) == [1]
         assert slave.get("fall_time") == [0.0]
