@@ -107,7 +107,9 @@ def main(argv=None) -> int:
     i = int(np.argmax(np.where(finite, np.abs(lean), -1)))
     print(f"peak sway {math.degrees(lean[i]):+.4f} deg ({lean[i]:+.6g} rad) at t = {run.time[i]:.3f} s")
     if run.fell_at is None:
-        print(f"stood: yes (|sway| at {args.stop:g} s: {abs(math.degrees(lean[-1])):.3g} deg)")
+        growing = run.time[i] >= args.stop - 0.1 * (args.stop - args.onset)
+        note = "; the sway was still growing at the end: run longer to see whether it falls" if growing else ""
+        print(f"stood: yes, no fall by {args.stop:g} s (|sway| then {abs(math.degrees(lean[-1])):.3g} deg{note})")
     else:
         print(f"stood: no, fell at t = {run.fell_at:.3f} s")
     print(f"wrote {out / (args.body + '.csv')} and {out / (args.body + '.png')}")
