@@ -5,6 +5,7 @@
 //! structured array.
 
 mod experiment;
+mod identify;
 
 use experiment::{Experiment, ExperimentError, InputTable, Run, Stepping};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -219,5 +220,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(roots, m)?)?;
     m.add_function(wrap_pyfunction!(chart, m)?)?;
     m.add_function(wrap_pyfunction!(variables, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::simulate_recording_py, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::simulate_recordings, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::linearization, m)?)?;
     Ok(())
 }

@@ -14,5 +14,6 @@ pub mod ankle;
 pub mod cosimulation;
 pub mod model_description;
 pub mod model_description3;
+pub mod sensitivity;
 pub mod simulation;
 pub mod variables;
