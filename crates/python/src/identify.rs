@@ -63,7 +63,7 @@ fn as_python<'py>(py: Python<'py>, run: &RecordingRun) -> RunBytes<'py> {
 /// The recording's held input through the model: (states [n, 6] as native-endian f64 bytes,
 /// sensitivities [n, P, 6] likewise, accepted steps).
 #[pyfunction]
-#[pyo3(name = "simulate_recording", signature = (start_values, times, m_p, sensitivities, rtol, du_ta=None, du_sol=None))]
+#[pyo3(name = "simulate_recording", signature = (start_values, times, m_p, sensitivities, rtol, sway=1e-3, du_ta=None, du_sol=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_recording_py<'py>(
     py: Python<'py>,
@@ -72,20 +72,21 @@ pub fn simulate_recording_py<'py>(
     m_p: Vec<f64>,
     sensitivities: Vec<String>,
     rtol: f64,
+    sway: f64,
     du_ta: Option<Vec<f64>>,
     du_sol: Option<Vec<f64>>,
 ) -> PyResult<RunBytes<'py>> {
     let params = params(&start_values)?;
     let input = held_inputs(times, m_p, du_ta, du_sol)?;
     let which = sensitive(&sensitivities)?;
-    let run = py.detach(|| simulate_recording(&params, &input, &which, rtol)).map_err(to_py_err)?;
+    let run = py.detach(|| simulate_recording(&params, &input, &which, rtol, sway)).map_err(to_py_err)?;
     Ok(as_python(py, &run))
 }
 
 /// [`simulate_recording_py`] for several parameter sets on `threads` threads: per set
 /// (run, None) or (None, the error's message), so one failed set does not hide the others.
 #[pyfunction]
-#[pyo3(signature = (list_of_start_values, times, m_p, sensitivities, rtol, threads, du_ta=None, du_sol=None))]
+#[pyo3(signature = (list_of_start_values, times, m_p, sensitivities, rtol, threads, sway=1e-3, du_ta=None, du_sol=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_recordings<'py>(
     py: Python<'py>,
@@ -95,6 +96,7 @@ pub fn simulate_recordings<'py>(
     sensitivities: Vec<String>,
     rtol: f64,
     threads: usize,
+    sway: f64,
     du_ta: Option<Vec<f64>>,
     du_sol: Option<Vec<f64>>,
 ) -> PyResult<Vec<(Option<RunBytes<'py>>, Option<String>)>> {
@@ -114,7 +116,7 @@ pub fn simulate_recordings<'py>(
                 scope.spawn(|| loop {
                     let index = next.fetch_add(1, Ordering::Relaxed);
                     let Some(params) = sets.get(index) else { break };
-                    let run = simulate_recording(params, &input, &which, rtol);
+                    let run = simulate_recording(params, &input, &which, rtol, sway);
                     results.lock().expect("no thread panics holding it")[index] = Some(run);
                 });
             }

@@ -38,7 +38,7 @@
 //! where an input changes; with the delay among the parameters also at `t_k + tau`, where
 //! `M_p(t - tau)`, and with it the sensitivity's right-hand side, jumps.
 
-use crate::simulation::{error_scales, solver_options, SimulationError};
+use crate::simulation::{error_scales, solver_options, SimulationError, REFERENCE_SWAY};
 use nalgebra::{SMatrix, SVector};
 use num_dual::{Derivative, DualSVec64};
 use reflex_dde::{DdeSystem, ErrorScales, Solver};
@@ -251,13 +251,22 @@ fn check(params: &Params, input: &HeldInputs, which: &[Sensitive]) -> Result<(),
 
 /// Runs the recording's input through the model from the upright equilibrium, reporting
 /// the states at the sample times and, for each parameter of `which` (at most 5), their
-/// sensitivities, with the relative tolerance `rtol`.
-pub fn simulate_recording(params: &Params, input: &HeldInputs, which: &[Sensitive], rtol: f64) -> Result<RecordingRun, RecordingError> {
+/// sensitivities, with the relative tolerance `rtol` of motions of the size `sway` \[rad\]
+/// (the error weights of [`crate::simulation`] scaled from its reference sway of
+/// 1e-3 rad: a record in the model's linear range sways by 1e-5 rad, where those weights
+/// would let the error reach rtol times a hundred times the motion).
+pub fn simulate_recording(params: &Params, input: &HeldInputs, which: &[Sensitive], rtol: f64, sway: f64) -> Result<RecordingRun, RecordingError> {
     check(params, input, which)?;
+    if !(sway.is_finite() && sway > 0.0) {
+        return Err(RecordingError::BadRecording(format!("sway {sway} rad is not a positive finite number")));
+    }
+    if !(rtol.is_finite() && rtol > 0.0) {
+        return Err(SimulationError::BadTolerance(rtol).into());
+    }
     macro_rules! dispatch {
         ($($p:literal => $n:literal),*) => {
             match which.len() {
-                $($p => run::<$p, $n>(params, input, which.try_into().expect("length checked"), rtol),)*
+                $($p => run::<$p, $n>(params, input, which.try_into().expect("length checked"), rtol, sway),)*
                 n => Err(RecordingError::BadRecording(format!("{n} sensitivities asked for: at most 5 (u, kp, kv, kf, tau)"))),
             }
         };
@@ -265,7 +274,7 @@ pub fn simulate_recording(params: &Params, input: &HeldInputs, which: &[Sensitiv
     dispatch!(0 => 6, 1 => 12, 2 => 18, 3 => 24, 4 => 30, 5 => 36)
 }
 
-fn run<const P: usize, const N: usize>(params: &Params, input: &HeldInputs, which: [Sensitive; P], rtol: f64) -> Result<RecordingRun, RecordingError> {
+fn run<const P: usize, const N: usize>(params: &Params, input: &HeldInputs, which: [Sensitive; P], rtol: f64, sway: f64) -> Result<RecordingRun, RecordingError> {
     debug_assert_eq!(N, N_STATES * (P + 1));
     let model = StanceModel::new(params.clone());
     let equilibrium = model.equilibrium().map_err(SimulationError::from)?;
@@ -300,7 +309,7 @@ fn run<const P: usize, const N: usize>(params: &Params, input: &HeldInputs, whic
     let mut nominal = [0.0; N];
     let mut centre = [0.0; N];
     for b in 0..=P {
-        let divisor = if b == 0 { 1.0 } else { which[b - 1].scale(params, force) };
+        let divisor = if b == 0 { 1.0 } else { which[b - 1].scale(params, force) } * (REFERENCE_SWAY / sway);
         for i in 0..N_STATES {
             nominal[N_STATES * b + i] = scales.nominal[i] / divisor;
             centre[N_STATES * b + i] = if b == 0 { scales.centre[i] } else { aug0[N_STATES * b + i] };

@@ -1,0 +1,193 @@
+"""Frequency-domain identification from a periodic perturbation (PRTS, multisine).
+
+FRF estimate. The first period is dropped (transient); over each later whole period p the
+Fourier coefficients at the harmonics w_k = 2 pi k / T give H_p(w_k) = Theta_p / U_p, with
+U the exact coefficient of the held input (reflexstance.measures) and Theta that of the
+theta samples. The estimate is the mean over the P periods and its variance that of the
+mean, |H_p - H|^2 summed / (P (P - 1)): sensor and motor noise are not periodic, so they
+average out and show as spread, and since M_p is applied from outside the loop the noise
+is uncorrelated with it (no closed-loop bias in theta / M_p). Only excited harmonics
+(|U| above 1 % of the largest; a PRTS excites the odd ones) are used.
+
+Model fit. The linearised stance DDE about the upright equilibrium (native core:
+x' = A0 x + A1 x(t - tau) + b M_p), H(i w) = e_theta^T (i w I - A0 - A1 e^{-i w tau})^{-1} b,
+is fitted to the estimate on the excited harmonics, each residual (real and imaginary
+part) divided by its standard deviation sqrt(var / 2): weighted least squares by
+Levenberg-Marquardt with central-difference derivatives (each H costs microseconds).
+Covariance (J^T J)^{-1} in those units: it takes the estimated variances as known, which
+holds for many periods (P - 1 degrees of freedom per frequency).
+
+The linearisation holds only where the activation switch tanh(SC (e - a)) stays in its
+linear range (`measures.linear_sway_limit`): beyond it the record's harmonics mix and the
+fit returns the describing function, not the model's parameters (docs/identification.md).
+
+Baseline: Peterka's independent-channel model (Peterka 2002), an inverted pendulum of
+inertia J and gravity stiffness m g h under the corrective torque
+T_c = (K_p + K_d s) e^{-s tau} theta (tau_f s + 1) / (tau_f s + 1 - K_t),
+i.e. proportional-derivative feedback with a delay and positive torque feedback of gain
+K_t through a low-pass of time constant tau_f (fixed at 10 s), gains relative to m g h:
+H_IC(s) = 1 / (J s^2 - m g h + T_c / theta), fitted to the same estimate with the same
+weights.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _native
+from .identify_time import levenberg_marquardt
+
+EXCITED_FRACTION = 1e-2
+TORQUE_FEEDBACK_TIME_CONSTANT = 10.0  # [s] tau_f of the independent-channel baseline
+
+
+def detect_period(m_p: np.ndarray) -> int | None:
+    """Smallest lag (samples) over which M_p repeats exactly after its first quarter, or None."""
+    n = len(m_p)
+    x = m_p[n // 4:]
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    for lag in range(2, len(x) // 2 + 1):
+        if np.max(np.abs(x[lag:] - x[:-lag])) <= 1e-9 * scale:
+            return lag
+    return None
+
+
+class FRF:
+    """The estimated frequency response theta / M_p at the excited harmonics."""
+
+    def __init__(self, omega, h, var, periods, period):
+        self.omega, self.h, self.var, self.periods, self.period = omega, h, var, periods, period
+
+
+def estimate_frf(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, period_samples: int) -> FRF:
+    h = float(time[1] - time[0])
+    if np.max(np.abs(np.diff(time) - h)) > 1e-6 * h:
+        raise ValueError("frequency method: the samples are not equally spaced")
+    n_per = period_samples
+    periods = len(time) // n_per - 1
+    if periods < 2:
+        raise ValueError(f"frequency method: the record holds {len(time) * h:.3g} s, {len(time) // n_per} periods "
+                         f"of {n_per * h:.3g} s; need the first (transient) plus at least 2 more")
+    k = np.arange(1, n_per // 2)
+    omega = 2 * np.pi * k / (n_per * h)
+    starts = np.arange(n_per) * h
+    hold = (1.0 - np.exp(-1j * omega * h)) / (1j * omega)
+    basis = np.exp(-1j * np.outer(starts, omega))  # [n_per, K]
+    hs, us = [], []
+    for p in range(1, periods + 1):
+        sl = slice(p * n_per, (p + 1) * n_per)
+        u_k = 2.0 / (n_per * h) * (m_p[sl] @ basis) * hold
+        th_k = 2.0 / (n_per * h) * h * (theta[sl] @ basis)
+        hs.append(th_k / np.where(u_k == 0, np.nan, u_k))
+        us.append(u_k)
+    u_abs = np.abs(us[0])
+    excited = u_abs > EXCITED_FRACTION * u_abs.max()
+    hs = np.array(hs)[:, excited]
+    mean = hs.mean(axis=0)
+    var = np.sum(np.abs(hs - mean) ** 2, axis=0) / (periods * (periods - 1))
+    return FRF(omega[excited], mean, var, periods, n_per * h)
+
+
+def stance_response(values: dict, omega: np.ndarray) -> np.ndarray:
+    """H(i w) of the linearised stance model at the parameters `values` (native core)."""
+    a0, a1, b, tau, _ = _native.linearization(list(values.items()))
+    a0 = np.array(a0).reshape(6, 6)
+    a1 = np.array(a1).reshape(6, 6)
+    m = 1j * omega[:, None, None] * np.eye(6) - a0 - a1 * np.exp(-1j * omega * tau)[:, None, None]
+    return np.linalg.solve(m, np.broadcast_to(np.array(b, complex), (len(omega), 6))[..., None])[:, 4, 0]
+
+
+def independent_channel_response(q: dict, omega: np.ndarray, inertia: float, mgh: float) -> np.ndarray:
+    s = 1j * omega
+    tf = TORQUE_FEEDBACK_TIME_CONSTANT
+    corrective = (q["Kp"] + q["Kd"] * s) * mgh * np.exp(-s * q["tau"]) * (tf * s + 1) / (tf * s + 1 - q["Kt"])
+    return 1.0 / (inertia * s * s - mgh + corrective)
+
+
+def _weighted_fit(response, names, x0, lower, upper, frf: FRF, max_iterations):
+    sd = np.sqrt(np.maximum(frf.var, (1e-12 * np.abs(frf.h)) ** 2) / 2.0)
+    x0 = np.asarray(x0, float)
+    scale = np.maximum(np.abs(x0), 1e-3)
+
+    def residual(z):
+        d = (frf.h - response(z * scale)) / sd
+        return np.concatenate([d.real, d.imag])
+
+    def rj(z):
+        r = residual(z)
+        jac = np.empty((len(r), len(z)))
+        for i in range(len(z)):
+            step = 1e-6 * max(abs(z[i]), 1e-3)
+            zp, zm = z.copy(), z.copy()
+            zp[i] += step
+            zm[i] -= step
+            jac[:, i] = (residual(zp) - residual(zm)) / (2 * step)
+        if not np.all(np.isfinite(r)) or not np.all(np.isfinite(jac)):
+            raise ValueError("the model response is not finite here")
+        return r, jac
+
+    z, r, jac, iterations, converged, reason = levenberg_marquardt(rj, x0 / scale, lower / scale, upper / scale,
+                                                                   max_iterations, xtol=1e-12)
+    out = dict(iterations=iterations, converged=converged, reason=reason)
+    if r is None:
+        return out
+    values = z * scale
+    jw = jac / scale[None, :]
+    jtj = jw.T @ jw
+    try:
+        cov = np.linalg.inv(jtj)
+    except np.linalg.LinAlgError:
+        cov = np.linalg.pinv(jtj)
+    fitted = response(values)
+    vaf = 100.0 * (1.0 - np.sum(np.abs(frf.h - fitted) ** 2) / np.sum(np.abs(frf.h) ** 2))
+    dof = max(len(r) - len(names), 1)
+    out.update(values=values, cov=cov, fisher_relative=(jw * values[None, :]).T @ (jw * values[None, :]),
+               fitted=fitted, vaf=float(vaf), chi2_per_dof=float(r @ r / dof))
+    return out
+
+
+def fit_frequency(frf: FRF, names, start: dict, fixed: dict, bounds: dict, max_iterations: int) -> dict:
+    def response(x):
+        p = dict(fixed)
+        p.update(zip(names, map(float, x)))
+        return stance_response(p, frf.omega)
+
+    lower = np.array([bounds[n][0] for n in names], float)
+    upper = np.array([bounds[n][1] for n in names], float)
+    x0 = np.array([start[n] for n in names], float)
+    if "tau" in names:
+        # The delay makes the cost multimodal in phase: start from the best of a grid.
+        i = names.index("tau")
+        best = None
+        for tau in np.linspace(max(lower[i], 0.02), min(upper[i], 0.3), 15):
+            x = x0.copy()
+            x[i] = tau
+            try:
+                d = (frf.h - response(x)) / np.sqrt(np.maximum(frf.var, 1e-300))
+                cost = float(np.sum(np.abs(d) ** 2))
+            except (ValueError, np.linalg.LinAlgError):
+                continue
+            if np.isfinite(cost) and (best is None or cost < best[0]):
+                best = (cost, x)
+        if best is not None:
+            x0 = best[1]
+    return _weighted_fit(response, names, x0, lower, upper, frf, max_iterations)
+
+
+def fit_independent_channel(frf: FRF, inertia: float, mgh: float, max_iterations: int = 100) -> dict:
+    names = ["Kp", "Kd", "tau", "Kt"]
+    lower = np.array([0.0, 0.0, 0.0, -5.0])
+    upper = np.array([20.0, 10.0, 0.5, 0.99])
+
+    def response(x):
+        return independent_channel_response(dict(zip(names, x)), frf.omega, inertia, mgh)
+
+    best = None
+    for tau in (0.05, 0.1, 0.15, 0.2):
+        for kp in (1.2, 2.0):
+            res = _weighted_fit(response, names, [kp, 0.3, tau, 0.1], lower, upper, frf, max_iterations)
+            if "values" in res and (best is None or res["chi2_per_dof"] < best["chi2_per_dof"]):
+                best = res
+    if best is None:
+        return dict(converged=False, reason="the independent-channel model did not fit from any start")
+    best["names"] = names
+    return best
