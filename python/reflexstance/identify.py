@@ -187,6 +187,16 @@ def _slowest_time_scale(values: Mapping[str, float]) -> float:
     return max(scales)
 
 
+def _slowest_decay(values: Mapping[str, float]) -> float:
+    """|Re| of the rightmost characteristic root [1/s] (0 if unstable or unknown)."""
+    from . import _native
+    try:
+        re = _native.roots(list(values.items()), 1)[0][0]
+    except ValueError:
+        return 0.0
+    return -re if re < 0 else 0.0
+
+
 def _bounds(name: str, defaults: dict) -> tuple[float, float]:
     return {"u": (0.0, 1.0), "tau": (0.0, 1.0), "kf": (-1.0, 1.0)}.get(name, (-np.inf, np.inf))
 
@@ -210,7 +220,7 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
         max_iterations: int = 50, period: float | None = None, use_emg: bool = True,
         baseline: bool = True) -> Identification:
     """Fits the parameters `fit` to `recording` (a Recording, or a CSV path)."""
-    from .identify_frequency import detect_period, estimate_frf, fit_frequency, fit_independent_channel
+    from .identify_frequency import detect_period, estimate_frf, fit_frequency, fit_independent_channel, transient_periods
     from .identify_stats import summarise
     from .identify_time import fit_time
 
@@ -253,9 +263,12 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
     if method == "frequency" and n_per is None:
         raise ValueError("frequency method: M_p does not repeat (no period found); give a periodic stimulus "
                          "(reflexstance.signals.prts / multisine) or period=")
+    dt = float(rec.time[1] - rec.time[0])
+    skip = 1
     if n_per is not None:
+        skip = transient_periods(_slowest_decay({**base, **start}), n_per * dt)
         try:
-            frf = estimate_frf(rec.time, rec.m_p, rec.theta, n_per)
+            frf = estimate_frf(rec.time, rec.m_p, rec.theta, n_per, skip)
         except ValueError:
             if method == "frequency":
                 raise
@@ -263,6 +276,13 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
 
     if method == "frequency":
         res = fit_frequency(frf, names, start, base, bounds, max_iterations)
+        if "values" in res:
+            # The transient as the fitted model decays: refit if it needs more periods.
+            fitted_skip = transient_periods(_slowest_decay({**base, **dict(zip(names, res["values"]))}), n_per * dt)
+            if fitted_skip > skip:
+                skip = fitted_skip
+                frf = estimate_frf(rec.time, rec.m_p, rec.theta, n_per, skip)
+                res = fit_frequency(frf, names, dict(zip(names, map(float, res["values"]))), base, bounds, max_iterations)
         vaf = res.get("vaf")
     else:
         channels = rec.channels() if use_emg else ["theta"]
@@ -304,7 +324,7 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
                 from .identify_frequency import stance_response
                 p = dict(base)
                 p.update(zip(names, res["values"]))
-                fitted = stance_response(p, frf.omega)
+                fitted = stance_response(p, frf.omega, frf.dt)
                 stance_vaf = float(100 * (1 - np.sum(np.abs(frf.h - fitted) ** 2) / np.sum(np.abs(frf.h) ** 2)))
             out.baseline = {"model": "independent channel (Peterka 2002): Kp, Kd relative to m g h, tau, Kt; tau_f = 10 s",
                             "estimates": est, "converged": bool(ic["converged"]), "frf_vaf": ic["vaf"],

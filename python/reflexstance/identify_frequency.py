@@ -1,6 +1,7 @@
 """Frequency-domain identification from a periodic perturbation (PRTS, multisine).
 
-FRF estimate. The first period is dropped (transient); over each later whole period p the
+FRF estimate. The first periods are dropped (the transient: as many as the slowest
+mode of the model needs to decay by e^-8, `transient_periods`); over each later whole period p the
 Fourier coefficients at the harmonics w_k = 2 pi k / T give H_p(w_k) = Theta_p / U_p, with
 U the exact coefficient of the held input (reflexstance.measures) and Theta that of the
 theta samples. The estimate is the mean over the P periods and its variance that of the
@@ -37,6 +38,9 @@ from . import _native
 from .identify_time import levenberg_marquardt
 
 EXCITED_FRACTION = 1e-2
+#: Highest frequency fitted [Hz]: sway FRFs carry little above it (the body's inertia filters
+#: the perturbation by ~1/f^2), and posture labs report them up to a few Hz.
+MAX_FREQUENCY = 5.0
 TORQUE_FEEDBACK_TIME_CONSTANT = 10.0  # [s] tau_f of the independent-channel baseline
 
 
@@ -51,56 +55,94 @@ def detect_period(m_p: np.ndarray) -> int | None:
     return None
 
 
+def transient_periods(decay_rate: float, period: float) -> int:
+    """Whole periods for a mode decaying at `decay_rate` [1/s] to fall by e^-8 (at least 1)."""
+    if not decay_rate > 0:
+        return 1
+    return max(1, int(np.ceil(8.0 / (decay_rate * period))))
+
+
 class FRF:
     """The estimated frequency response theta / M_p at the excited harmonics."""
 
-    def __init__(self, omega, h, var, periods, period):
-        self.omega, self.h, self.var, self.periods, self.period = omega, h, var, periods, period
+    def __init__(self, omega, h, var, periods, period, dt):
+        self.omega, self.h, self.var, self.periods, self.period, self.dt = omega, h, var, periods, period, dt
 
 
-def estimate_frf(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, period_samples: int) -> FRF:
+def estimate_frf(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, period_samples: int, skip: int = 1,
+                 max_frequency: float = MAX_FREQUENCY) -> FRF:
+    """The FRF over the whole periods after the first `skip` (the transient), at the excited
+    harmonics up to `max_frequency` [Hz]."""
     h = float(time[1] - time[0])
     if np.max(np.abs(np.diff(time) - h)) > 1e-6 * h:
         raise ValueError("frequency method: the samples are not equally spaced")
     n_per = period_samples
-    periods = len(time) // n_per - 1
+    periods = len(time) // n_per - skip
     if periods < 2:
         raise ValueError(f"frequency method: the record holds {len(time) * h:.3g} s, {len(time) // n_per} periods "
-                         f"of {n_per * h:.3g} s; need the first (transient) plus at least 2 more")
-    k = np.arange(1, n_per // 2)
+                         f"of {n_per * h:.3g} s; need {skip} for the transient to decay plus at least 2 more")
+    k = np.arange(1, min(n_per // 2, int(max_frequency * n_per * h) + 1))
     omega = 2 * np.pi * k / (n_per * h)
     starts = np.arange(n_per) * h
     hold = (1.0 - np.exp(-1j * omega * h)) / (1j * omega)
     basis = np.exp(-1j * np.outer(starts, omega))  # [n_per, K]
     hs, us = [], []
-    for p in range(1, periods + 1):
+    for p in range(skip, skip + periods):
         sl = slice(p * n_per, (p + 1) * n_per)
         u_k = 2.0 / (n_per * h) * (m_p[sl] @ basis) * hold
         th_k = 2.0 / (n_per * h) * h * (theta[sl] @ basis)
         hs.append(th_k / np.where(u_k == 0, np.nan, u_k))
         us.append(u_k)
     u_abs = np.abs(us[0])
-    excited = u_abs > EXCITED_FRACTION * u_abs.max()
+    excited = (u_abs > EXCITED_FRACTION * u_abs.max()) & (omega <= 2 * np.pi * max_frequency)
     hs = np.array(hs)[:, excited]
     mean = hs.mean(axis=0)
     var = np.sum(np.abs(hs - mean) ** 2, axis=0) / (periods * (periods - 1))
-    return FRF(omega[excited], mean, var, periods, n_per * h)
+    return FRF(omega[excited], mean, var, periods, n_per * h, h)
 
 
-def stance_response(values: dict, omega: np.ndarray) -> np.ndarray:
-    """H(i w) of the linearised stance model at the parameters `values` (native core)."""
-    a0, a1, b, tau, _ = _native.linearization(list(values.items()))
-    a0 = np.array(a0).reshape(6, 6)
-    a1 = np.array(a1).reshape(6, 6)
-    m = 1j * omega[:, None, None] * np.eye(6) - a0 - a1 * np.exp(-1j * omega * tau)[:, None, None]
-    return np.linalg.solve(m, np.broadcast_to(np.array(b, complex), (len(omega), 6))[..., None])[:, 4, 0]
+ALIASES = 3  # images m = -ALIASES..ALIASES of the sampled response (`sampled`)
 
 
-def independent_channel_response(q: dict, omega: np.ndarray, inertia: float, mgh: float) -> np.ndarray:
-    s = 1j * omega
+def sampled(response, omega: np.ndarray, h: float | None) -> np.ndarray:
+    """What the FRF estimate measures of a continuous response H: theta is sampled every h,
+    the input held over each sample, so the DFT ratio at w is
+    sum_m H(i (w + m w_s)) w / (w + m w_s), w_s = 2 pi / h (the hold's spectrum repeats
+    with the input samples' and falls off as 1 / (w + m w_s); H(-i w) = conj H(i w)).
+    The images shift the estimate by ~(w / w_s)^3 relative: 1e-4 at 5 Hz sampled at 100 Hz."""
+    if h is None:
+        return response(omega)
+    ws = 2 * np.pi / h
+    m = np.arange(-ALIASES, ALIASES + 1)
+    w = omega[None, :] + m[:, None] * ws  # [2M+1, K]
+    flat = w.ravel()
+    values = response(np.abs(flat))
+    values = np.where(flat < 0, np.conj(values), values).reshape(w.shape)
+    return np.sum(values * (omega[None, :] / w), axis=0)
+
+
+def stance_response(values: dict, omega: np.ndarray, h: float | None = None) -> np.ndarray:
+    """H(i w) of the linearised stance model at the parameters `values` (native core); with
+    the sample interval h, as the FRF estimate of a sampled record sees it (`sampled`)."""
+    start = list(values.items())
+
+    def continuous(w):
+        re, im = _native.moment_response(start, np.asarray(w, float).tolist())
+        return np.array(re) + 1j * np.array(im)
+
+    return sampled(continuous, omega, h)
+
+
+def independent_channel_response(q: dict, omega: np.ndarray, inertia: float, mgh: float,
+                                 h: float | None = None) -> np.ndarray:
     tf = TORQUE_FEEDBACK_TIME_CONSTANT
-    corrective = (q["Kp"] + q["Kd"] * s) * mgh * np.exp(-s * q["tau"]) * (tf * s + 1) / (tf * s + 1 - q["Kt"])
-    return 1.0 / (inertia * s * s - mgh + corrective)
+
+    def continuous(w):
+        s = 1j * w
+        corrective = (q["Kp"] + q["Kd"] * s) * mgh * np.exp(-s * q["tau"]) * (tf * s + 1) / (tf * s + 1 - q["Kt"])
+        return 1.0 / (inertia * s * s - mgh + corrective)
+
+    return sampled(continuous, omega, h)
 
 
 def _weighted_fit(response, names, x0, lower, upper, frf: FRF, max_iterations):
@@ -149,7 +191,7 @@ def fit_frequency(frf: FRF, names, start: dict, fixed: dict, bounds: dict, max_i
     def response(x):
         p = dict(fixed)
         p.update(zip(names, map(float, x)))
-        return stance_response(p, frf.omega)
+        return stance_response(p, frf.omega, frf.dt)
 
     lower = np.array([bounds[n][0] for n in names], float)
     upper = np.array([bounds[n][1] for n in names], float)
@@ -179,7 +221,7 @@ def fit_independent_channel(frf: FRF, inertia: float, mgh: float, max_iterations
     upper = np.array([20.0, 10.0, 0.5, 0.99])
 
     def response(x):
-        return independent_channel_response(dict(zip(names, x)), frf.omega, inertia, mgh)
+        return independent_channel_response(dict(zip(names, x)), frf.omega, inertia, mgh, frf.dt)
 
     best = None
     for tau in (0.05, 0.1, 0.15, 0.2):

@@ -6,6 +6,7 @@ pub mod actuator;
 pub mod equilibrium;
 pub mod elementary;
 pub mod input_signal;
+pub mod frequency_response;
 pub mod linearization;
 pub mod params;
 pub mod rhs;

@@ -144,3 +144,16 @@ pub fn linearization(py: Python<'_>, start_values: Vec<(String, f64)>) -> PyResu
         Ok((rows(&lin.a0), rows(&lin.a1), lin.b_moment.iter().copied().collect(), lin.tau, lin.equilibrium.force))
     })
 }
+
+/// `H(i w)` from `M_p` to theta of the linearisation at `start_values`, for each `w`
+/// [rad/s]: (real parts, imaginary parts); NaN where `i w` is a characteristic root.
+#[pyfunction]
+pub fn moment_response(py: Python<'_>, start_values: Vec<(String, f64)>, omegas: Vec<f64>) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let params = params(&start_values)?;
+    py.detach(|| {
+        let model = StanceModel::new(params);
+        let lin = model.linearize().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let h = lin.moment_response(reflex_model::rhs::THETA, &omegas);
+        Ok((h.iter().map(|v| v.map_or(f64::NAN, |c| c.re)).collect(), h.iter().map(|v| v.map_or(f64::NAN, |c| c.im)).collect()))
+    })
+}

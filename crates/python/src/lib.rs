@@ -223,5 +223,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::simulate_recording_py, m)?)?;
     m.add_function(wrap_pyfunction!(identify::simulate_recordings, m)?)?;
     m.add_function(wrap_pyfunction!(identify::linearization, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::moment_response, m)?)?;
     Ok(())
 }
