@@ -279,10 +279,14 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
         if "values" in res:
             # The transient as the fitted model decays: refit if it needs more periods.
             fitted_skip = transient_periods(_slowest_decay({**base, **dict(zip(names, res["values"]))}), n_per * dt)
-            if fitted_skip > skip:
-                skip = fitted_skip
+            available = len(rec.time) // n_per - 3
+            if fitted_skip > skip and skip < available:
+                skip = min(fitted_skip, available)
                 frf = estimate_frf(rec.time, rec.m_p, rec.theta, n_per, skip)
                 res = fit_frequency(frf, names, dict(zip(names, map(float, res["values"]))), base, bounds, max_iterations)
+            if fitted_skip > skip and "values" in res:
+                res["reason"] += (f"; the fitted model's slowest mode needs {fitted_skip} periods to decay, the record "
+                                  f"leaves {skip} for it: the FRF still holds part of the transient")
         vaf = res.get("vaf")
     else:
         channels = rec.channels() if use_emg else ["theta"]
@@ -309,7 +313,7 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
     reason = res["reason"]
     if converged and identifiable["unresolved"]:
         reason += "; the data do not separate " + "; ".join(u["combination"] for u in identifiable["unresolved"])
-    details.update({k: res[k] for k in ("fitted", "data", "hac_lags", "cov_white", "chi2_per_dof", "residual_variance") if k in res})
+    details.update({k: res[k] for k in ("fitted", "data", "ar_orders", "cov_white", "chi2_per_dof", "residual_variance") if k in res})
     details["frf"] = frf
     out = Identification(method, names, estimates, converged, int(res["iterations"]), _finite_or_none(vaf), correlations,
                          identifiable, reason=reason, details=details)

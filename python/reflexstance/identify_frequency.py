@@ -15,8 +15,9 @@ x' = A0 x + A1 x(t - tau) + b M_p), H(i w) = e_theta^T (i w I - A0 - A1 e^{-i w 
 is fitted to the estimate on the excited harmonics, each residual (real and imaginary
 part) divided by its standard deviation sqrt(var / 2): weighted least squares by
 Levenberg-Marquardt with central-difference derivatives (each H costs microseconds).
-Covariance (J^T J)^{-1} in those units: it takes the estimated variances as known, which
-holds for many periods (P - 1 degrees of freedom per frequency).
+Covariance (J^T J)^{-1} in those units, times (P - 1)/(P - 2) for the variances being
+estimated from P periods (`_small_sample`); it assumes the periods' deviations independent
+and Gaussian, and the model linear over the stimulus' sway.
 
 The linearisation holds only where the activation switch tanh(SC (e - a)) stays in its
 linear range (`measures.linear_sway_limit`): beyond it the record's harmonics mix and the
@@ -187,6 +188,15 @@ def _weighted_fit(response, names, x0, lower, upper, frf: FRF, max_iterations):
     return out
 
 
+def _small_sample(res: dict, frf: FRF) -> dict:
+    """Scales the covariance by (P - 1)/(P - 2): each frequency's variance is estimated from
+    P periods (2 (P - 1) degrees of freedom, real and imaginary part), and weights 1/var-hat
+    are on average (P - 1)/(P - 2) times the true ones (inverse chi-square mean)."""
+    if "cov" in res and frf.periods > 2:
+        res["cov"] = res["cov"] * (frf.periods - 1) / (frf.periods - 2)
+    return res
+
+
 def fit_frequency(frf: FRF, names, start: dict, fixed: dict, bounds: dict, max_iterations: int) -> dict:
     def response(x):
         p = dict(fixed)
@@ -212,7 +222,7 @@ def fit_frequency(frf: FRF, names, start: dict, fixed: dict, bounds: dict, max_i
                 best = (cost, x)
         if best is not None:
             x0 = best[1]
-    return _weighted_fit(response, names, x0, lower, upper, frf, max_iterations)
+    return _small_sample(_weighted_fit(response, names, x0, lower, upper, frf, max_iterations), frf)
 
 
 def fit_independent_channel(frf: FRF, inertia: float, mgh: float, max_iterations: int = 100) -> dict:
@@ -232,4 +242,4 @@ def fit_independent_channel(frf: FRF, inertia: float, mgh: float, max_iterations
     if best is None:
         return dict(converged=False, reason="the independent-channel model did not fit from any start")
     best["names"] = names
-    return best
+    return _small_sample(best, frf)

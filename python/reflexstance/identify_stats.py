@@ -15,33 +15,46 @@ import numpy as np
 IDENTIFIED_RELATIVE_STD = 0.25
 
 
-def hac_meat(jac: np.ndarray, resid: np.ndarray, lags: int) -> np.ndarray:
-    """sum over |l| <= lags of Bartlett weights (1 - |l|/(lags+1)) times
-    sum_t (J_t r_t)(J_{t-l} r_{t-l})^T: the covariance of the gradient J^T r when the
-    residuals are correlated over `lags` samples (Newey and West 1987)."""
-    g = jac * resid[:, None]
-    meat = g.T @ g
-    for lag in range(1, lags + 1):
-        w = 1.0 - lag / (lags + 1.0)
-        c = g[lag:].T @ g[:-lag]
-        meat += w * (c + c.T)
-    return meat
+MAX_AR_ORDER = 40
 
 
-def correlation_length(resid: np.ndarray, max_lag: int) -> int:
-    """Bandwidth for `hac_meat`: twice the lag at which the residuals' autocorrelation
-    first falls below 0.05 (at least 1, at most `max_lag`)."""
+def autoregression(resid: np.ndarray, max_order: int = MAX_AR_ORDER) -> tuple[np.ndarray, float]:
+    """AR model of the residuals, r_t + a_1 r_{t-1} + .. + a_p r_{t-p} = e_t: (a = [1, a_1..a_p],
+    innovation variance), order p <= max_order by Akaike's criterion, from the
+    autocovariance by Levinson-Durbin (Yule-Walker)."""
     r = resid - resid.mean()
     n = len(r)
-    if n < 4 or not np.any(r):
-        return 1
     size = 1 << int(np.ceil(np.log2(2 * n)))
     spectrum = np.fft.rfft(r, size)
-    acf = np.fft.irfft(spectrum * np.conj(spectrum), size)[:n]
-    acf /= acf[0]
-    below = np.nonzero(acf[: max_lag + 1] < 0.05)[0]
-    first = int(below[0]) if len(below) else max_lag
-    return int(min(max(2 * first, 1), max_lag))
+    acov = np.fft.irfft(spectrum * np.conj(spectrum), size)[: max_order + 1] / n
+    if acov[0] <= 0:
+        return np.array([1.0]), 0.0
+    a = np.array([1.0])
+    err = acov[0]
+    best = (n * np.log(err), a.copy(), err)
+    for p in range(1, min(max_order, n // 10) + 1):
+        k = -np.dot(a, acov[p:0:-1]) / err
+        a = np.concatenate([a, [0.0]])
+        a = a + k * a[::-1]
+        err *= (1.0 - k * k)
+        if err <= 0:
+            break
+        aic = n * np.log(err) + 2 * p
+        if aic < best[0]:
+            best = (aic, a.copy(), err)
+    return best[1], float(best[2])
+
+
+def colored_noise_meat(jac: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, int]:
+    """J^T Sigma J for residuals following their AR model (`autoregression`): with the
+    whitening filter A (A r = e, white of variance s_e^2), Sigma = s_e^2 A^-1 A^-T, so
+    J^T Sigma J = s_e^2 G^T G with G = A^-T J, the AR synthesis filter run backwards in time
+    over the columns of J. Returns (meat, AR order)."""
+    from scipy.signal import lfilter
+
+    a, s2 = autoregression(resid)
+    g = lfilter([1.0], a, jac[::-1], axis=0)[::-1]
+    return s2 * (g.T @ g), len(a) - 1
 
 
 def summarise(names: list[str], values: np.ndarray, cov: np.ndarray, fisher_relative: np.ndarray,

@@ -12,10 +12,10 @@ fit (so that EMG and sway count by their own noise).
 
 Covariance at the optimum. The textbook one, s^2 (J^T J)^{-1}, assumes residuals that are
 independent, of equal variance, and a correct model (sensor noise on theta). Motor noise
-(du_ta, du_sol) makes the residuals a low-passed, correlated process: then the reported
-covariance is the sandwich (J^T J)^{-1} M (J^T J)^{-1} with M the Newey-West estimate of
-the gradient's covariance over the residuals' correlation length (identify_stats). With
-white residuals M -> s^2 J^T J and the two agree. It still assumes the input M_p is
+(du_ta, du_sol) makes the residuals a low-passed, correlated process: so the reported
+covariance is the sandwich (J^T J)^{-1} J^T Sigma J (J^T J)^{-1} with Sigma the covariance
+of an autoregressive model of the residuals (order by Akaike's criterion, identify_stats).
+With white residuals the order is 0, Sigma = s^2 I, and it is the textbook one. It still assumes the input M_p is
 uncorrelated with the noise (true for an applied perturbation) and that the noise does
 not change the mean motion (the model is nonlinear: under motor noise the switches of the
 activation dynamics are crossed at random, which biases the fit; docs/identification.md
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _native
-from .identify_stats import correlation_length, hac_meat
+from .identify_stats import colored_noise_meat
 
 EXACT = ("u", "kp", "kv", "kf", "tau")
 STATE_INDEX = {"a_ta": 0, "a_sol": 1, "theta": 4, "omega": 5}
@@ -102,7 +102,20 @@ class TimeModel:
         return y, jac
 
 
-def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=50, xtol=1e-10, gtol=1e-12):
+def _stderr(jac, r):
+    dof = len(r) - jac.shape[1]
+    if dof <= 0:
+        return None
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * (r @ r / dof)
+    except np.linalg.LinAlgError:
+        return None
+    d = np.diag(cov)
+    return np.sqrt(d) if np.all(d > 0) else None
+
+
+def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=50, xtol=1e-10, gtol=1e-12,
+                        statistical=1e-2):
     """Minimises 0.5 |r(x)|^2 with Marquardt's scaled damping; a trial that fails (the
     simulation falls or does not run) counts as a rejected step. Returns
     (x, r, J, iterations, converged, reason)."""
@@ -112,7 +125,7 @@ def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=
     except (FitFailure, RuntimeError, ValueError) as error:
         return x, None, None, 0, False, f"the model does not run at the initial values: {error}"
     cost = 0.5 * r @ r
-    lam = 1e-3
+    lam = 1e-5
     for it in range(1, max_iterations + 1):
         jtj = jac.T @ jac
         g = jac.T @ r
@@ -134,10 +147,16 @@ def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=
             if cost_new < cost:
                 small = np.all(np.abs(trial - x) <= xtol * (np.abs(x) + xtol))
                 decrease = (cost - cost_new) / max(cost, 1e-300)
+                # Statistically converged: the step is a small fraction of each parameter's
+                # standard error (s^2 (J^T J)^-1), so further digits are noise.
+                stderr = _stderr(jac_new, r_new)
+                noise = stderr is not None and np.all(np.abs(trial - x) <= statistical * stderr)
                 x, r, jac, cost = trial, r_new, jac_new, cost_new
-                lam = max(lam / 5.0, 1e-12)
+                lam = max(lam / 10.0, 1e-12)
                 if small or decrease < 1e-14:
                     return x, r, jac, it, True, "step below tolerance"
+                if noise:
+                    return x, r, jac, it, True, f"step below {statistical:g} of the standard errors"
                 break
             lam *= 10.0
             if lam > 1e12:
@@ -186,14 +205,16 @@ def fit_time(recording, names, start: dict, fixed: dict, bounds: dict, rtol: flo
         bread = np.linalg.pinv(jtj)
     s2 = float(r @ r / dof)
     cov_white = s2 * bread
-    lags = max(correlation_length(r[c * n:(c + 1) * n], max_lag=n // 10) for c in range(len(channels)))
     meat = np.zeros_like(jtj)
+    orders = []
     for c in range(len(channels)):
         sl = slice(c * n, (c + 1) * n)
-        meat += hac_meat(jw[sl], r[sl], lags)
+        m, order = colored_noise_meat(jw[sl], r[sl])
+        meat += m
+        orders.append(order)
     cov = bread @ meat @ bread * (len(r) / dof)
     fisher_rel = (jw * values[None, :]).T @ (jw * values[None, :]) / s2
-    out.update(cov=cov, cov_white=cov_white, hac_lags=lags, fisher_relative=fisher_rel, residual_variance=s2)
+    out.update(cov=cov, cov_white=cov_white, ar_orders=orders, fisher_relative=fisher_rel, residual_variance=s2)
     # The information the sway alone carries (EMG columns left out).
     if len(channels) > 1:
         th = channels.index("theta")

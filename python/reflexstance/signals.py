@@ -96,3 +96,69 @@ def band_limited_noise(starts: np.ndarray, rms: float, cutoff: float, seed: int 
     sos = butter(order, cutoff, fs=1.0 / h, output="sos")
     coloured = sosfiltfilt(sos, white)
     return rms * coloured / np.std(coloured)
+
+
+# ---------------------------------------------------------------- stimuli for identification
+
+def multisine(starts: np.ndarray, amplitude: float, period: float, f_min: float, f_max: float,
+              odd_only: bool = True) -> np.ndarray:
+    """Sum of equal-amplitude sines at the harmonics of 1/period in [f_min, f_max] [Hz]
+    (odd ones only by default, as a PRTS, so that even-order distortion falls between
+    them), Schroeder phases (low crest factor), scaled to peak `amplitude`; sampled at the
+    step starts and held over each step."""
+    if not (period > 0 and 0 < f_min <= f_max):
+        raise ValueError(f"multisine: need period > 0 and 0 < f_min <= f_max, got {period}, {f_min}, {f_max}")
+    k = np.arange(max(1, int(np.ceil(f_min * period - 1e-9))), int(np.floor(f_max * period + 1e-9)) + 1)
+    if odd_only:
+        k = k[k % 2 == 1]
+    if len(k) == 0:
+        raise ValueError(f"multisine: no {'odd ' if odd_only else ''}harmonic of 1/{period} s in [{f_min}, {f_max}] Hz")
+    phases = -np.pi * np.arange(len(k)) * (np.arange(len(k)) + 1) / len(k)
+    x = np.sum(np.cos(2 * np.pi * np.outer(starts, k) / period + phases), axis=1)
+    return amplitude * x / np.max(np.abs(x))
+
+
+def design_stimulus(kind: str = "prts", params: dict | None = None, h: float = 0.01, periods: int = 8,
+                    state_duration: float = 0.05, stages: int = 4, period: float = 4.0, f_min: float = 0.1,
+                    f_max: float = 5.0, fraction: float = 0.1):
+    """(time, M_p): a periodic PRTS (80 states: stages=4, 242: stages=5) or multisine whose
+    amplitude keeps the model's predicted sway inside `measures.linear_sway_limit` (the
+    activation switch's linear range, `fraction` of 1/SC) at `params` (FMU defaults where
+    not given). The predicted sway is the periodic steady state of the linearised model
+    (native core), so the first periods of a simulation start from rest and stay below it."""
+    from . import _native
+    from .identify_frequency import stance_response
+    from .measures import linear_sway_limit
+
+    p = {name: start for name, causality, _, _, start, _ in _native.variables() if causality == "parameter"}
+    p.update(params or {})
+    if kind == "prts":
+        period = state_duration * (3 ** stages - 1)
+    elif kind != "multisine":
+        raise ValueError(f"stimulus kind {kind!r}: 'prts' or 'multisine'")
+    n_per = int(round(period / h))
+    if abs(n_per * h - period) > 1e-9 * period:
+        raise ValueError(f"period {period} s is not a whole number of samples of {h} s")
+    starts = np.arange(n_per) * h
+    unit = prts(starts, 1.0, state_duration, stages=stages) if kind == "prts" else multisine(starts, 1.0, period, f_min, f_max)
+    # Periodic steady state of theta for the unit stimulus: H(i w_k) times its DFT.
+    spectrum = np.fft.rfft(unit)
+    w = 2 * np.pi * np.arange(len(spectrum)) / period
+    hold = np.ones(len(w), complex)
+    hold[1:] = (1.0 - np.exp(-1j * w[1:] * h)) / (1j * w[1:] * h)
+    response = np.zeros(len(w), complex)
+    response[1:] = stance_response(p, w[1:])
+    theta = np.fft.irfft(spectrum * hold * response, n_per)
+    root = _native.roots(list(p.items()), 1)[0]
+    limit = linear_sway_limit(p["kp"], p["kv"], abs(complex(*root)), p["r"], p["SC"], fraction)
+    amplitude = limit / np.max(np.abs(theta))
+    time = np.round(np.arange(n_per * periods + 1) * h, 12)
+    m_p = np.tile(unit, periods + 1)[: len(time)] * amplitude
+    return time, m_p
+
+
+def write_input_table(path, time: np.ndarray, m_p: np.ndarray) -> None:
+    """The stimulus as the FMU's input table (CSV `time,M_p`, as fmpy's `simulate_fmu(input=)`
+    and `reflexstance.simulate` read it: M_p is a discrete input, held between rows)."""
+    table = np.column_stack([time, m_p])
+    np.savetxt(path, table, delimiter=",", header="time,M_p", comments="", fmt="%.17g")
