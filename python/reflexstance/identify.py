@@ -307,7 +307,7 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
                               res["iterations"], None, {}, {}, reason=res["reason"], details=details)
     extra = {}
     if "fisher_relative_theta_only" in res:
-        extra["theta_only"] = res["fisher_relative_theta_only"]
+        extra["without_emg"] = res["fisher_relative_theta_only"]
     estimates, correlations, identifiable = summarise(names, res["values"], res["cov"], res["fisher_relative"], extra)
     converged = bool(res["converged"])
     reason = res["reason"]
@@ -333,7 +333,7 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
             out.baseline = {"model": "independent channel (Peterka 2002): Kp, Kd relative to m g h, tau, Kt; tau_f = 10 s",
                             "estimates": est, "converged": bool(ic["converged"]), "frf_vaf": ic["vaf"],
                             "stance_model_frf_vaf": stance_vaf}
-            out.details["baseline_fitted"] = ic["fitted"]
+            out.details["baseline_fitted"] = ic["frf_fitted"]
     return out
 
 

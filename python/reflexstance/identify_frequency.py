@@ -184,7 +184,7 @@ def _weighted_fit(response, names, x0, lower, upper, frf: FRF, max_iterations):
     vaf = 100.0 * (1.0 - np.sum(np.abs(frf.h - fitted) ** 2) / np.sum(np.abs(frf.h) ** 2))
     dof = max(len(r) - len(names), 1)
     out.update(values=values, cov=cov, fisher_relative=(jw * values[None, :]).T @ (jw * values[None, :]),
-               fitted=fitted, vaf=float(vaf), chi2_per_dof=float(r @ r / dof))
+               frf_fitted=fitted, vaf=float(vaf), chi2_per_dof=float(r @ r / dof))
     return out
 
 

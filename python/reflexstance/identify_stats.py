@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 #: A combination known to better than this relative standard deviation counts as identified.
-IDENTIFIED_RELATIVE_STD = 0.25
+IDENTIFIED_RELATIVE_STD = 0.1
 
 
 MAX_AR_ORDER = 40
