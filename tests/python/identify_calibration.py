@@ -14,8 +14,10 @@ TRUTH = dict(u=0.1, kp=60.0, kv=12.0, tau=0.09)
 H = 0.01            # [s] sample interval (100 Hz)
 STATE_DURATION = 0.05  # [s] PRTS state: 80 states -> 4 s period
 AMPLITUDE = 0.01    # [N.m]: theta ~ 1e-5 rad, inside linear_sway_limit
-DURATION = 40.0     # [s]
+DURATION = 80.0     # [s]: long against the motor-noise sway's ~2 s correlation time (40 s under-covers)
 SNR_DB = 20.0
+#: Motor noise on du_ta, du_sol [-], low-passed at 2 Hz: its sway is ~0.3 of the stimulus'.
+MOTOR_RMS = 1.2e-6
 
 
 def stimulus(duration=DURATION, amplitude=AMPLITUDE, stages=4):
@@ -29,7 +31,7 @@ def motor_noise(n, rms, seed, cutoff=2.0):
             signals.band_limited_noise(t, rms, cutoff, seed=seed + 100_000))
 
 
-def replicates(count, motor_rms=2e-5, snr_db=SNR_DB, truth=TRUTH, seed=0, duration=DURATION,
+def replicates(count, motor_rms=MOTOR_RMS, snr_db=SNR_DB, truth=TRUTH, seed=0, duration=DURATION,
                amplitude=AMPLITUDE):
     """(t, m_p, [theta with noise per replicate], noise-free theta)."""
     t, m_p = stimulus(duration, amplitude)
