@@ -4,10 +4,13 @@ FRF estimate. The first periods are dropped (the transient: as many as the slowe
 mode of the model needs to decay by e^-8, `transient_periods`); over each later whole period p the
 Fourier coefficients at the harmonics w_k = 2 pi k / T give H_p(w_k) = Theta_p / U_p, with
 U the exact coefficient of the held input (reflexstance.measures) and Theta that of the
-theta samples. The estimate is the mean over the P periods and its variance that of the
-mean, |H_p - H|^2 summed / (P (P - 1)): sensor and motor noise are not periodic, so they
-average out and show as spread, and since M_p is applied from outside the loop the noise
-is uncorrelated with it (no closed-loop bias in theta / M_p). Only excited harmonics
+theta samples. The estimate is the mean over the P periods. Its variance comes from the
+whole record's DFT at the P - 1 bins nearest each excited harmonic, where no input is
+(noise only: Pintelon and Schoukens' nonparametric noise estimate), divided by |U|^2;
+sensor and motor noise are not periodic, so they average out of the mean, and since M_p is
+applied from outside the loop the noise is uncorrelated with it (no closed-loop bias in
+theta / M_p). (The spread of the per-period H_p, kept as `var_periods`, overstates the
+variance 2-4 times under motor noise: tests/python/test_identify_calibration.py.) Only excited harmonics
 (|U| above 1 % of the largest; a PRTS excites the odd ones) are used.
 
 Model fit. The linearised stance DDE about the upright equilibrium (native core:
@@ -98,8 +101,26 @@ def estimate_frf(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, period_sa
     excited = (u_abs > EXCITED_FRACTION * u_abs.max()) & (omega <= 2 * np.pi * max_frequency)
     hs = np.array(hs)[:, excited]
     mean = hs.mean(axis=0)
-    var = np.sum(np.abs(hs - mean) ** 2, axis=0) / (periods * (periods - 1))
-    return FRF(omega[excited], mean, var, periods, n_per * h, h)
+    # The noise in theta at the excited harmonics, from the whole record's DFT at the bins
+    # within half a harmonic spacing (narrow: the noise spectrum has a resonance) (no input there: noise only). The spread of the per-period estimates
+    # would overstate it where the noise spectrum has a resonance narrower than 1/T (the
+    # periods' DFTs leak it with alternating sign, so the mean varies less than they do).
+    segment = theta[skip * n_per:(skip + periods) * n_per]
+    full = 2.0 / (periods * n_per * h) * h * np.fft.rfft(segment)
+    noise_bins = np.zeros(len(full), bool)
+    noise_bins[1:] = np.arange(1, len(full)) % periods != 0
+    idx = np.nonzero(noise_bins)[0]
+    var = np.empty(int(excited.sum()))
+    for i, kk in enumerate(k[excited]):
+        centre = kk * periods
+        near = idx[np.abs(idx - centre) <= periods // 2]
+        # Scaled to a mean over P periods: the whole-record coefficient is that mean.
+        var[i] = np.mean(np.abs(full[near]) ** 2)
+    var /= np.abs(np.array(us)[0, excited]) ** 2
+    out = FRF(omega[excited], mean, var, periods, n_per * h, h)
+    out.var_periods = np.sum(np.abs(hs - mean) ** 2, axis=0) / (periods * (periods - 1))
+    out.noise_bins = 2 * (periods // 2)
+    return out
 
 
 ALIASES = 3  # images m = -ALIASES..ALIASES of the sampled response (`sampled`)
@@ -189,11 +210,12 @@ def _weighted_fit(response, names, x0, lower, upper, frf: FRF, max_iterations):
 
 
 def _small_sample(res: dict, frf: FRF) -> dict:
-    """Scales the covariance by (P - 1)/(P - 2): each frequency's variance is estimated from
-    P periods (2 (P - 1) degrees of freedom, real and imaginary part), and weights 1/var-hat
-    are on average (P - 1)/(P - 2) times the true ones (inverse chi-square mean)."""
-    if "cov" in res and frf.periods > 2:
-        res["cov"] = res["cov"] * (frf.periods - 1) / (frf.periods - 2)
+    """Scales the covariance by M/(M - 1): each frequency's variance is the mean of M noise
+    bins (2 M degrees of freedom, real and imaginary part), and weights 1/var-hat are on
+    average M/(M - 1) times the true ones (inverse chi-square mean)."""
+    m = frf.noise_bins
+    if "cov" in res and m > 1:
+        res["cov"] = res["cov"] * m / (m - 1)
     return res
 
 

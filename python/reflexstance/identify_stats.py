@@ -16,7 +16,6 @@ IDENTIFIED_RELATIVE_STD = 0.1
 
 
 MAX_AR_ORDER = 40
-AR_METHOD = 'yule-walker'
 
 
 def autoregression(resid: np.ndarray, max_order: int = MAX_AR_ORDER) -> tuple[np.ndarray, float]:
@@ -46,46 +45,6 @@ def autoregression(resid: np.ndarray, max_order: int = MAX_AR_ORDER) -> tuple[np
     return best[1], float(best[2])
 
 
-def autoregression_ls(resid: np.ndarray, max_order: int = MAX_AR_ORDER) -> tuple[np.ndarray, float]:
-    """As `autoregression`, by least squares on the lagged residuals (no windowing bias
-    at spectral peaks, unlike Yule-Walker)."""
-    r = resid - resid.mean()
-    n = len(r)
-    p_max = min(max_order, n // 10)
-    lagged = np.column_stack([r[p_max - j - 1:n - j - 1] for j in range(p_max)]) if p_max else np.zeros((n, 0))
-    target = r[p_max:]
-    m = len(target)
-    best = (m * np.log(max(target @ target / m, 1e-300)), np.array([1.0]), float(target @ target / m))
-    for p in range(1, p_max + 1):
-        coef, *_ = np.linalg.lstsq(lagged[:, :p], target, rcond=None)
-        e = target - lagged[:, :p] @ coef
-        s2 = float(e @ e / m)
-        aic = m * np.log(max(s2, 1e-300)) + 2 * p
-        if aic < best[0]:
-            best = (aic, np.concatenate([[1.0], -coef]), s2)
-    return best[1], best[2]
-
-
-def spectral_meat(jac: np.ndarray, resid: np.ndarray, half_width: int = 8) -> np.ndarray:
-    """J^T Sigma J for stationary residuals from their spectrum: with the record zero-padded
-    to 2n (so the circular product equals the Toeplitz one), sum_k conj(J_k) S_k J_k^T / 2n
-    with S the periodogram of the residuals smoothed over +-half_width bins (Daniell)."""
-    n = len(resid)
-    size = 2 * n
-    rk = np.fft.rfft(resid - resid.mean(), size)
-    jk = np.fft.rfft(jac, size, axis=0)
-    periodogram = np.abs(rk) ** 2 / n
-    kernel = np.ones(2 * half_width + 1) / (2 * half_width + 1)
-    padded = np.concatenate([periodogram[half_width:0:-1], periodogram, periodogram[-2:-half_width - 2:-1]])
-    smooth = np.convolve(padded, kernel, mode="valid")
-    weights = np.full(len(rk), 2.0)
-    weights[0] = 1.0
-    if size % 2 == 0:
-        weights[-1] = 1.0
-    meat = (jk.conj() * (smooth * weights)[:, None]).T @ jk / size
-    return meat.real
-
-
 def colored_noise_meat(jac: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, int]:
     """J^T Sigma J for residuals following their AR model (`autoregression`): with the
     whitening filter A (A r = e, white of variance s_e^2), Sigma = s_e^2 A^-1 A^-T, so
@@ -93,9 +52,7 @@ def colored_noise_meat(jac: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, 
     over the columns of J. Returns (meat, AR order)."""
     from scipy.signal import lfilter
 
-    if AR_METHOD == "spectral":
-        return spectral_meat(jac, resid), -1
-    a, s2 = (autoregression_ls if AR_METHOD == 'ls' else autoregression)(resid)
+    a, s2 = autoregression(resid)
     g = lfilter([1.0], a, jac[::-1], axis=0)[::-1]
     return s2 * (g.T @ g), len(a) - 1
 
