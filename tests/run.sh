@@ -54,3 +54,8 @@ if [[ ! -x .venv-native/bin/python ]]; then
 fi
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py tests/python/test_native_experiments.py tests/python/test_doors.py -q
+# reflexstance.identify: needs the native module and, for its recordings, jitcdde (its
+# compiled module is cached in ~/.cache/reflexstance). Cost: see BENCHMARKS.md, "Identification".
+echo "== identification (reflexstance.identify) against jitcdde recordings, calibration of its intervals"
+.venv-native/bin/python -m pip install --quiet --disable-pip-version-check jitcdde symengine setuptools -c tests/python/requirements.txt
+.venv-native/bin/python -m pytest tests/python/test_identify_recovery.py tests/python/test_identify_bad_input.py tests/python/test_identify_calibration.py -q

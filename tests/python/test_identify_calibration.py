@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 try:
-    from reflexstance import identify
+    from reflexstance import _native, identify  # noqa: F401  (fails where _native is not built)
 except ImportError as error:
     pytest.skip(f"reflexstance._native not importable here ({error})", allow_module_level=True)
 
