@@ -11,7 +11,9 @@ installed with its native module (`pip install ./python`; no code is shipped).
 FMU path (`backend="fmu"`, or an `fmu` given): a LocalCluster (processes, one thread each) by
 default, or the cluster at `scheduler`; nothing has to be pre-installed on the workers but
 fmpy, numpy and scipy: the FMU's bytes are scattered to every worker once (each worker
-extracts it once), and this package is zipped and shipped with Client.upload_file. Both
+extracts it once), and this package is zipped and shipped to the workers (distributed's
+UploadFile worker plugin; not to the scheduler, which with a LocalCluster runs in this
+process and would re-import this package from the zip, replacing the modules in use). Both
 paths give the same rows (tests/python/test_native_experiments.py).
 
 Each task is one pulse experiment (`experiments.pulse`, no plot); its row holds peak sway,
@@ -25,11 +27,9 @@ is missing.
 """
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -39,9 +39,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu import REPO_ROOT, fmu_path
+from . import report
+from .fmu import fmu_path
+from .runs import REPO_ROOT, choose_backend, native_available, plan
 
 _WORKER_FMUS: dict[str, str] = {}
+#: Each experiment of a sweep: a push of amplitude [N.m] for duration [s] from ONSET, run to
+#: t_end [s] in communication steps of h [s] (the defaults of every function here and of the
+#: command line).
+TASK = dict(amplitude=1.0, duration=0.1, t_end=8.0, h=2e-3)
+ONSET = 1.0
+#: The delays of a sweep unless given [s].
+TAUS = (0.05,)
 COLUMNS = ("kp", "kv", "tau", "status", "peak_sway_rad", "settling_time_s", "late_amplitude_rad", "sigma_fit",
            "omega_fit", "lambda_re", "lambda_im", "kp_min", "K_ankle", "fell_at")
 
@@ -56,8 +65,9 @@ def _local_fmu(fmu_bytes: bytes) -> str:
     return _WORKER_FMUS[digest]
 
 
-def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = 1.0,
-               duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, backend: str | None = None) -> dict:
+def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = TASK["amplitude"],
+               duration: float = TASK["duration"], t_end: float = TASK["t_end"], h: float = TASK["h"],
+               backend: str | None = None) -> dict:
     """One row, on the FMU given as bytes or, without one, on the native module where it is
     installed; a failure (bad parameters, the model refusing) is a row with status
     'error: ...' rather than an exception that would stop the whole gather."""
@@ -71,7 +81,7 @@ def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None,
         else:
             path = None
         from . import experiments
-        s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
+        s = experiments.pulse(amplitude, duration, ONSET, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
                               out=None, quiet=True, plot=False)
         return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -85,8 +95,8 @@ def error_row(kp: float, kv: float, tau: float, error: Exception) -> dict:
 
 
 def _check_t_end(t_end: float, duration: float) -> None:
-    if t_end < 1.0 + duration + 4.0:
-        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {1.0 + duration} s)")
+    if t_end < ONSET + duration + 4.0:
+        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {ONSET + duration} s)")
 
 
 def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
@@ -107,20 +117,21 @@ def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
                 kp_min=calc["kp_min"], K_ankle=calc["K_ankle"], fell_at=s["fell_at"])
 
 
-def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+def native_rows(grid, amplitude: float = TASK["amplitude"], duration: float = TASK["duration"],
+                t_end: float = TASK["t_end"], h: float = TASK["h"],
                 threads: int | None = None) -> list[dict]:
     """The rows of (tau, kp, kv) points in grid order: the simulations of each tau run
     together on the native module (`run_plan_many`, `threads` threads, theta recorded), and
     each is summarised as `pulse_task` does. The summaries (a least-squares fit of the free
     response each, ~40 ms, in Python) are what a big sweep spends its time on: from
     `PARALLEL_SUMMARIES` experiments on they run in `threads` processes."""
-    from . import experiments, fmu, native
+    from . import experiments, native
 
     try:
         _check_t_end(t_end, duration)
     except ValueError as e:
         return [error_row(kp, kv, tau, e) for tau, kp, kv in grid]
-    n, values, _ = fmu.plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, ONSET), ())
     jobs = []
     for tau in dict.fromkeys(t for t, _, _ in grid):
         members = [(i, kp, kv) for i, (t, kp, kv) in enumerate(grid) if t == tau]
@@ -151,7 +162,7 @@ def _summary_row(job) -> dict:
         return error_row(kp, kv, tau, run)
     from . import experiments
     try:
-        s = experiments.push_summary("pulse", run, amplitude, duration, 1.0, t_end, h,
+        s = experiments.push_summary("pulse", run, amplitude, duration, ONSET, t_end, h,
                                      dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
         return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -167,13 +178,12 @@ def _package_zip() -> Path:
     return path
 
 
-def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int = 2, fmu=None,
-          amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+def sweep(kps, kvs, taus=TAUS, scheduler: str | None = None, n_workers: int = 2, fmu=None,
+          amplitude: float = TASK["amplitude"], duration: float = TASK["duration"], t_end: float = TASK["t_end"],
+          h: float = TASK["h"],
           ship_code: bool = True, backend: str | None = None) -> list[dict]:
     """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order. The
-    backend as `fmu.choose_backend` picks it (native where installed, unless an FMU is given)."""
-    from .fmu import choose_backend
-
+    backend as `runs.choose_backend` picks it (native where installed, unless an FMU is given)."""
     backend = choose_backend(backend, fmu)
     grid = [(float(tau), float(kp), float(kv)) for tau, kp, kv in itertools.product(taus, kps, kvs)]
     if backend == "native" and scheduler is None:
@@ -192,7 +202,9 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
         else:
             if ship_code:
                 z = _package_zip()
-                client.upload_file(str(z))
+                from distributed.diagnostics.plugin import UploadFile
+
+                client.register_plugin(UploadFile(str(z)), name=f"reflexstance-{z.parent.name}")
                 shutil.rmtree(z.parent, ignore_errors=True)
             fmu_bytes = client.scatter(fmu_path(fmu).read_bytes(), broadcast=True)
         futures = [client.submit(pulse_task, kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h, backend,
@@ -205,20 +217,14 @@ def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int =
 
 
 def write_rows(rows: list[dict], path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS))
-        w.writeheader()
-        w.writerows(rows)
-    return path
+    """sweep.csv: one row per experiment, the columns `COLUMNS`."""
+    return report.write_rows(path, rows, COLUMNS)
 
 
 def chart_curves(taus) -> dict | None:
     """The analysis' fold and Hopf curves for these delays: `reflexstance.chart` where the
     native module is installed, else `reflex-stance chart --json --tau ...`, else None (no
     binary either)."""
-    from .fmu import native_available
-
     if native_available():
         from .native import chart
         return chart(tau=list(taus), regions=False)
@@ -230,60 +236,12 @@ def chart_curves(taus) -> dict | None:
     return json.loads(text)
 
 
-def plot_map(rows: list[dict], path: Path, chart: dict | None) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    taus = sorted({r["tau"] for r in rows})
-    fig, axes = plt.subplots(1, len(taus), figsize=(5.2 * len(taus), 5.4), squeeze=False)
-    for ax, tau in zip(axes[0], taus):
-        sub = [r for r in rows if r["tau"] == tau]
-        kps = sorted({r["kp"] for r in sub})
-        kvs = sorted({r["kv"] for r in sub})
-        grid = np.full((len(kvs), len(kps)), np.nan)
-        for r in sub:
-            grid[kvs.index(r["kv"]), kps.index(r["kp"])] = r["settling_time_s"]
-        mesh = ax.pcolormesh(_edges(kps), _edges(kvs), grid, cmap="viridis", shading="flat")
-        fig.colorbar(mesh, ax=ax, label="settling time [s] (2 % of peak)")
-        for status, marker, colour in (("clonus", "x", "tab:red"), ("fell", "v", "black")):
-            pts = [(r["kp"], r["kv"]) for r in sub if r["status"] == status]
-            if pts:
-                ax.plot(*zip(*pts), marker, color=colour, ms=9, mew=2, ls="", label=status)
-        slow = [(r["kp"], r["kv"]) for r in sub if r["status"] == "settled" and math.isnan(r["settling_time_s"])]
-        if slow:
-            ax.plot(*zip(*slow), "o", mfc="none", color="tab:gray", ms=9, mew=1.5, ls="",
-                    label="decaying, not settled within the run")
-        kp_min = sub[0]["kp_min"]
-        if math.isfinite(kp_min):  # NaN where the FMU has no fold gain (reflexes saturated)
-            ax.axvline(kp_min, color="tab:orange", lw=1.5, label=f"fold kp_min = {kp_min:.2f} (FMU)")
-        if chart is not None:
-            for b in chart["branches"]:
-                if abs(b["tau"] - tau) < 1e-12 and b["hopf"]:
-                    ax.plot([p["kp"] for p in b["hopf"]], [p["kv"] for p in b["hopf"]], "w-", lw=2.2)
-                    ax.plot([p["kp"] for p in b["hopf"]], [p["kv"] for p in b["hopf"]], "k-", lw=1.2,
-                            label="Hopf curve (reflex-stance chart)")
-        ax.set_xlim(_edges(kps)[0], _edges(kps)[-1])
-        ax.set_ylim(_edges(kvs)[0], _edges(kvs)[-1])
-        ax.set_xlabel("kp [1/m]")
-        ax.set_ylabel("kv [s/m]")
-        ax.set_title(f"pulse sweep, tau = {tau:g} s" + ("" if chart else " (Hopf overlay missing)"))
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+#: The map of a sweep: settling time over (kp, kv), clonus and falls marked, the fold line and
+#: Hopf curves drawn (`reflexstance.report.sweep_map`).
+plot_map = report.sweep_map
 
 
-def _edges(values):
-    v = np.asarray(values, float)
-    if len(v) == 1:
-        return np.array([v[0] - 1, v[0] + 1])
-    mid = (v[1:] + v[:-1]) / 2
-    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
-
-
-def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
+def run_sweep(kps, kvs, taus=TAUS, scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
     """sweep + sweep.csv + sweep.png (+ a printed table); returns rows and the chart used."""
     rows = sweep(kps, kvs, taus, scheduler=scheduler, n_workers=n_workers, **task)
     out = Path(out)
@@ -294,12 +252,9 @@ def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/swee
         chart = None
         if not quiet:
             print(f"the chart failed ({e}); no Hopf overlay")
-    plot_map(rows, out / "sweep.png", chart)
+    report.sweep_map(rows, out / "sweep.png", chart)
     if not quiet:
-        print(f"{'tau':>6} {'kp':>7} {'kv':>6} {'status':>8} {'peak[deg]':>10} {'settle[s]':>9} {'lambda_re':>10}")
-        for r in rows:
-            print(f"{r['tau']:6.3f} {r['kp']:7.2f} {r['kv']:6.2f} {r['status']:>8} "
-                  f"{math.degrees(r['peak_sway_rad']):10.4f} {r['settling_time_s']:9.3f} {r['lambda_re']:10.4f}")
+        report.print_sweep(rows)
         print(f"wrote {out}/sweep.csv, sweep.png" + ("" if chart else " (Hopf overlay missing: no native module, no reflex-stance binary)"))
     return dict(rows=rows, chart=chart)
 
@@ -311,11 +266,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m reflexstance.sweep", description=__doc__.splitlines()[0])
     p.add_argument("--kp", type=floats, default=[30.0, 80.0, 130.0])
     p.add_argument("--kv", type=floats, default=[5.0, 15.0, 25.0])
-    p.add_argument("--tau", type=floats, default=[0.05])
+    p.add_argument("--tau", type=floats, default=list(TAUS))
     p.add_argument("--scheduler", default=None, help="address of a running dask scheduler (default: LocalCluster)")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (native: threads)")
-    p.add_argument("--amplitude", type=float, default=1.0, help="push [N.m] for 0.1 s at 1 s")
-    p.add_argument("--t-end", type=float, default=8.0)
+    p.add_argument("--amplitude", type=float, default=TASK["amplitude"],
+                   help=f"push [N.m] for {TASK['duration']:g} s at {ONSET:g} s")
+    p.add_argument("--t-end", type=float, default=TASK["t_end"])
     p.add_argument("--fmu", default=None, help="run on this FMU through fmpy (implies --backend fmu)")
     p.add_argument("--backend", choices=("native", "fmu"), default=None,
                    help="native (the default where the module is installed) or fmu (fmpy on Dask)")
