@@ -58,4 +58,4 @@ REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m p
 # compiled module is cached in ~/.cache/reflexstance). Cost: see BENCHMARKS.md, "Identification".
 echo "== identification (reflexstance.identify) against jitcdde recordings, calibration of its intervals"
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check jitcdde symengine setuptools -c tests/python/requirements.txt
-.venv-native/bin/python -m pytest tests/python/test_identify_recovery.py tests/python/test_identify_bad_input.py tests/python/test_identify_calibration.py -q
+.venv-native/bin/python -m pytest tests/python/test_identify_recovery.py tests/python/test_identify_bad_input.py tests/python/test_identify_stimuli.py tests/python/test_identify_calibration.py -q
