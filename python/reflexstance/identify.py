@@ -157,7 +157,9 @@ class Identification:
         return out
 
     def to_json(self, path=None) -> str:
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=False, default=_json_default)
+        # JSON has no NaN or infinity: a number that does not exist (a singular direction's
+        # standard error) is null.
+        text = json.dumps(_finite(self.to_dict()), indent=2, allow_nan=False, default=_json_default)
         if path is not None:
             Path(path).write_text(text + "\n")
         return text
@@ -165,6 +167,16 @@ class Identification:
     def plot(self, path) -> None:
         from .identify_plot import plot_identification
         plot_identification(self, path)
+
+
+def _finite(value):
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    return value
 
 
 def _json_default(value):
