@@ -230,9 +230,12 @@ def parse_assignments(text: str | None) -> dict:
 def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str, float] | None = None,
         method: str = "time", initial: Mapping[str, float] | None = None, rtol: float = 1e-8,
         max_iterations: int = 50, period: float | None = None, use_emg: bool = True,
-        baseline: bool = True) -> Identification:
-    """Fits the parameters `fit` to `recording` (a Recording, or a CSV path)."""
-    from .identify_frequency import detect_period, estimate_frf, fit_frequency, fit_independent_channel, transient_periods
+        baseline: bool = True, min_vaf: float = 50.0) -> Identification:
+    """Fits the parameters `fit` to `recording` (a Recording, or a CSV path). A fit that
+    stops where the model explains less than `min_vaf` % of the sway's variance is reported
+    `converged: false`: a local minimum, or a model that does not describe the data."""
+    from .identify_frequency import (detect_period, estimate_frf, estimate_frf_welch, fit_frequency,
+                                     fit_independent_channel, transient_periods)
     from .identify_stats import summarise
     from .identify_time import fit_time
 
@@ -306,8 +309,14 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
             pre = fit_frequency(frf, names, start, base, bounds, max_iterations)
             if pre.get("converged"):
                 start = dict(zip(names, map(float, pre["values"])))
-        elif "tau" in names and not (initial and "tau" in initial):
-            start = _scan_delay(rec, names, start, base, rtol)
+        elif not (initial and set(initial) >= set(names)):
+            # Not periodic: start values from the fit to a Welch FRF estimate, else a delay scan.
+            rough = estimate_frf_welch(rec.time, rec.m_p, rec.theta)
+            pre = fit_frequency(rough, names, start, base, bounds, max_iterations) if rough is not None else {}
+            if pre.get("converged"):
+                start = dict(zip(names, map(float, pre["values"])))
+            elif "tau" in names and not (initial and "tau" in initial):
+                start = _scan_delay(rec, names, start, base, rtol)
         res = fit_time(rec, names, start, base, bounds, rtol, max_iterations, channels)
         vaf = None
         if "fitted" in res:
@@ -323,6 +332,10 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
     estimates, correlations, identifiable = summarise(names, res["values"], res["cov"], res["fisher_relative"], extra)
     converged = bool(res["converged"])
     reason = res["reason"]
+    if converged and vaf is not None and vaf < min_vaf:
+        converged = False
+        reason += (f"; but the model explains only {vaf:.1f} % of the variance (below {min_vaf:g} %): a local minimum "
+                   "or a model that does not describe the record; try other --initial values")
     if converged and identifiable["unresolved"]:
         reason += "; the data do not separate " + "; ".join(u["combination"] for u in identifiable["unresolved"])
     details.update({k: res[k] for k in ("fitted", "data", "ar_orders", "cov_white", "chi2_per_dof", "residual_variance") if k in res})

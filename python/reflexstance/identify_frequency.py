@@ -123,6 +123,31 @@ def estimate_frf(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, period_sa
     return out
 
 
+def estimate_frf_welch(time: np.ndarray, m_p: np.ndarray, theta: np.ndarray, segment: float = 10.0,
+                       max_frequency: float = MAX_FREQUENCY) -> FRF | None:
+    """The FRF of a record whose stimulus is not periodic (noise), from Welch's cross- and
+    auto-spectra, H = S_theta,M / S_M,M, at the frequencies where the coherence exceeds 0.5,
+    with the variance |H|^2 (1 - gamma^2) / (2 n gamma^2) over n segments (Bendat and
+    Piersol). Coarser than the periodic estimate (leakage, bias of the spectra): the time
+    domain takes its fit as start values only. None where no frequency is coherent."""
+    from scipy.signal import coherence, csd, welch
+
+    h = float(time[1] - time[0])
+    nper = min(len(time), int(round(segment / h)))
+    f, s_mm = welch(m_p, fs=1 / h, nperseg=nper)
+    _, s_tm = csd(m_p, theta, fs=1 / h, nperseg=nper)
+    _, coh = coherence(m_p, theta, fs=1 / h, nperseg=nper)
+    segments = max(1, 2 * len(time) // nper - 1)
+    keep = (f > 0) & (f <= max_frequency) & (coh > 0.5) & (s_mm > 0)
+    if keep.sum() < 4:
+        return None
+    hh = s_tm[keep] / s_mm[keep]
+    var = np.abs(hh) ** 2 * (1 - coh[keep]) / (2 * segments * coh[keep])
+    out = FRF(2 * np.pi * f[keep], hh, np.maximum(var, (1e-6 * np.abs(hh)) ** 2), segments, nper * h, None)
+    out.noise_bins = segments
+    return out
+
+
 ALIASES = 3  # images m = -ALIASES..ALIASES of the sampled response (`sampled`)
 
 

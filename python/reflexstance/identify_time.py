@@ -102,6 +102,10 @@ class TimeModel:
         return y, jac
 
 
+#: Largest step of a scaled (relative) parameter in one iteration.
+MAX_STEP = 0.25
+
+
 def _stderr(jac, r):
     dof = len(r) - jac.shape[1]
     if dof <= 0:
@@ -138,6 +142,12 @@ def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=
                 step = -np.linalg.solve(a, g)
             except np.linalg.LinAlgError:
                 return x, r, jac, it, False, "singular normal equations: the data do not determine the fitted parameters"
+            # No step moves a parameter by more than MAX_STEP of its scale: the output-error
+            # cost has other minima (a sway period apart in the delay) that a long
+            # Gauss-Newton step from a rough start can land in.
+            longest = np.max(np.abs(step))
+            if longest > MAX_STEP:
+                step = step * (MAX_STEP / longest)
             trial = np.clip(x + step, lower, upper)
             try:
                 r_new, jac_new = residual_and_jacobian(trial)
