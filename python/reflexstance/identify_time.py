@@ -119,7 +119,7 @@ def _stderr(jac, r):
 
 
 def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=50, xtol=1e-10, gtol=1e-12,
-                        statistical=1e-2):
+                        statistical=1e-2, max_step=None):
     """Minimises 0.5 |r(x)|^2 with Marquardt's scaled damping; a trial that fails (the
     simulation falls or does not run) counts as a rejected step. Returns
     (x, r, J, iterations, converged, reason)."""
@@ -142,12 +142,12 @@ def levenberg_marquardt(residual_and_jacobian, x0, lower, upper, max_iterations=
                 step = -np.linalg.solve(a, g)
             except np.linalg.LinAlgError:
                 return x, r, jac, it, False, "singular normal equations: the data do not determine the fitted parameters"
-            # No step moves a parameter by more than MAX_STEP of its scale: the output-error
-            # cost has other minima (a sway period apart in the delay) that a long
+            # No step moves a parameter by more than max_step of its scale (the time-domain
+            # fit: MAX_STEP): the output-error cost has other minima (a sway period apart in the delay) that a long
             # Gauss-Newton step from a rough start can land in.
             longest = np.max(np.abs(step))
-            if longest > MAX_STEP:
-                step = step * (MAX_STEP / longest)
+            if max_step is not None and longest > max_step:
+                step = step * (max_step / longest)
             trial = np.clip(x + step, lower, upper)
             try:
                 r_new, jac_new = residual_and_jacobian(trial)
@@ -192,12 +192,13 @@ def fit_time(recording, names, start: dict, fixed: dict, bounds: dict, rtol: flo
         y, jac = model.evaluate(z * scale)
         return (y - data) * weights, jac * scale[None, :] * weights[:, None]
 
-    z, r, jac, iterations, converged, reason = levenberg_marquardt(rj, x0 / scale, lower, upper, max_iterations)
+    z, r, jac, iterations, converged, reason = levenberg_marquardt(rj, x0 / scale, lower, upper, max_iterations,
+                                                                   max_step=MAX_STEP)
     if r is not None and len(channels) > 1:
         resid = r / weights
         sd = np.array([max(np.std(resid[c * n:(c + 1) * n]), 1e-300) for c in range(len(channels))])
         weights = np.repeat(1.0 / sd, n)
-        z, r, jac, more, converged, reason = levenberg_marquardt(rj, z, lower, upper, max_iterations)
+        z, r, jac, more, converged, reason = levenberg_marquardt(rj, z, lower, upper, max_iterations, max_step=MAX_STEP)
         iterations += more
     out = dict(iterations=iterations, converged=converged, reason=reason, simulations=model.simulations)
     if r is None:
