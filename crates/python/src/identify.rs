@@ -132,10 +132,13 @@ pub fn simulate_recordings<'py>(
         .collect())
 }
 
+/// (A0, A1, b_M, tau, SE force) of [`linearization`].
+type LinearizationRows = (Vec<f64>, Vec<f64>, Vec<f64>, f64, f64);
+
 /// The linearisation about the upright equilibrium: (A0 row-major 36, A1 row-major 36,
 /// b_M 6, tau, equilibrium SE force [N]).
 #[pyfunction]
-pub fn linearization(py: Python<'_>, start_values: Vec<(String, f64)>) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>, f64, f64)> {
+pub fn linearization(py: Python<'_>, start_values: Vec<(String, f64)>) -> PyResult<LinearizationRows> {
     let params = params(&start_values)?;
     py.detach(|| {
         let model = StanceModel::new(params);

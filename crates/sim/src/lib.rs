@@ -8,7 +8,9 @@
 //! * [`ankle`]: the ankle actuator (ReflexAnkle.fmu): the muscles driven by a body model's
 //!   joint angle and velocity, its simulation and its own table (from the same parameters);
 //! * [`model_description3`]: the FMI 3.0 one, from the same table;
-//! * [`cosimulation`]: the interface both simulations present to the FMI glue.
+//! * [`cosimulation`]: the interface both simulations present to the FMI glue;
+//! * [`sensitivity`]: a recorded, held input run through the model with the exact forward
+//!   sensitivities of the states to u, kp, kv, kf and tau (what reflexstance.identify fits with).
 
 pub mod ankle;
 pub mod cosimulation;

@@ -191,7 +191,7 @@ impl<const P: usize> Augmented<'_, P> {
         let mut out = [0.0; N];
         for (i, fi) in f.iter().enumerate() {
             out[i] = fi.re;
-            let eps = fi.eps.clone().unwrap_generic(nalgebra::Const::<P>, nalgebra::U1);
+            let eps = fi.eps.unwrap_generic(nalgebra::Const::<P>, nalgebra::U1);
             for j in 0..P {
                 out[N_STATES * (j + 1) + i] = eps[j];
             }
@@ -228,11 +228,11 @@ fn check(params: &Params, input: &HeldInputs, which: &[Sensitive]) -> Result<(),
     if input.times.len() < 2 || input.times.len() != input.inputs.len() {
         return bad(format!("{} sample times and {} input rows: need at least two, one input row per time", input.times.len(), input.inputs.len()));
     }
-    if let Some(k) = input.times.windows(2).position(|w| !(w[1] > w[0])) {
-        return bad(format!("time is not strictly increasing at row {} ({} then {})", k + 1, input.times[k], input.times[k + 1]));
-    }
     if let Some(t) = input.times.iter().find(|t| !t.is_finite()) {
         return bad(format!("time {t} is not finite"));
+    }
+    if let Some(k) = input.times.windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
+        return bad(format!("time is not strictly increasing at row {} ({} then {})", k + 1, input.times[k], input.times[k + 1]));
     }
     for (k, v) in input.inputs.iter().enumerate() {
         for (name, value) in [("M_p", v.m_p), ("M_ext", v.m_ext), ("du_ta", v.du_ta), ("du_sol", v.du_sol)] {
