@@ -10,7 +10,8 @@
 2. The same model and perturbation at 0.01 N.m (inside the linear range) -> fitted in the
    frequency domain with the independent-channel baseline -> fit_frequency.json/.png.
 3. Closed-loop bias under motor noise: 20 replicates per motor-noise level, both methods,
-   mean error and coverage (identify_calibration.py, native recordings).
+   mean error and coverage (identify_calibration.py, native recordings) -> bias.json; and
+   at 2 N.m (outside the linear range), the time domain -> bias_large.json.
 """
 import argparse
 import json
@@ -42,12 +43,12 @@ def cli(*args):
     print(run.stdout.strip() or run.stderr.strip())
 
 
-def bias_table(levels, count):
+def bias_table(levels, count, amplitude=calibration.AMPLITUDE, seed=500, methods=("time", "frequency")):
     rows = []
     for motor in levels:
-        t, m_p, thetas, clean = calibration.replicates(count, motor_rms=motor, seed=500)
+        t, m_p, thetas, clean = calibration.replicates(count, motor_rms=motor, seed=seed, amplitude=amplitude)
         ratio = float(np.std(thetas[0] - clean) / np.std(clean))
-        for method in ("time", "frequency"):
+        for method in methods:
             err = {n: [] for n in ("kp", "kv", "tau")}
             hit = {n: 0 for n in err}
             for theta in thetas:
@@ -94,6 +95,9 @@ def main():
 
     rows = bias_table([calibration.MOTOR_RMS, 4e-6, 1.2e-5], args.replicates)
     (out / "bias.json").write_text(json.dumps(rows, indent=1))
+    # Outside the linear range (2 N.m): the time domain only.
+    rows = bias_table([0.0, 8e-4], args.replicates, amplitude=2.0, seed=900, methods=("time",))
+    (out / "bias_large.json").write_text(json.dumps(rows, indent=1))
 
 
 if __name__ == "__main__":
