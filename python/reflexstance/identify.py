@@ -308,13 +308,13 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
         if frf is not None and not (initial and set(initial) >= set(names)):
             pre = fit_frequency(frf, names, start, base, bounds, max_iterations)
             if pre.get("converged"):
-                start = dict(zip(names, map(float, pre["values"])))
+                start = _from_prefit(pre, names, start)
         elif not (initial and set(initial) >= set(names)):
             # Not periodic: start values from the fit to a Welch FRF estimate, else a delay scan.
             rough = estimate_frf_welch(rec.time, rec.m_p, rec.theta)
             pre = fit_frequency(rough, names, start, base, bounds, max_iterations) if rough is not None else {}
             if pre.get("converged"):
-                start = dict(zip(names, map(float, pre["values"])))
+                start = _from_prefit(pre, names, start)
             elif "tau" in names and not (initial and "tau" in initial):
                 start = _scan_delay(rec, names, start, base, rtol)
         res = fit_time(rec, names, start, base, bounds, rtol, max_iterations, channels)
@@ -359,6 +359,18 @@ def fit(recording, fit: Iterable[str] = ("kp", "kv", "tau"), fixed: Mapping[str,
                             "estimates": est, "converged": bool(ic["converged"]), "frf_vaf": ic["vaf"],
                             "stance_model_frf_vaf": stance_vaf}
             out.details["baseline_fitted"] = ic["frf_fitted"]
+    return out
+
+
+def _from_prefit(pre: dict, names, start: dict) -> dict:
+    """Start values from a frequency pre-fit, for the parameters it determines to 10 %
+    (the FRF of sway alone hardly fixes u, for one: its value there is noise)."""
+    from .identify_stats import identifiability
+    weak = set(identifiability(list(names), pre["fisher_relative"])["poorly_determined"])
+    out = dict(start)
+    for name, value in zip(names, pre["values"]):
+        if name not in weak:
+            out[name] = float(value)
     return out
 
 

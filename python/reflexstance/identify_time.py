@@ -182,6 +182,8 @@ def fit_time(recording, names, start: dict, fixed: dict, bounds: dict, rtol: flo
     data = np.concatenate([getattr(recording, c) for c in channels])
     n = len(recording.time)
     x0 = np.array([start[nm] for nm in names], float)
+    # Each parameter's scale: its start value, at least its typical size (a start near 0,
+    # e.g. from a rough pre-fit, would make the capped steps crawl).
     scale = np.maximum(np.abs(x0), np.array([_min_scale(nm) for nm in names]))
     lower = np.array([bounds[nm][0] for nm in names]) / scale
     upper = np.array([bounds[nm][1] for nm in names]) / scale
@@ -236,4 +238,4 @@ def fit_time(recording, names, start: dict, fixed: dict, bounds: dict, rtol: flo
 
 
 def _min_scale(name: str) -> float:
-    return {"u": 0.01, "kp": 1.0, "kv": 0.1, "kf": 1e-4, "tau": 0.01}.get(name, 1e-6)
+    return {"u": 0.05, "kp": 10.0, "kv": 2.0, "kf": 1e-4, "tau": 0.03}.get(name, 1e-6)
