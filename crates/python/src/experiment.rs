@@ -469,19 +469,25 @@ fn calculated_values(sim: &Simulation) -> Reported {
 /// The experiments on `threads` threads, each taking the next one not yet taken; results
 /// in the order of `experiments`.
 pub fn run_all(experiments: &[Experiment], threads: usize) -> Vec<Result<Run, ExperimentError>> {
+    map_all(experiments, threads, Experiment::run)
+}
+
+/// `work` on every item on `threads` threads, each taking the next one not yet taken;
+/// results in the order of `items`.
+pub fn map_all<I: Sync, T: Send>(items: &[I], threads: usize, work: impl Fn(&I) -> T + Sync) -> Vec<T> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Run, ExperimentError>>>> = Mutex::new((0..experiments.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<T>>> = Mutex::new((0..items.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
-        for _ in 0..threads.min(experiments.len()) {
+        for _ in 0..threads.min(items.len()) {
             scope.spawn(|| loop {
                 let index = next.fetch_add(1, Ordering::Relaxed);
-                let Some(experiment) = experiments.get(index) else { break };
-                let run = experiment.run();
-                results.lock().expect("no thread panics holding it")[index] = Some(run);
+                let Some(item) = items.get(index) else { break };
+                let done = work(item);
+                results.lock().expect("no thread panics holding it")[index] = Some(done);
             });
         }
     });
-    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every experiment ran")).collect()
+    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every item done")).collect()
 }

@@ -5,6 +5,7 @@
 //! structured array.
 
 mod experiment;
+mod sweep;
 
 use experiment::{Experiment, ExperimentError, InputTable, Run, Stepping};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -12,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use reflex_analysis::figures::{gain_chart, GainChartRequest};
 use reflex_model::Params;
+use reflex_sim::push_summary::Push;
 use reflex_sim::model_description::{causality_name, variability_name};
 use reflex_stability::{rightmost_roots, ReflexLoop, RootOptions};
 
@@ -210,6 +212,75 @@ fn variable_names() -> Vec<&'static str> {
     reflex_sim::variables::VARIABLES.iter().map(|v| v.name).collect()
 }
 
+fn push_of(amplitude: f64, duration: f64, onset: f64, t_end: f64) -> Push {
+    Push { amplitude, duration, onset, t_end }
+}
+
+/// The sweep rows of pulse experiments that differ in their start values: `n` held steps of
+/// `h` with the per-step input `columns` (M_p), theta recorded at `tolerance`, each
+/// simulated and summarised (`reflex_sim::push_summary`) on one of `threads` threads with
+/// the GIL released. Per experiment ((status, the floats of `row_fields()`), None) or, where
+/// it is refused or fails, (None, the reason).
+#[pyfunction]
+#[pyo3(signature = (list_of_start_values, n, h, columns, amplitude, duration, onset, t_end, tolerance, threads))]
+#[allow(clippy::too_many_arguments)]
+fn pulse_rows(
+    py: Python<'_>,
+    list_of_start_values: Vec<Vec<(String, f64)>>,
+    n: usize,
+    h: f64,
+    columns: Vec<(String, Vec<f64>)>,
+    amplitude: f64,
+    duration: f64,
+    onset: f64,
+    t_end: f64,
+    tolerance: Option<f64>,
+    threads: Option<usize>,
+) -> Vec<(Option<sweep::Row>, Option<String>)> {
+    let push = push_of(amplitude, duration, onset, t_end);
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    py.detach(|| {
+        experiment::map_all(&list_of_start_values, threads, |start_values| {
+            sweep::PulseExperiment::new(start_values, n, h, &columns, tolerance)
+                .and_then(|e| e.row(n, h, &push))
+                .map_or_else(
+                    |e| match e {
+                        ExperimentError::BadInput(r) | ExperimentError::Failed(r) => (None, Some(r)),
+                    },
+                    |row| (Some(row), None),
+                )
+        })
+    })
+}
+
+/// The sweep row of a recorded theta at t_k = k h (`fell_at`: the start of the step in which
+/// it fell), for the calculated values (lambda_re, lambda_im, kp_min, K_ankle) of its run.
+#[pyfunction]
+#[pyo3(signature = (theta, h, fell_at, amplitude, duration, onset, t_end, kp, kv, tau, calculated))]
+#[allow(clippy::too_many_arguments)]
+fn pulse_row(theta: Vec<f64>, h: f64, fell_at: Option<f64>, amplitude: f64, duration: f64, onset: f64, t_end: f64, kp: f64, kv: f64, tau: f64, calculated: (f64, f64, f64, f64)) -> sweep::Row {
+    let (lambda_re, lambda_im, kp_min, k_ankle) = calculated;
+    let calc = reflex_sim::push_summary::Calculated { lambda_re, lambda_im, kp_min, k_ankle };
+    sweep::row_of(&theta, h, fell_at, &push_of(amplitude, duration, onset, t_end), kp, kv, tau, &calc)
+}
+
+/// The names of the floats of a row of `pulse_rows` and `pulse_row`, in order.
+#[pyfunction]
+fn row_fields() -> Vec<&'static str> {
+    sweep::ROW_FIELDS.to_vec()
+}
+
+/// The decay fit of the free oscillation y(t_k = t0 + k h) on [t_start, t_stop] (with a
+/// fitted offset if `offset`): (sigma_envelope, omega_crossings, sigma, omega, amplitude,
+/// offset, rms_residual); ValueError with the reason where there is none.
+#[pyfunction]
+#[pyo3(signature = (y, t0, h, t_start, t_stop, offset))]
+fn fit_decay(y: Vec<f64>, t0: f64, h: f64, t_start: f64, t_stop: f64, offset: bool) -> PyResult<(f64, f64, f64, f64, f64, f64, f64)> {
+    let samples = reflex_sim::measures::Samples { t0, h, y: &y };
+    let fit = reflex_sim::measures::fit_decay(samples, t_start, t_stop, offset).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((fit.sigma_envelope, fit.omega_crossings, fit.sigma, fit.omega, fit.amplitude, fit.offset, fit.rms_residual))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(variable_names, m)?)?;
@@ -219,5 +290,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(roots, m)?)?;
     m.add_function(wrap_pyfunction!(chart, m)?)?;
     m.add_function(wrap_pyfunction!(variables, m)?)?;
+    m.add_function(wrap_pyfunction!(pulse_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(pulse_row, m)?)?;
+    m.add_function(wrap_pyfunction!(row_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_decay, m)?)?;
     Ok(())
 }

@@ -8,10 +8,14 @@
 //! * [`ankle`]: the ankle actuator (ReflexAnkle.fmu): the muscles driven by a body model's
 //!   joint angle and velocity, its simulation and its own table (from the same parameters);
 //! * [`model_description3`]: the FMI 3.0 one, from the same table;
-//! * [`cosimulation`]: the interface both simulations present to the FMI glue.
+//! * [`cosimulation`]: the interface both simulations present to the FMI glue;
+//! * [`measures`] and [`push_summary`]: peak, settling time, decay fit and outcome of a
+//!   recorded push response (what a sweep row holds), computed where the run was made.
 
 pub mod ankle;
 pub mod cosimulation;
+pub mod measures;
+pub mod push_summary;
 pub mod model_description;
 pub mod model_description3;
 pub mod simulation;
