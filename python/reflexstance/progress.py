@@ -13,6 +13,7 @@ notebook's output cells hold only the results.
 """
 from __future__ import annotations
 
+import os
 import sys
 from typing import Iterable, Iterator, TypeVar
 
@@ -72,7 +73,17 @@ def bar(total: int, progress: bool | None, desc: str, unit: str = "run"):
     if not shown(progress):
         return _Silent()
     tqdm = _tqdm(True)
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True, leave=True)
+    # A terminal that reports no size (a bare pty) would get an empty bar: 80 x 24 then.
+    sized = _columns(sys.stderr) > 0
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=sized, ncols=None if sized else 80,
+                nrows=None if sized else 24, leave=True)
+
+
+def _columns(stream) -> int:
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, ValueError, OSError):
+        return 0
 
 
 def track(items: Iterable[T], total: int, progress: bool | None, desc: str, unit: str = "run") -> Iterator[T]:

@@ -1,0 +1,107 @@
+"""Progress bars (reflexstance.progress, tqdm on stderr): shown when stderr is a terminal,
+absent when it is a pipe (stdout and stderr stay clean for CSV or JSON), forced on or off by
+progress=True / False; without tqdm installed, progress=None runs quietly and progress=True
+says what to install.
+
+The terminal case runs the script under a pseudo-terminal (pty), as a person's shell runs it.
+"""
+import fcntl
+import os
+import pty
+import select
+import struct
+import subprocess
+import sys
+import termios
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+HAS_TQDM = subprocess.run([sys.executable, "-c", "import tqdm"], capture_output=True).returncode == 0
+
+SCRIPT = textwrap.dedent("""
+    import sys
+    from reflexstance import progress
+    flag = {"none": None, "true": True, "false": False}[sys.argv[1]]
+    total = sum(x for x in progress.track(range(50), 50, flag, "work", unit="item"))
+    print(total)
+""")
+
+
+def env():
+    # The installed package where there is one (.venv-native), else the source tree.
+    e = dict(os.environ)
+    try:
+        import reflexstance  # noqa: F401
+        here = Path(reflexstance.__file__).resolve().parents[1]
+    except ImportError:
+        here = REPO_ROOT / "python"
+    e["PYTHONPATH"] = str(here)
+    return e
+
+
+def piped(flag: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", SCRIPT, flag], capture_output=True, text=True, env=env(),
+                          timeout=120, check=True)
+
+
+def in_terminal(flag: str, size=(30, 100)) -> str:
+    """stdout and stderr of the script under a pseudo-terminal of `size` (rows, columns; a
+    bare pty reports 0 x 0), both going to the terminal."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", size[0], size[1], 0, 0))
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, flag], stdin=follower, stdout=follower, stderr=follower,
+                            env=env(), close_fds=True)
+    os.close(follower)
+    out = b""
+    while True:
+        ready, _, _ = select.select([leader], [], [], 60)
+        if not ready:
+            proc.kill()
+            raise TimeoutError("no output from the script under the pty")
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # EIO: the script ended and closed the terminal
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(leader)
+    assert proc.wait(timeout=60) == 0, out
+    return out.decode(errors="replace")
+
+
+def test_piped_output_has_no_bar_and_stdout_is_only_the_result():
+    done = piped("none")
+    assert done.stdout == "1225\n"
+    assert done.stderr == ""
+
+
+def test_progress_false_is_quiet_even_in_a_terminal():
+    text = in_terminal("false")
+    assert text.strip() == "1225"
+
+
+@pytest.mark.skipif(not HAS_TQDM, reason="tqdm not installed here; .venv-native has it (tests/run.sh)")
+@pytest.mark.parametrize("size", [(30, 100), (0, 0)], ids=["sized", "bare-pty"])
+def test_a_terminal_shows_the_bar_by_default(size):
+    text = in_terminal("none", size)
+    assert "work: 100%" in text and "50/50" in text and "item" in text
+    assert text.rstrip().endswith("1225")
+
+
+@pytest.mark.skipif(not HAS_TQDM, reason="tqdm not installed here; .venv-native has it (tests/run.sh)")
+def test_progress_true_draws_on_a_pipe_too_but_only_on_stderr():
+    done = piped("true")
+    assert done.stdout == "1225\n"
+    assert "work: 100%" in done.stderr and "50/50" in done.stderr
+
+
+@pytest.mark.skipif(HAS_TQDM, reason="tqdm is installed here; .venv (the suite's) has none")
+def test_without_tqdm_the_default_is_quiet_and_true_names_the_extra():
+    assert piped("none").stdout == "1225\n"
+    failed = subprocess.run([sys.executable, "-c", SCRIPT, "true"], capture_output=True, text=True, env=env(),
+                            timeout=120)
+    assert failed.returncode != 0 and "pip install 'reflexstance[progress]'" in failed.stderr
