@@ -83,6 +83,42 @@ def rows_frame(rows: Iterable[Mapping], columns: Sequence[str] | None = None, un
     return frame
 
 
+#: Units of the experiments' summary entries by name, then by the name's suffix.
+SUMMARY_UNITS = dict(SWEEP_UNITS, h="s", sigma_envelope="1/s", omega_crossings="rad/s", fit_t_start="s",
+                     fit_t_stop="s", fit_rms_residual="", sigma_rel_error="", omega_rel_error="", overshoot="")
+_SUFFIX_UNITS = (("_rad", "rad"), ("_deg", "deg"), ("_Nm", "N.m"), ("_s", "s"), ("_Hz", "Hz"), ("_rad_s", "rad/s"))
+
+
+def summary_unit(name: str) -> str:
+    """The unit of an experiment summary's entry ("" where it has none or is not known)."""
+    if name in SUMMARY_UNITS:
+        return SUMMARY_UNITS[name]
+    for suffix, unit in sorted(_SUFFIX_UNITS, key=lambda su: -len(su[0])):
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+def summary_frame(summaries):
+    """The scalar entries of one or more experiment summaries (the dicts `experiments.pulse`,
+    `step`, `sine`, ... return) as a DataFrame, one row per summary; the run, arrays and
+    nested tables left out; units in attrs["units"]."""
+    import numbers
+
+    if isinstance(summaries, Mapping):
+        summaries = [summaries]
+    summaries = list(summaries)
+    columns: list[str] = []
+    for s in summaries:
+        for key, value in s.items():
+            if key not in columns and (isinstance(value, (numbers.Number, str, bool)) or value is None):
+                columns.append(key)
+    pd = pandas()
+    frame = pd.DataFrame([[s.get(c) for c in columns] for s in summaries], columns=columns)
+    frame.attrs["units"] = {c: summary_unit(c) for c in columns}
+    return frame
+
+
 def _with_unit(name: str, unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
