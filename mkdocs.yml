@@ -19,6 +19,8 @@ theme:
     - content.code.copy
   palette:
     scheme: default
+  # The system's fonts: the site loads nothing from elsewhere (it is read offline too).
+  font: false
 
 nav:
   - Getting started: index.md

@@ -54,3 +54,15 @@ if [[ ! -x .venv-native/bin/python ]]; then
 fi
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py tests/python/test_native_experiments.py tests/python/test_doors.py -q
+
+# Tables, progress, Dask and the docs site, in .venv-native (the package as users install it,
+# plus pandas, pyarrow, tqdm, dask and the site's tools: tools/docs-requirements.txt). The Dask
+# workers are processes of .venv, which has no reflexstance installed: they get it from the
+# wheel that `pip install ./python` left in target/wheels/. test_frames and test_progress also
+# ran in .venv above, without pandas and tqdm. Then the site: tools/docs.sh (strict, notebooks run).
+echo "== tables, progress, the CLI's JSON and Python, sweeps on Dask from the wheel; the docs site"
+.venv-native/bin/python -m pip install --quiet --disable-pip-version-check -r tools/docs-requirements.txt
+REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" REFLEXSTANCE_WORKER_PYTHON="$PWD/.venv/bin/python" \
+    .venv-native/bin/python -m pytest tests/python/test_native_summaries.py tests/python/test_frames.py \
+    tests/python/test_progress.py tests/python/test_cli_json_agrees.py tests/python/test_sweep_dask.py -q
+bash tools/docs.sh

@@ -2,7 +2,8 @@
 of every HTML page must name a file of the site, and each #fragment an id on the page it
 names. mkdocs --strict checks the Markdown pages' links; this also covers what it does not
 see (the notebooks' rendered cells, the theme's own links). External (http, https, mailto)
-links are listed, not fetched: the site has none today, and the suite runs offline.
+links are listed, not fetched (the suite runs offline): the site links only to the theme's
+home page.
 
     python3 tools/check_site_links.py [target/site]
 """
@@ -52,7 +53,10 @@ def main(argv: list[str]) -> int:
             if parts.scheme in ("data", "javascript") or not (parts.path or parts.fragment):
                 continue
             checked += 1
-            target = (path.parent / unquote(parts.path)).resolve() if parts.path else path
+            if parts.path.startswith("/"):  # the site's root (404.html is served from any depth)
+                target = (site / unquote(parts.path).lstrip("/")).resolve()
+            else:
+                target = (path.parent / unquote(parts.path)).resolve() if parts.path else path
             if target.is_dir():
                 target = target / "index.html"
             if not target.is_file() or site not in target.parents and target != site:
