@@ -42,8 +42,8 @@ def model_units() -> dict[str, str]:
     global _MODEL_UNITS
     if _MODEL_UNITS is None:
         try:
-            from . import native
-            _MODEL_UNITS = {v["name"]: v["unit"] for v in native.variables()}
+            from . import _native
+            _MODEL_UNITS = {row[0]: row[3] for row in _native.variables()}
         except ImportError:
             import xml.etree.ElementTree as ET
 

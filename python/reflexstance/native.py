@@ -7,6 +7,7 @@ are the FMU's calculated parameters and the CLI's roots.
 """
 from __future__ import annotations
 
+import os
 import warnings
 from typing import Mapping, Sequence
 
@@ -37,6 +38,16 @@ class NativeResult(np.ndarray):
 
     def __array_finalize__(self, obj):
         self.fell_at = getattr(obj, "fell_at", None)
+
+    def to_pandas(self, units_in_names: bool = False):
+        """The result as a pandas DataFrame: the time [s] as index, one column per output,
+        the units in `frame.attrs["units"]` (or in the names, "theta [rad]"), `fell_at` in
+        `frame.attrs` (`reflexstance.frames`; pandas is the `frames` extra)."""
+        from . import frames
+
+        names = [n for n in self.dtype.names if n != "time"]
+        return frames.run_frame(np.asarray(self["time"]), {n: np.asarray(self[n]) for n in names},
+                                attrs=dict(fell_at=self.fell_at), units_in_names=units_in_names)
 
 
 def _start_values(start_values: Mapping[str, float] | None) -> list[tuple[str, float]]:
@@ -90,34 +101,62 @@ def _warn(messages: list[str]) -> None:
 
 def simulate(stop_time: float, output_interval: float, input=None, start_values: Mapping[str, float] | None = None,
              output: Sequence[str] | None = None, relative_tolerance: float | None = None,
-             start_time: float = 0.0) -> NativeResult:
+             start_time: float = 0.0, as_frame: bool = False) -> NativeResult:
     """One experiment, as `fmpy.simulate_fmu(fmu, fmi_type='CoSimulation', ...)` with the same
     arguments runs it on ReflexStance.fmu. Bad input raises ValueError with the FMU's reason;
-    a failed integration RuntimeError. The GIL is released while it runs."""
+    a failed integration RuntimeError. The GIL is released while it runs. `as_frame=True`
+    returns `NativeResult.to_pandas()` of it: a DataFrame, units in `attrs["units"]`."""
     names = _outputs(output)
     time, columns = _input_columns(input)
     raw, messages = _native.simulate(_start_values(start_values), float(stop_time), float(output_interval), time, columns,
                                      names, None if relative_tolerance is None else float(relative_tolerance),
                                      float(start_time))
     _warn(messages)
-    return _result(raw, names)
+    result = _result(raw, names)
+    return result.to_pandas() if as_frame else result
 
 
 def simulate_many(list_of_start_values: Sequence[Mapping[str, float] | None], stop_time: float, output_interval: float,
                   input=None, output: Sequence[str] | None = None, relative_tolerance: float | None = None,
-                  start_time: float = 0.0, threads: int | None = None) -> list[NativeResult]:
+                  start_time: float = 0.0, threads: int | None = None, as_frame: bool = False,
+                  progress: bool | None = None) -> list[NativeResult]:
     """Independent experiments, one per start-value mapping, on `threads` threads (all cores
-    when None), with the GIL released; the results in the order given."""
+    when None), with the GIL released; the results in the order given (`as_frame=True`: as
+    DataFrames). `progress`: a bar on stderr (`reflexstance.progress`: by default when it is
+    a terminal); with a bar the experiments run in batches between its updates, with the same
+    results."""
+    from . import progress as bars
+
     if threads is not None and int(threads) < 1:
         raise ValueError(f"threads = {threads}: at least one")
     names = _outputs(output)
     time, columns = _input_columns(input)
-    raws, messages = _native.simulate_many([_start_values(s) for s in list_of_start_values], float(stop_time),
-                                           float(output_interval), time, columns, names,
-                                           None if relative_tolerance is None else float(relative_tolerance),
-                                           float(start_time), None if threads is None else int(threads))
-    _warn(messages)
-    return [_result(raw, names) for raw in raws]
+    starts = [_start_values(s) for s in list_of_start_values]
+    batch = len(starts) if not bars.shown(progress) else max(16, 8 * (threads or os.cpu_count() or 1))
+    raws, messages = [], None
+    with bars.bar(len(starts), progress, "simulate_many") as bar:
+        for first in range(0, len(starts), batch):
+            try:
+                done, warned = _native.simulate_many(starts[first:first + batch], float(stop_time),
+                                                     float(output_interval), time, columns, names,
+                                                     None if relative_tolerance is None else float(relative_tolerance),
+                                                     float(start_time), None if threads is None else int(threads))
+            except (ValueError, RuntimeError) as error:
+                raise type(error)(_renumbered(str(error), first)) from None
+            raws += done
+            messages = warned if messages is None else messages
+            bar.update(len(done))
+    _warn(messages or [])
+    results = [_result(raw, names) for raw in raws]
+    return [r.to_pandas() for r in results] if as_frame else results
+
+
+def _renumbered(message: str, offset: int) -> str:
+    """"experiment i: ..." of a batch starting at `offset` as the index in the whole list."""
+    import re
+
+    match = re.match(r"experiment (\d+): ", message)
+    return f"experiment {int(match.group(1)) + offset}: {message[match.end():]}" if match and offset else message
 
 
 def stability(start_values: Mapping[str, float] | None = None) -> dict[str, float]:

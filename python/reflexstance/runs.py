@@ -89,6 +89,17 @@ class Run:
     def h(self) -> float:
         return float(self.time[1] - self.time[0])
 
+    def to_pandas(self, units_in_names: bool = False):
+        """The run as a pandas DataFrame: the time [s] as index, one column per variable,
+        the units in `frame.attrs["units"]` (or in the names, "theta [rad]"), the parameters,
+        calculated values, fall time and backend in `frame.attrs` (`reflexstance.frames`;
+        pandas is the `frames` extra)."""
+        from . import frames
+
+        attrs = dict(params=dict(self.params), calculated=dict(self.calculated), fell_at=self.fell_at,
+                     backend=self.backend)
+        return frames.run_frame(self.time, self.columns, attrs=attrs, units_in_names=units_in_names)
+
     def write_csv(self, path: str | os.PathLike) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

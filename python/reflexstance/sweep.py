@@ -1,25 +1,34 @@
 """(kp, kv, tau) sweeps of pulse experiments: on the native module (the default where it is
-installed), else through the FMU on Dask (dask.distributed).
+installed), on Dask workers, or through the FMU (fmpy) on Dask.
 
-    python -m reflexstance.sweep --kp 20,60,100,140 --kv 4,12,20,28 --tau 0.05
+    python -m reflexstance.sweep --kp 20,60,100,140 --kv 4,12,20,28 --tau 0.05 --table out/sweep.parquet
+    python -m reflexstance.sweep --scheduler tcp://scheduler:8786 --wheel target/wheels/reflexstance-....whl ...
     python -m reflexstance.sweep --backend fmu --scheduler tcp://scheduler:8786 ...
 
-Native, without a scheduler: the experiments of each tau run together in-process on
-`n_workers` threads (`reflexstance.native.run_plan_many`, the GIL released), no Dask needed.
-Native with `scheduler`: one Dask task per experiment, on workers where this package is
-installed with its native module (`pip install ./python`; no code is shipped).
+Native, without a scheduler: every experiment is simulated and summarised in the native core
+(`_native.pulse_rows`: peak, settling, decay fit and classification in Rust, in the thread
+that ran the simulation) on `n_workers` threads, the GIL released, no Dask needed.
+Native with `scheduler` (an address or a Client): the experiments go to the workers in chunks
+of `CHUNK`, each summarised there. The workers need the package: `wheel=` ships its wheel
+(`reflexstance.cluster.install_wheel`: nothing preinstalled but Python, pip and
+dask.distributed), else they must have it installed (`pip install ./python`).
 FMU path (`backend="fmu"`, or an `fmu` given): a LocalCluster (processes, one thread each) by
-default, or the cluster at `scheduler`; nothing has to be pre-installed on the workers but
-fmpy, numpy and scipy: the FMU's bytes are scattered to every worker once (each worker
-extracts it once), and this package is zipped and shipped to the workers (distributed's
-UploadFile worker plugin; not to the scheduler, which with a LocalCluster runs in this
-process and would re-import this package from the zip, replacing the modules in use). Both
-paths give the same rows (tests/python/test_native_experiments.py).
+default, or the cluster at `scheduler`; the FMU's bytes are scattered to every worker once
+(each worker extracts it once), and the package goes along as its wheel (`wheel=`) or, by
+default, as a zip of its Python sources (distributed's UploadFile worker plugin; not to the
+scheduler, which with a LocalCluster runs in this process and would re-import this package
+from the zip, replacing the modules in use), which needs fmpy, numpy and scipy on the workers.
+A worker with the native module summarises the FMU's run in the native core too, so both
+paths give the same rows (tests/python/test_native_experiments.py); one without it
+summarises in Python (`reflexstance.measures`), equal in every column but the fitted decay
+(to 1e-8, tests/python/test_native_summaries.py).
 
-Each task is one pulse experiment (`experiments.pulse`, no plot); its row holds peak sway,
-settling time, the fitted decay, the model's rightmost root, fold gain kp_min, and a
-classification from the *simulation*: `fell` (|theta| reached theta_fall), `clonus` (the
-oscillation in the last 2 s is at least half the peak: sustained or growing), else `settled`.
+Each row is one pulse experiment: peak sway, settling time, the fitted decay, the model's
+rightmost root, fold gain kp_min, and a classification from the *simulation*: `fell`
+(|theta| reached theta_fall), `clonus` (the oscillation in the last 2 s is at least half the
+peak: sustained or growing), else `settled`. Rows are dicts (`as_frame=True`: a pandas
+DataFrame, units in `attrs["units"]`); tables are written as CSV or Parquet by the file's
+extension. Progress: a bar on stderr while it runs (`reflexstance.progress`).
 The map overlays the analysis' Hopf curves and fold line: `reflexstance.chart` of the native
 module, else `reflex-stance chart --json` (target/release/reflex-stance or $REFLEXSTANCE_CLI);
 with neither only the fold line (from kp_min) is drawn and the summary says the Hopf overlay
@@ -39,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import progress as bars
 from . import report
 from .fmu import fmu_path
 from .runs import REPO_ROOT, choose_backend, native_available, plan
@@ -73,11 +83,32 @@ def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None,
         else:
             path = None
         from . import experiments
-        s = experiments.pulse(amplitude, duration, 1.0, t_end, h, kp=kp, kv=kv, tau=tau, fmu=path, backend=backend,
-                              out=None, quiet=True, plot=False)
-        return row_of(kp, kv, tau, s, t_end)
+        from .fmu import run
+
+        params = dict(kp=float(kp), kv=float(kv), tau=float(tau))
+        res = run(t_end, h, inputs=experiments.push_input(amplitude, duration, 1.0), params=params, outputs=("theta",),
+                  fmu=path, backend=backend, stop_on_fall=False)
+        return summary_row(kp, kv, tau, res, amplitude, duration, t_end, h)
     except Exception as e:  # noqa: BLE001 (reported in the table)
         return error_row(kp, kv, tau, e)
+
+
+def summary_row(kp: float, kv: float, tau: float, res, amplitude: float, duration: float, t_end: float,
+                h: float) -> dict:
+    """The row of one pulse experiment's run (theta at t_k = k h): summarised in the native
+    core where it is installed (`_native.pulse_row`), else in Python (`row_of`)."""
+    if not native_available():
+        from . import experiments
+        s = experiments.push_summary("pulse", res, amplitude, duration, 1.0, t_end, h,
+                                     dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
+        return row_of(kp, kv, tau, s, t_end)
+    from . import _native
+
+    c = res.calculated
+    status, floats = _native.pulse_row(np.asarray(res["theta"], np.float64).tolist(), h, res.fell_at, amplitude,
+                                       duration, 1.0, t_end, float(kp), float(kv), float(tau),
+                                       (c["lambda_re"], c["lambda_im"], c["kp_min"], c["K_ankle"]))
+    return dict(kp=kp, kv=kv, tau=tau, status=status, **dict(zip(_native.row_fields(), floats)))
 
 
 def error_row(kp: float, kv: float, tau: float, error: Exception) -> dict:
@@ -92,7 +123,8 @@ def _check_t_end(t_end: float, duration: float) -> None:
 
 
 def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
-    """The sweep's row of one pulse experiment's summary (`experiments.pulse`, `push_summary`)."""
+    """The sweep's row of one pulse experiment's summary (`experiments.pulse`, `push_summary`):
+    the Python summaries, where the native core's (`summary_row`) are not installed."""
     t, theta = s["run"].time, s["run"]["theta"]
     late = float(np.nanmax(np.abs(theta[t >= t_end - 2.0]))) if s["run"].fell_at is None else float("nan")
     if s["run"].fell_at is not None:
@@ -109,19 +141,57 @@ def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
                 kp_min=calc["kp_min"], K_ankle=calc["K_ankle"], fell_at=s["fell_at"])
 
 
-def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
-                threads: int | None = None) -> list[dict]:
-    """The rows of (tau, kp, kv) points in grid order: the simulations of each tau run
-    together on the native module (`run_plan_many`, `threads` threads, theta recorded), and
-    each is summarised as `pulse_task` does. The summaries (a least-squares fit of the free
-    response each, ~40 ms, in Python) are what a big sweep spends its time on: from
-    `PARALLEL_SUMMARIES` experiments on they run in `threads` processes."""
-    from . import experiments, native
+#: Experiments per call of the native core while a progress bar is shown (the bar moves
+#: between calls; at least 8 per thread), and per task on Dask workers.
+CHUNK = 25
 
+
+def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
+                threads: int | None = None, progress: bool | None = False, summaries: str = "native") -> list[dict]:
+    """The rows of (tau, kp, kv) points in grid order, on the native module: each experiment
+    simulated (held steps of h, theta recorded) and summarised in the native core
+    (`_native.pulse_rows`, `threads` threads, the GIL released). `summaries="python"` makes
+    the same runs (`run_plan_many`) and summarises them in Python instead (scipy's least
+    squares, ~40 ms each, in `threads` processes from `PARALLEL_SUMMARIES` experiments on):
+    what a sweep cost before the native summaries, kept to compare with."""
     try:
         _check_t_end(t_end, duration)
     except ValueError as e:
         return [error_row(kp, kv, tau, e) for tau, kp, kv in grid]
+    if summaries == "python":
+        return _python_rows(grid, amplitude, duration, t_end, h, threads)
+    if summaries != "native":
+        raise ValueError(f"summaries = {summaries!r}: 'native' or 'python'")
+    from . import _native, experiments
+
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    columns = [(name, np.asarray(column, np.float64).tolist()) for name, column in values.items()]
+    fields = _native.row_fields()
+    rows: list[dict] = []
+    size = len(grid) if not bars.shown(progress) else max(CHUNK, 8 * (threads or os.cpu_count() or 1))
+    with bars.bar(len(grid), progress, "sweep", unit="experiment") as bar:
+        for first in range(0, len(grid), max(size, 1)):
+            chunk = grid[first:first + size]
+            starts = [[("kp", kp), ("kv", kv), ("tau", tau)] for tau, kp, kv in chunk]
+            done = _native.pulse_rows(starts, n, h, columns, amplitude, duration, 1.0, t_end, 1e-9, threads)
+            for (tau, kp, kv), (row, _reason) in zip(chunk, done):
+                if row is None:  # refused or failed: the Python path's row says why, in its words
+                    rows.append(_python_rows([(tau, kp, kv)], amplitude, duration, t_end, h, 1)[0])
+                else:
+                    status, floats = row
+                    rows.append(dict(kp=kp, kv=kv, tau=tau, status=status, **dict(zip(fields, floats))))
+            bar.update(len(chunk))
+    return rows
+
+
+def _native_chunk(chunk, amplitude: float, duration: float, t_end: float, h: float) -> list[dict]:
+    """A Dask task: the rows of a chunk of the grid on the worker's one thread."""
+    return native_rows(chunk, amplitude, duration, t_end, h, threads=1, progress=False)
+
+
+def _python_rows(grid, amplitude: float, duration: float, t_end: float, h: float, threads: int | None) -> list[dict]:
+    from . import experiments, native
+
     n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
     jobs = []
     for tau in dict.fromkeys(t for t, _, _ in grid):
@@ -142,8 +212,8 @@ def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: floa
     return [rows[i] for i in range(len(grid))]
 
 
-#: Sweeps of at least this many experiments summarise them in parallel processes (below it
-#: starting the processes costs more than it saves).
+#: Python summaries: sweeps of at least this many experiments summarise them in parallel
+#: processes (below it starting the processes costs more than it saves).
 PARALLEL_SUMMARIES = 64
 
 
@@ -169,46 +239,82 @@ def _package_zip() -> Path:
     return path
 
 
-def sweep(kps, kvs, taus=(0.05,), scheduler: str | None = None, n_workers: int = 2, fmu=None,
-          amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
-          ship_code: bool = True, backend: str | None = None) -> list[dict]:
-    """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order. The
-    backend as `runs.choose_backend` picks it (native where installed, unless an FMU is given)."""
+def sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers: int = 2, fmu=None, amplitude: float = 1.0,
+          duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, ship_code: bool = True,
+          backend: str | None = None, wheel=None, as_frame: bool = False, progress: bool | None = None):
+    """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order (tau
+    slowest, kv fastest), as dicts or, with `as_frame=True`, a DataFrame (the `frames` extra).
+
+    backend: as `runs.choose_backend` picks it (native where installed, unless an FMU is
+    given). scheduler: None (native: `n_workers` threads here; FMU: a LocalCluster of
+    `n_workers` processes), a Dask scheduler's address or a `dask.distributed.Client`.
+    wheel: a wheel file to install on the workers (True: `cluster.find_wheel()`), so that
+    they need nothing of this package beforehand. progress: a bar on stderr (None: when it is
+    a terminal)."""
     backend = choose_backend(backend, fmu)
     grid = [(float(tau), float(kp), float(kv)) for tau, kp, kv in itertools.product(taus, kps, kvs)]
     if backend == "native" and scheduler is None:
-        return native_rows(grid, amplitude, duration, t_end, h, threads=n_workers)
-    from dask.distributed import Client, LocalCluster
+        rows = native_rows(grid, amplitude, duration, t_end, h, threads=n_workers, progress=progress)
+    else:
+        rows = _on_dask(grid, backend, scheduler, n_workers, fmu, amplitude, duration, t_end, h, ship_code, wheel,
+                        progress)
+    if as_frame:
+        from . import frames
+        return frames.rows_frame(rows, COLUMNS)
+    return rows
+
+
+def _on_dask(grid, backend, scheduler, n_workers, fmu, amplitude, duration, t_end, h, ship_code, wheel, progress):
+    from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
+    elif isinstance(scheduler, Client):
+        client = scheduler  # the caller's: left open
     else:
         client = Client(scheduler)
+    own = client is not scheduler
     try:
+        if wheel is not None and wheel is not False:
+            from . import cluster as wheels
+            wheels.install_wheel(client, None if wheel is True else wheel)
         if backend == "native":
-            fmu_bytes = None  # the workers' installed package runs it; shipping code would shadow it
+            fmu_bytes = None
+            futures = [(len(chunk), client.submit(_native_chunk, chunk, amplitude, duration, t_end, h, pure=False))
+                       for chunk in (grid[i:i + CHUNK] for i in range(0, len(grid), CHUNK))]
         else:
-            if ship_code:
+            if ship_code and wheel in (None, False):
                 z = _package_zip()
                 from distributed.diagnostics.plugin import UploadFile
 
                 client.register_plugin(UploadFile(str(z)), name=f"reflexstance-{z.parent.name}")
                 shutil.rmtree(z.parent, ignore_errors=True)
             fmu_bytes = client.scatter(fmu_path(fmu).read_bytes(), broadcast=True)
-        futures = [client.submit(pulse_task, kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h, backend,
-                                 pure=False) for tau, kp, kv in grid]
-        return client.gather(futures)
+            futures = [(1, client.submit(pulse_task, kp, kv, tau, fmu_bytes, amplitude, duration, t_end, h, backend,
+                                         pure=False)) for tau, kp, kv in grid]
+        sizes = {f.key: n for n, f in futures}
+        with bars.bar(len(grid), progress, "sweep on Dask", unit="experiment") as bar:
+            for done in as_completed([f for _, f in futures]):
+                bar.update(sizes[done.key])
+        results = client.gather([f for _, f in futures])
+        return [row for part in results for row in (part if isinstance(part, list) else [part])]
     finally:
-        client.close()
+        if own:
+            client.close()
         if cluster is not None:
             cluster.close()
 
 
-def write_rows(rows: list[dict], path: Path) -> Path:
-    """sweep.csv: one row per experiment, the columns `COLUMNS`."""
-    return report.write_rows(path, rows, COLUMNS)
+def write_rows(rows, path: Path) -> Path:
+    """The sweep's table at `path`, one row per experiment, the columns `COLUMNS`: CSV for
+    .csv, Parquet for .parquet (pyarrow, the `frames` extra); rows (dicts) or a DataFrame."""
+    path = Path(path)
+    if path.suffix.lower() == ".csv" and not hasattr(rows, "to_csv"):
+        return report.write_rows(path, rows, COLUMNS)
+    from . import frames
+    return frames.write_table(rows, path, COLUMNS)
 
 
 def chart_curves(taus) -> dict | None:
@@ -231,22 +337,27 @@ def chart_curves(taus) -> dict | None:
 plot_map = report.sweep_map
 
 
-def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, **task) -> dict:
-    """sweep + sweep.csv + sweep.png (+ a printed table); returns rows and the chart used."""
-    rows = sweep(kps, kvs, taus, scheduler=scheduler, n_workers=n_workers, **task)
+def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, table=None,
+              progress=None, **task) -> dict:
+    """sweep + its table (`table`, default out/sweep.csv; .csv or .parquet) + sweep.png (+ a
+    printed table); returns rows, the chart used and the table's path."""
+    rows = sweep(kps, kvs, taus, scheduler=scheduler, n_workers=n_workers, progress=False if quiet else progress,
+                 **task)
     out = Path(out)
-    write_rows(rows, out / "sweep.csv")
+    table = Path(table) if table is not None else out / "sweep.csv"
+    write_rows(rows, table)
     try:
         chart = chart_curves(taus)
     except (subprocess.SubprocessError, OSError, ValueError, RuntimeError) as e:
         chart = None
         if not quiet:
             print(f"the chart failed ({e}); no Hopf overlay")
+    out.mkdir(parents=True, exist_ok=True)
     report.sweep_map(rows, out / "sweep.png", chart)
     if not quiet:
         report.print_sweep(rows)
-        print(f"wrote {out}/sweep.csv, sweep.png" + ("" if chart else " (Hopf overlay missing: no native module, no reflex-stance binary)"))
-    return dict(rows=rows, chart=chart)
+        print(f"wrote {table}, {out}/sweep.png" + ("" if chart else " (Hopf overlay missing: no native module, no reflex-stance binary)"))
+    return dict(rows=rows, chart=chart, table=table)
 
 
 def main(argv=None) -> int:
@@ -264,10 +375,15 @@ def main(argv=None) -> int:
     p.add_argument("--fmu", default=None, help="run on this FMU through fmpy (implies --backend fmu)")
     p.add_argument("--backend", choices=("native", "fmu"), default=None,
                    help="native (the default where the module is installed) or fmu (fmpy on Dask)")
+    p.add_argument("--wheel", default=None, help="install this wheel of the package on the Dask workers")
     p.add_argument("--out", default="out/sweep")
+    p.add_argument("--table", default=None, help="the table's file, .csv or .parquet (default OUT/sweep.csv)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one when stderr is a terminal)")
+    p.add_argument("--quiet", action="store_true", help="print nothing (no table, no bar)")
     a = p.parse_args(argv)
     run_sweep(a.kp, a.kv, a.tau, scheduler=a.scheduler, n_workers=a.workers, out=a.out, amplitude=a.amplitude,
-              t_end=a.t_end, fmu=a.fmu, backend=a.backend)
+              t_end=a.t_end, fmu=a.fmu, backend=a.backend, wheel=a.wheel, table=a.table, quiet=a.quiet,
+              progress=False if a.no_progress else None)
     return 0
 
 
