@@ -15,7 +15,7 @@ PYTHON=${REFLEXSTANCE_DOCS_PYTHON:-.venv-native/bin/python}
 "$PYTHON" -m pip install --quiet --disable-pip-version-check -r tools/docs-requirements.txt
 "$PYTHON" -m ipykernel install --sys-prefix --name python3 >/dev/null
 export REFLEXSTANCE_ANKLE_FMU=${REFLEXSTANCE_ANKLE_FMU:-$PWD/target/fmu/ReflexAnkle.fmu}
-export MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1
+export NO_MKDOCS_2_WARNING=1  # mkdocs-material announcing its successor
 start=$(date +%s)
 "$PYTHON" -m mkdocs build --strict --clean --quiet
 "$PYTHON" tools/check_site_links.py target/site

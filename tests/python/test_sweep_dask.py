@@ -63,7 +63,7 @@ def client(tmp_path_factory):
     assert WORKER_PYTHON.is_file(), f"{WORKER_PYTHON}: the workers' interpreter (tests/run.sh makes .venv)"
     work = tmp_path_factory.mktemp("workers")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    with LocalCluster(n_workers=0, dashboard_address=None, scheduler_port=0) as scheduler, Client(scheduler) as c:
+    with LocalCluster(n_workers=0, dashboard_address=":0", scheduler_port=0) as scheduler, Client(scheduler) as c:
         workers = [subprocess.Popen([str(WORKER_PYTHON), "-m", "distributed.cli.dask_worker", scheduler.scheduler_address,
                                      "--nthreads", "1", "--no-dashboard", "--local-directory", str(work / f"w{i}")],
                                     env=env, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -78,16 +78,15 @@ def client(tmp_path_factory):
                 w.wait(timeout=60)
 
 
-def _where_is_the_package():
-    try:
-        import reflexstance as r
-        return str(Path(r.__file__).parent)
-    except ImportError as e:
-        return f"not importable: {e}"
-
-
 def test_the_workers_get_the_package_from_the_wheel_and_give_the_same_rows(client, wheel):
-    before = client.run(_where_is_the_package)
+    def where_is_the_package():  # defined here: sent by value (the workers cannot import this file)
+        try:
+            import reflexstance as r
+            return str(Path(r.__file__).parent)
+        except ImportError as e:
+            return f"not importable: {e}"
+
+    before = client.run(where_is_the_package)
     assert all(v.startswith("not importable") for v in before.values()), before
     t0 = time.perf_counter()
     on_dask = sweep.sweep(KPS, KVS, TAUS, scheduler=client, wheel=wheel, backend="native", progress=False)
