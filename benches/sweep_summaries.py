@@ -2,7 +2,9 @@
 0.1 s at 1 s, 8 s at 2 ms, tau 0.05 s, 40 kp in 20-300 x 25 kv in 2-30) against
 `reflexstance.simulate_many` of the same 1,000 runs (theta recorded, the same push table),
 side by side on the same threads, interleaved `--rounds` times (medians printed): what the
-summaries (peak, settling, decay fit, classification) add to the simulations.
+summaries (peak, settling, decay fit, classification) add to the simulations. Wall time and
+CPU time (this process and its children: the Python summaries run in worker processes) are
+printed; on a loaded machine the CPU time is the steadier of the two.
 
     .venv-native/bin/python benches/sweep_summaries.py [--threads 2] [--rounds 3] [--python-summaries]
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import time
 
@@ -34,11 +37,30 @@ def simulations(threads: int) -> float:
     return time.perf_counter() - t0
 
 
-def the_sweep(threads: int, **options) -> float:
+def the_sweep(threads: int) -> float:
     t0 = time.perf_counter()
-    rows = sweep.sweep(KPS, KVS, (0.05,), n_workers=threads, backend="native", **options)
+    rows = sweep.sweep(KPS, KVS, (0.05,), n_workers=threads, backend="native", progress=False)
     assert len(rows) == 1000
     return time.perf_counter() - t0
+
+
+def python_summaries(threads: int) -> float:
+    grid = [(0.05, kp, kv) for kp in KPS for kv in KVS]
+    t0 = time.perf_counter()
+    rows = sweep.native_rows(grid, threads=threads, summaries="python")
+    assert len(rows) == 1000
+    return time.perf_counter() - t0
+
+
+def cpu_seconds() -> float:
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def timed(work, threads: int) -> tuple[float, float]:
+    c0 = cpu_seconds()
+    wall = work(threads)
+    return wall, cpu_seconds() - c0
 
 
 def main() -> None:
@@ -47,20 +69,22 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--python-summaries", action="store_true")
     a = p.parse_args()
-    times: dict[str, list[float]] = {"simulate_many": [], "sweep": []}
+    works = {"simulate_many": simulations, "sweep": the_sweep}
     if a.python_summaries:
-        times["sweep, Python summaries"] = []
+        works["sweep, Python summaries"] = python_summaries
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in works}
+    load0 = os.getloadavg()[0]
     for _ in range(a.rounds):
-        times["simulate_many"].append(simulations(a.threads))
-        times["sweep"].append(the_sweep(a.threads))
-        if a.python_summaries:
-            times["sweep, Python summaries"].append(the_sweep(a.threads, summaries="python"))
-    load = os.getloadavg()[0]
-    base = statistics.median(times["simulate_many"])
+        for name, work in works.items():
+            times[name].append(timed(work, a.threads))
+    base_wall = statistics.median(w for w, _ in times["simulate_many"])
+    base_cpu = statistics.median(c for _, c in times["simulate_many"])
     for name, values in times.items():
-        m = statistics.median(values)
-        print(f"{name:>26}: median {m:6.2f} s of {', '.join(f'{v:.2f}' for v in values)}  ({m / base:.2f}x simulate_many)")
-    print(f"{a.threads} threads, {a.rounds} rounds, load average at the end {load:.1f}")
+        wall, cpu = statistics.median(w for w, _ in values), statistics.median(c for _, c in values)
+        print(f"{name:>24}: wall {wall:6.2f} s ({wall / base_wall:.2f}x), CPU {cpu:6.2f} s ({cpu / base_cpu:.2f}x)"
+              f"  [walls {', '.join(f'{w:.2f}' for w, _ in values)}]")
+    print(f"ratios against simulate_many of the same runs; {a.threads} threads, {a.rounds} rounds, "
+          f"load average {load0:.1f} -> {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
