@@ -64,5 +64,6 @@ echo "== tables, progress, the CLI's JSON and Python, sweeps on Dask from the wh
 .venv-native/bin/python -m pip install --quiet --disable-pip-version-check -r tools/docs-requirements.txt
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" REFLEXSTANCE_WORKER_PYTHON="$PWD/.venv/bin/python" \
     .venv-native/bin/python -m pytest tests/python/test_native_summaries.py tests/python/test_frames.py \
-    tests/python/test_progress.py tests/python/test_cli_json_agrees.py tests/python/test_sweep_dask.py -q
+    tests/python/test_progress.py tests/python/test_cli_json_agrees.py tests/python/test_sweep_dask.py \
+    tests/python/test_readme_examples.py -q
 bash tools/docs.sh
