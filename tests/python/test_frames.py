@@ -72,3 +72,21 @@ def test_a_run_frame_has_time_as_index_and_the_model_units():
     named = frames.run_frame([0.0], {"theta": [0.0], "a_ta": [0.1]}, units_in_names=True)
     assert list(named.columns) == ["theta [rad]", "a_ta"] and named.index.name == "time [s]"
     assert math.isclose(frame.loc[0.1, "theta"], 1e-3)
+
+
+@pytest.mark.skipif(not HAS_PANDAS, reason="pandas not installed here; .venv-native has it (tests/run.sh)")
+def test_experiment_summaries_and_runs_become_frames():
+    from reflexstance import experiments
+
+    pulse = experiments.pulse(10.0, 0.1, 1.0, 4.0, 1e-3, kp=60.0, out=None, quiet=True, plot=False)
+    step = experiments.step(2.0, 1.0, 4.0, 1e-3, out=None, quiet=True, plot=False)
+    table = frames.summary_frame([pulse, step])
+    assert list(table["experiment"]) == ["pulse", "step"] and "run" not in table.columns
+    assert table.loc[0, "peak_sway_rad"] == pulse["peak_sway_rad"] and table.loc[1, "kp"] == step["kp"]
+    assert math.isnan(table.loc[0, "final_lean_rad"]) and table.loc[1, "final_lean_rad"] == step["final_lean_rad"]
+    units = table.attrs["units"]
+    assert (units["peak_sway_rad"], units["settling_time_s"], units["amplitude_Nm"], units["kp"]) == \
+        ("rad", "s", "N.m", "1/m")
+    run = pulse["run"].to_pandas()
+    assert run.index.name == "time" and (run["theta"].to_numpy() == pulse["run"]["theta"]).all()
+    assert run.attrs["units"]["theta"] == "rad" and run.attrs["params"]["kp"] == 60.0

@@ -50,20 +50,23 @@ def piped(flag: str) -> subprocess.CompletedProcess:
 def in_terminal(flag: str, size=(30, 100)) -> str:
     """stdout and stderr of the script under a pseudo-terminal of `size` (rows, columns; a
     bare pty reports 0 x 0), both going to the terminal."""
+    return in_a_terminal([sys.executable, "-c", SCRIPT, flag], size)
+
+
+def in_a_terminal(command, size=(30, 100)) -> str:
     leader, follower = pty.openpty()
     fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", size[0], size[1], 0, 0))
-    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, flag], stdin=follower, stdout=follower, stderr=follower,
-                            env=env(), close_fds=True)
+    proc = subprocess.Popen(command, stdin=follower, stdout=follower, stderr=follower, env=env(), close_fds=True)
     os.close(follower)
     out = b""
     while True:
-        ready, _, _ = select.select([leader], [], [], 60)
+        ready, _, _ = select.select([leader], [], [], 120)
         if not ready:
             proc.kill()
-            raise TimeoutError("no output from the script under the pty")
+            raise TimeoutError(f"no output from {command[:3]} under the pty")
         try:
             chunk = os.read(leader, 4096)
-        except OSError:  # EIO: the script ended and closed the terminal
+        except OSError:  # EIO: the process ended and closed the terminal
             break
         if not chunk:
             break
@@ -105,3 +108,28 @@ def test_without_tqdm_the_default_is_quiet_and_true_names_the_extra():
     failed = subprocess.run([sys.executable, "-c", SCRIPT, "true"], capture_output=True, text=True, env=env(),
                             timeout=120)
     assert failed.returncode != 0 and "pip install 'reflexstance[progress]'" in failed.stderr
+
+
+SWEEP = [sys.executable, "-m", "reflexstance.sweep", "--kp", "40,80", "--kv", "10,20", "--backend", "native"]
+
+
+def _native_installed() -> bool:
+    return subprocess.run([sys.executable, "-c", "import reflexstance._native"], capture_output=True,
+                          env=env()).returncode == 0
+
+
+@pytest.mark.skipif(not (HAS_TQDM and _native_installed()),
+                    reason="needs tqdm and the native module (.venv-native, tests/run.sh)")
+def test_the_sweep_command_draws_in_a_terminal_and_keeps_a_pipe_clean(tmp_path):
+    piped_run = subprocess.run(SWEEP + ["--out", str(tmp_path / "piped")], capture_output=True, text=True, env=env(),
+                               timeout=300, check=True)
+    assert piped_run.stderr == ""
+    lines = piped_run.stdout.splitlines()
+    assert lines[0].split()[:3] == ["tau", "kp", "kv"] and len(lines) == 1 + 4 + 1  # header, 4 rows, "wrote ..."
+    assert "%|" not in piped_run.stdout
+    quiet = subprocess.run(SWEEP + ["--out", str(tmp_path / "quiet"), "--quiet", "--table",
+                                    str(tmp_path / "quiet" / "t.csv")], capture_output=True, text=True, env=env(),
+                           timeout=300, check=True)
+    assert quiet.stdout == quiet.stderr == "" and (tmp_path / "quiet" / "t.csv").read_text().count("\n") == 5
+    text = in_a_terminal(SWEEP + ["--out", str(tmp_path / "tty")])
+    assert "sweep: 100%" in text and "4/4" in text and "wrote" in text
