@@ -261,7 +261,9 @@ fn pulse_rows(
 fn pulse_row(theta: Vec<f64>, h: f64, fell_at: Option<f64>, amplitude: f64, duration: f64, onset: f64, t_end: f64, kp: f64, kv: f64, tau: f64, calculated: (f64, f64, f64, f64)) -> sweep::Row {
     let (lambda_re, lambda_im, kp_min, k_ankle) = calculated;
     let calc = reflex_sim::push_summary::Calculated { lambda_re, lambda_im, kp_min, k_ankle };
-    sweep::row_of(&theta, h, fell_at, &push_of(amplitude, duration, onset, t_end), kp, kv, tau, &calc)
+    let response = reflex_sim::push_summary::Response { theta: &theta, h, fell_at };
+    let reflexes = reflex_sim::push_summary::Reflexes { kp, kv, tau };
+    sweep::row_of(&response, &push_of(amplitude, duration, onset, t_end), &reflexes, &calc)
 }
 
 /// The names of the floats of a row of `pulse_rows` and `pulse_row`, in order.

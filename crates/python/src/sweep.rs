@@ -3,7 +3,7 @@
 //! a sweep hands Python one row per experiment instead of a recorded run to summarise.
 
 use crate::experiment::{self, Experiment, ExperimentError, InputTable, Run, Stepping};
-use reflex_sim::push_summary::{summarise_push, Calculated, Outcome, Push};
+use reflex_sim::push_summary::{summarise_push, Calculated, Outcome, Push, Reflexes, Response};
 
 /// The floats of a sweep row, in the order of `ROW_FIELDS`.
 pub const ROW_FIELDS: [&str; 10] = [
@@ -30,10 +30,10 @@ pub fn calculated_of(start_values: &[(String, f64)]) -> Result<Calculated, Exper
     })
 }
 
-/// The sweep row (`reflexstance.sweep.row_of`) of theta at t_k = k h after `push`.
-#[allow(clippy::too_many_arguments)]
-pub fn row_of(theta: &[f64], h: f64, fell_at: Option<f64>, push: &Push, kp: f64, kv: f64, tau: f64, calc: &Calculated) -> Row {
-    let s = summarise_push(theta, h, fell_at, push, kp, kv, tau, calc);
+/// The sweep row (`reflexstance.sweep.row_of`) of a response after `push`.
+pub fn row_of(response: &Response<'_>, push: &Push, reflexes: &Reflexes, calc: &Calculated) -> Row {
+    let fell_at = response.fell_at;
+    let s = summarise_push(response, push, reflexes, calc);
     let (sigma, omega) = match &s.fit {
         Some(Ok(fit)) => (fit.sigma, fit.omega),
         _ => (f64::NAN, f64::NAN),
@@ -48,9 +48,7 @@ pub fn row_of(theta: &[f64], h: f64, fell_at: Option<f64>, push: &Push, kp: f64,
 /// One pulse experiment of a sweep: its parameters, its run and its row.
 pub struct PulseExperiment {
     pub experiment: Experiment,
-    pub kp: f64,
-    pub kv: f64,
-    pub tau: f64,
+    pub reflexes: Reflexes,
     pub calculated: Calculated,
 }
 
@@ -62,7 +60,8 @@ impl PulseExperiment {
         let input = if columns.is_empty() { None } else { Some(InputTable::new(time, columns.to_vec())?) };
         let (experiment, _warnings) = Experiment::new(start_values, n as f64 * h, h, input, &["theta".to_string()], tolerance, 0.0, Stepping::HeldSteps)?;
         let calculated = calculated_of(start_values)?;
-        Ok(PulseExperiment { experiment, kp: value("kp", 50.0), kv: value("kv", 10.0), tau: value("tau", 0.05), calculated })
+        let reflexes = Reflexes { kp: value("kp", 50.0), kv: value("kv", 10.0), tau: value("tau", 0.05) };
+        Ok(PulseExperiment { experiment, reflexes, calculated })
     }
 
     /// Simulates and summarises; theta laid on the n + 1 points k h with NaN after a fall, and
@@ -75,6 +74,6 @@ impl PulseExperiment {
             *value = values[2 * k + 1];
         }
         let fell_step = fell_at.map(|_| (grid - 1) as f64 * h);
-        Ok(row_of(&theta, h, fell_step, push, self.kp, self.kv, self.tau, &self.calculated))
+        Ok(row_of(&Response { theta: &theta, h, fell_at: fell_step }, push, &self.reflexes, &self.calculated))
     }
 }

@@ -220,9 +220,10 @@ impl Problem<'_> {
                 }
             }
         });
-        for a in 0..d {
-            for b in 0..a {
-                jtj[b][a] = jtj[a][b];
+        let lower = jtj;
+        for (b, row) in jtj.iter_mut().enumerate().take(d) {
+            for (a, cell) in row.iter_mut().enumerate().take(d).skip(b + 1) {
+                *cell = lower[a][b];
             }
         }
         (jtj, jtr)
@@ -307,7 +308,7 @@ fn cholesky_solve(a: [[f64; MAX_PARAMS]; MAX_PARAMS], b: [f64; MAX_PARAMS], d: u
             let sum: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
             if i == j {
                 let diagonal = a[i][i] - sum;
-                if !(diagonal > 0.0) {
+                if diagonal.is_nan() || diagonal <= 0.0 {
                     return None;
                 }
                 l[i][i] = diagonal.sqrt();

@@ -31,6 +31,24 @@ impl Push {
     }
 }
 
+/// The recorded sway: theta \[rad\] at t_k = k h, NaN after a fall; `fell_at` the start of the
+/// step in which it fell.
+#[derive(Clone, Copy, Debug)]
+pub struct Response<'a> {
+    pub theta: &'a [f64],
+    /// \[s\]
+    pub h: f64,
+    pub fell_at: Option<f64>,
+}
+
+/// The reflex gains and delay of the run: kp \[1/m\], kv \[s/m\], tau \[s\].
+#[derive(Clone, Copy, Debug)]
+pub struct Reflexes {
+    pub kp: f64,
+    pub kv: f64,
+    pub tau: f64,
+}
+
 /// The model's calculated values at the run's parameters (NaN where the analysis has none).
 #[derive(Clone, Copy, Debug)]
 pub struct Calculated {
@@ -96,9 +114,10 @@ pub struct PushSummary {
     pub fit: Option<Result<DecayFit, FitError>>,
 }
 
-/// The summary of theta (at t_k = k h) after `push`, for gains kp \[1/m\], kv \[s/m\] and delay
-/// tau \[s\]; `fell_at` the start of the step in which it fell.
-pub fn summarise_push(theta: &[f64], h: f64, fell_at: Option<f64>, push: &Push, kp: f64, kv: f64, tau: f64, calculated: &Calculated) -> PushSummary {
+/// The summary of a response after `push` for these reflexes.
+pub fn summarise_push(response: &Response<'_>, push: &Push, reflexes: &Reflexes, calculated: &Calculated) -> PushSummary {
+    let Response { theta, h, fell_at } = *response;
+    let Reflexes { kp, kv, tau } = *reflexes;
     let s = Samples { t0: 0.0, h, y: theta };
     let push_end = push.end();
     let final_lean = if push.is_step() { push.amplitude / calculated.k_ankle } else { 0.0 };
@@ -151,6 +170,7 @@ mod tests {
     use super::*;
 
     const PULSE: Push = Push { amplitude: 1.0, duration: 0.1, onset: 1.0, t_end: 8.0 };
+    const REFLEXES: Reflexes = Reflexes { kp: 50.0, kv: 10.0, tau: 0.05 };
 
     fn calculated(lambda_re: f64, lambda_im: f64) -> Calculated {
         Calculated { lambda_re, lambda_im, kp_min: 20.0, k_ankle: 500.0 }
@@ -169,7 +189,7 @@ mod tests {
     #[test]
     fn a_decaying_response_settles_and_its_root_is_fitted() {
         let theta = response(-0.8, 3.0, 2e-3);
-        let s = summarise_push(&theta, 2e-3, None, &PULSE, 50.0, 10.0, 0.05, &calculated(-0.8, 3.0));
+        let s = summarise_push(&Response { theta: &theta, h: 2e-3, fell_at: None }, &PULSE, &REFLEXES, &calculated(-0.8, 3.0));
         assert_eq!(s.outcome, Outcome::Settled);
         assert_eq!(s.fit_in_linear_range, Some(true));
         let fit = s.fit.unwrap().unwrap();
@@ -181,12 +201,12 @@ mod tests {
     #[test]
     fn a_growing_response_is_clonus_without_a_fit_and_a_fall_is_a_fall() {
         let theta = response(0.1, 3.0, 2e-3);
-        let s = summarise_push(&theta, 2e-3, None, &PULSE, 50.0, 10.0, 0.05, &calculated(0.1, 3.0));
+        let s = summarise_push(&Response { theta: &theta, h: 2e-3, fell_at: None }, &PULSE, &REFLEXES, &calculated(0.1, 3.0));
         assert_eq!(s.outcome, Outcome::Clonus);
         assert!(s.fit.is_none() && s.fit_in_linear_range.is_none());
         let mut fallen = theta.clone();
         fallen[2000..].fill(f64::NAN);
-        let s = summarise_push(&fallen, 2e-3, Some(3.998), &PULSE, 50.0, 10.0, 0.05, &calculated(0.1, 3.0));
+        let s = summarise_push(&Response { theta: &fallen, h: 2e-3, fell_at: Some(3.998) }, &PULSE, &REFLEXES, &calculated(0.1, 3.0));
         assert_eq!(s.outcome, Outcome::Fell);
         assert!(s.settling_time.is_nan() && s.late_amplitude.is_nan() && s.peak_sway.is_finite());
     }
