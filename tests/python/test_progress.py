@@ -133,3 +133,23 @@ def test_the_sweep_command_draws_in_a_terminal_and_keeps_a_pipe_clean(tmp_path):
     assert quiet.stdout == quiet.stderr == "" and (tmp_path / "quiet" / "t.csv").read_text().count("\n") == 5
     text = in_a_terminal(SWEEP + ["--out", str(tmp_path / "tty")])
     assert "sweep: 100%" in text and "4/4" in text and "wrote" in text
+
+
+@pytest.mark.skipif(not (HAS_TQDM and _native_installed()),
+                    reason="needs tqdm and the native module (.venv-native, tests/run.sh)")
+def test_simulate_many_in_batches_under_a_bar_gives_the_same_results(capsys):
+    import numpy as np
+    import reflexstance
+
+    starts = [{"kp": 30.0 + 7.0 * i, "kv": 12.0} for i in range(40)] + [{"kp": 1000.0}]
+    kwargs = dict(stop_time=3.0, output_interval=1e-3, output=["theta", "M_mus"], threads=2)
+    quiet = reflexstance.simulate_many(starts, progress=False, **kwargs)
+    assert capsys.readouterr().err == ""
+    shown = reflexstance.simulate_many(starts, progress=True, **kwargs)
+    assert "simulate_many: 100%" in capsys.readouterr().err
+    assert len(shown) == len(quiet) == 41
+    for a, b in zip(quiet, shown):
+        assert a.fell_at == b.fell_at
+        np.testing.assert_array_equal(a.view(np.float64), b.view(np.float64))
+    with pytest.raises(ValueError, match="experiment 40: "):
+        reflexstance.simulate_many(starts[:40] + [{"tau": -1.0}], progress=True, **kwargs)
