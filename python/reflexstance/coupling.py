@@ -280,11 +280,13 @@ STUDY_STANCE = ("kp", "kv")
 def convergence_study(steps=STUDY["steps"], K: float = STUDY["K"], B: float = STUDY["B"], push: Push = None,
                       t_end: float = STUDY["t_end"], stance_params: Mapping[str, float] | None = None,
                       tolerances=STUDY["tolerances"], libcosim: bool = True, out="out/coupling", quiet: bool = False,
-                      plot: bool = True) -> dict:
+                      plot: bool = True, progress: bool | None = None) -> dict:
     """Couples ReflexStance with AnkleExo through every master at every step, compares with
     the monolithic jitcdde reference; writes stance_exo.ssp (the system the SSP runners run)
     and, through `reflexstance.report.coupling_study`, coupling.csv and coupling.png into `out`.
-    Returns the summary, its `rows` (one per master and step) and `runs` ((master, h) -> Run)."""
+    Returns the summary, its `rows` (one per master and step) and `runs` ((master, h) -> Run).
+    `progress`: a bar over the coupled runs on stderr (`reflexstance.progress`; off if quiet)."""
+    from . import progress as bars
     from . import report
     from .runs import default
 
@@ -297,6 +299,8 @@ def convergence_study(steps=STUDY["steps"], K: float = STUDY["K"], B: float = ST
                          t_end)
     ref_t, ref_theta, _ = monolithic_reference(stance_params, K, B, push, t_end, dt_out=min(steps) / 2)
     rows, runs = [], {}
+    bar = bars.bar(len(steps) * (5 if libcosim else 4) + len(tolerances), False if quiet else progress,
+                   "coupling study", unit="run")
     for h in steps:
         masters = [("python-master", lambda: master(stance, exo, stance_params, K, B, push, t_end, h)),
                    ("fmpy-ssp", lambda: simulate_ssp_fmpy(ssp_file, t_end, h))]
@@ -309,12 +313,15 @@ def convergence_study(steps=STUDY["steps"], K: float = STUDY["K"], B: float = ST
             runs[(name, h)] = res
             rows.append(dict(master=name, h=h, tolerance=math.inf, accepted=res.accepted, rejected=res.rejected,
                              max_error_rad=coupling_error(res, ref_t, ref_theta)))
+            bar.update(1)
     h_max = max(steps)
     for tol in tolerances:
         res = master(stance, exo, stance_params, K, B, push, t_end, h_max, h_min=h_max / 64, tolerance=tol)
         runs[("rollback", tol)] = res
         rows.append(dict(master="python-master-rollback", h=float(np.mean(res.steps)), tolerance=tol,
                          accepted=res.accepted, rejected=res.rejected, max_error_rad=coupling_error(res, ref_t, ref_theta)))
+        bar.update(1)
+    bar.close()
     alone = no_exoskeleton(stance, stance_params, push, t_end, min(steps))
     summary = dict(experiment="coupling", K=K, B=B, push_Nm=push.amplitude, push_s=push.duration,
                    peak_sway_no_exo_rad=float(np.max(np.abs(alone["theta"]))),
