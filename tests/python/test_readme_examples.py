@@ -49,7 +49,8 @@ def test_the_readme_has_the_two_commands_first_then_its_examples():
     first_block = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
     assert [line.split("#")[0].strip() for line in first_block.strip().splitlines()] == \
         ["cargo run --release -- pulse", "bash tests/run.sh"]
-    assert text.index("```sh") < text.index("\n\n", text.index("# ReflexStance")) + 3
+    before = text[text.index("# ReflexStance") + len("# ReflexStance"):text.index("```sh")]
+    assert re.sub(r"<!--.*?-->", "", before).strip() == ""  # nothing but the title (and snippet markers) before them
     assert set(python_blocks()) >= {"The FMU in fmpy", "Native Python"}
 
 
