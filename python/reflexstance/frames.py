@@ -126,13 +126,20 @@ def _with_unit(name: str, unit: str) -> str:
 FORMATS = (".csv", ".parquet")
 
 
+def table_format(path: str | Path) -> str:
+    """The format a table file's extension names (".csv" or ".parquet"); ValueError for
+    another, so that a long run can refuse a bad name before it starts."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise ValueError(f"{path}: the extension says the format, one of {', '.join(FORMATS)}")
+    return suffix
+
+
 def write_table(table, path: str | Path, columns: Sequence[str] | None = None) -> Path:
     """Writes a DataFrame, or a list of row dicts, to `path`: CSV for .csv, Parquet (pyarrow)
     for .parquet; another extension is refused. Rows go to CSV without pandas."""
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in FORMATS:
-        raise ValueError(f"{path}: the extension says the format, one of {', '.join(FORMATS)}")
+    suffix = table_format(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     is_frame = hasattr(table, "to_csv")
     if suffix == ".csv" and not is_frame:

@@ -341,10 +341,13 @@ def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/swee
               progress=None, **task) -> dict:
     """sweep + its table (`table`, default out/sweep.csv; .csv or .parquet) + sweep.png (+ a
     printed table); returns rows, the chart used and the table's path."""
+    from .frames import table_format
+
+    table = Path(table) if table is not None else Path(out) / "sweep.csv"
+    table_format(table)  # a name that says no format is refused before the sweep runs
     rows = sweep(kps, kvs, taus, scheduler=scheduler, n_workers=n_workers, progress=False if quiet else progress,
                  **task)
     out = Path(out)
-    table = Path(table) if table is not None else out / "sweep.csv"
     write_rows(rows, table)
     try:
         chart = chart_curves(taus)
@@ -381,6 +384,12 @@ def main(argv=None) -> int:
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one when stderr is a terminal)")
     p.add_argument("--quiet", action="store_true", help="print nothing (no table, no bar)")
     a = p.parse_args(argv)
+    if a.table is not None:
+        from .frames import table_format
+        try:
+            table_format(a.table)
+        except ValueError as e:
+            p.error(str(e))
     run_sweep(a.kp, a.kv, a.tau, scheduler=a.scheduler, n_workers=a.workers, out=a.out, amplitude=a.amplitude,
               t_end=a.t_end, fmu=a.fmu, backend=a.backend, wheel=a.wheel, table=a.table, quiet=a.quiet,
               progress=False if a.no_progress else None)

@@ -37,9 +37,14 @@ def test_rows_write_to_csv_without_pandas(tmp_path):
     assert lines[2].split(",")[3] == "fell"
 
 
-def test_another_extension_is_refused(tmp_path):
+def test_another_extension_is_refused_before_a_sweep_runs(tmp_path):
+    from reflexstance import sweep
+
     with pytest.raises(ValueError, match="one of .csv, .parquet"):
         frames.write_table(ROWS, tmp_path / "t.xlsx")
+    with pytest.raises(ValueError, match="t.xlsx: the extension says the format"):
+        sweep.run_sweep([50.0], [10.0], table=tmp_path / "t.xlsx", out=tmp_path, quiet=True)
+    assert not (tmp_path / "sweep.png").exists()
 
 
 @pytest.mark.skipif(HAS_PANDAS, reason="pandas is installed here; .venv (the suite's) has none")
