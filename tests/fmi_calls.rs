@@ -5,6 +5,7 @@
 
 use reflex_stance::fmi2::ffi::*;
 mod robust_common;
+mod paper;
 
 use robust_common::{vr, Fmu, Log};
 use reflex_stance::fmi2::*;
@@ -73,7 +74,7 @@ fn instantiate_accepts_the_resource_location_forms_importers_write() {
         let log = Log::default();
         let c = instantiate_raw(&log, Some("inst"), fmi2Type::fmi2CoSimulation, Some(GUID), location, true);
         assert!(!c.is_null(), "{location:?} refused: {:?}", log.entries());
-        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).resource_dir.clone() };
+        let resource_dir = unsafe { (*(c as *const reflex_stance::fmi2::instance::Instance)).engine.resource_dir.clone() };
         assert_eq!(resource_dir, expected, "{location:?}");
         if location.is_some_and(|l| !l.is_empty()) && expected.is_none() {
             assert!(log.entries().iter().any(|e| e.status == fmi2Status::fmi2Warning && e.message.contains("names no local directory")), "{location:?}: {:?}", log.entries());
@@ -277,9 +278,8 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
     let fmu = Fmu::new("stability");
     assert_eq!(fmu.enter(), fmi2Status::fmi2OK);
     // Rightmost characteristic roots of the paper's linearisation (Newton on
-    // det(lambda I - A0 - A1 e^{-lambda tau})): -1.4559 +- 4.5393j at kp = 50, kv = 10, and
-    // 6.8791 +- 12.3115j at kp = 1000.
-    for (kp, re, im) in [(50.0, -1.4559, 4.5393), (1000.0, 6.8791, 12.3115)] {
+    // det(lambda I - A0 - A1 e^{-lambda tau})) at kv = 10.
+    for (kp, (re, im)) in [(50.0, paper::ROOT_KP50_KV10), (1000.0, paper::ROOT_KP1000_KV10)] {
         assert_eq!(fmu.set("kp", kp), fmi2Status::fmi2OK);
         fmu.clear_log();
         match fmu.try_get("lambda_re") {
@@ -529,14 +529,14 @@ fn corrupted_serialized_states_are_refused_and_change_nothing() {
         ("one byte appended".into(), [&good[..], &[0u8]].concat(), "length fields"),
     ];
     let mut version = good.clone();
-    let next = reflex_stance::fmi2::state::FORMAT_VERSION + 1;
+    let next = reflex_stance::engine::state::FORMAT_VERSION + 1;
     version[4..8].copy_from_slice(&next.to_le_bytes());
     cases.push((format!("format version {next}"), version, "format version"));
     // A state of a different FMU: another GUID of the same length, with a valid checksum.
     let mut foreign = good.clone();
     foreign[13] ^= 0x01;
     let body = foreign.len() - 4;
-    let crc = reflex_stance::fmi2::state::crc32(&foreign[..body]);
+    let crc = reflex_stance::engine::state::crc32(&foreign[..body]);
     foreign[body..].copy_from_slice(&crc.to_le_bytes());
     cases.push(("foreign GUID".into(), foreign, "saved by a different FMU"));
     // Single bit flips all over the blob (after the magic and version, which have their
@@ -692,7 +692,9 @@ fn state_restored_mid_run_continues_bit_identically_also_in_another_instance() {
     let saved = fmu.get_state();
     let bytes = fmu.serialize(saved);
     // Go on, then roll back and go on again.
-    let _ = (50..80).map(|n| fmu.step(n as f64 * h, h)).collect::<Vec<_>>();
+    for n in 50..80 {
+        assert_eq!(fmu.step(n as f64 * h, h), fmi2Status::fmi2OK, "step {n} before the rollback");
+    }
     assert_eq!(fmu.set_state(saved), fmi2Status::fmi2OK);
     let continued: Vec<u64> = (50..100)
         .map(|n| {

@@ -10,8 +10,8 @@ installed (`pip install ./python`), else on ReflexStance.fmu through fmpy (`--ba
 
 Every experiment is also a function (`pulse`, `step`, `sine`, `prts`, `noise`,
 `gain_change`) that returns a summary dict (its run under "run"); `reflexstance.report`
-writes <out>/<name>.csv and <name>.png (.svg with --format svg or FIGURE_FORMAT = "svg")
-and, unless quiet, prints the summary. This module only runs and measures. Units: SI (rad,
+writes <out>/<name>.csv and <name>.png (.svg with --format svg or FIGURE_FORMAT = "svg"),
+nothing with out=None, and, unless quiet, prints the summary. This module only runs and measures. Units: SI (rad,
 N.m, s); plots show degrees. Parameters not given are the model's defaults
 (`reflexstance.runs.default`, from its variable table).
 
@@ -69,8 +69,9 @@ def _model_params(p: Mapping[str, float]) -> dict:
     return {k: v for k, v in p.items() if k in known}
 
 
-def _figure(out, name: str):
-    return report.outdir(out) / f"{name}.{FIGURE_FORMAT}"
+def _figure(out, name: str, plot: bool):
+    """The plot's file in `out`, None when no plot is asked for (or no files: out None)."""
+    return report.outdir(out) / f"{name}.{FIGURE_FORMAT}" if plot and out is not None else None
 
 
 # ------------------------------------------------------------------ pushes
@@ -95,7 +96,7 @@ def push_summary(name: str, res: Run, amplitude: float, duration: float, onset: 
     together by `simulate_many`); `out` None writes no files."""
     summary, fit = measure_push(name, res, amplitude, duration, onset, t_end, h, params, settle_band, fit_window)
     if out is not None:
-        report.push(summary, res, fit, out, _figure(out, name) if plot else None)
+        report.push(summary, res, fit, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
@@ -230,7 +231,11 @@ def sine(frequencies=(0.2, 0.5, 1.0, 2.0), amplitude: float = 0.005, periods: in
     summary["max_sway_rad"] = max(float(np.max(np.abs(r[3]))) for r in rows_runs)
     _response_summary(summary, rows)
     title = f"sinusoidal torque, {amplitude:g} N.m, kp={summary['kp']:g}, kv={summary['kv']:g}"
-    report.sine(summary, rows_runs, out, _analytic_curve(rows, p) if plot else None, _figure(out, name), title, quiet)
+    if out is not None:
+        report.sine(summary, rows_runs, out, _analytic_curve(rows, p) if plot else None, _figure(out, name, plot),
+                    title)
+    report.print_summary(summary, quiet)
+    report.print_frequency_rows(summary["rows"], quiet)
     return summary
 
 
@@ -257,8 +262,10 @@ def prts(amplitude: float = 0.005, state_duration: float = 0.05, periods: int = 
     _response_summary(summary, rows)
     sel = res.time >= (periods - 1) * period
     title = f"PRTS torque ({n_states} states x {state_duration:g} s, {amplitude:g} N.m)"
-    report.frequency_response(summary, res, rows, out, _analytic_curve(rows, p) if plot else None, _figure(out, name),
-                              title, extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
+    if out is not None:
+        report.frequency_response(summary, res, rows, out, _analytic_curve(rows, p) if plot else None,
+                                  _figure(out, name, plot), title,
+                                  extra=(res.time[sel], res["M_p"][sel], res["theta"][sel]))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
@@ -316,7 +323,8 @@ def noise(rms: float = 2e-4, cutoff: float = 2.0, t_end: float = 120.0, h: float
                    root_frequency_Hz=res.calculated["lambda_im"] / (2 * np.pi),
                    linear_sway_limit_rad=measures.linear_sway_limit(_param(p, "kp"), _param(p, "kv"),
                                                                     res.calculated["lambda_im"]))
-    report.noise(summary, res, (f, s_theta, predicted), rms, cutoff, out, _figure(out, name) if plot else None)
+    if out is not None:
+        report.noise(summary, res, (f, s_theta, predicted), rms, cutoff, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary.update(run=res, psd_frequency=f, psd=s_theta, psd_prediction=predicted, theta_linear=theta_linear)
     return summary
@@ -377,7 +385,8 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
                    final_sway_rad=float(np.max(np.abs(theta[t >= t_end - 0.5]))),
                    fell_at=res.fell_at if res.fell_at is not None else float("nan"))
     title = f"kp {low_kp:g} -> {high_kp:g} at {raise_at:g} s -> {low_kp:g} at {lower_at:g} s"
-    report.gain_change(summary, res, roots, title, out, _figure(out, name) if plot else None)
+    if out is not None:
+        report.gain_change(summary, res, roots, title, out, _figure(out, name, plot))
     report.print_summary(summary, quiet)
     summary["run"] = res
     return summary
@@ -387,17 +396,6 @@ falls, |theta| = theta_fall, which ends the run: `fell_at`.)"""
 
 def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
-
-
-def _options(parser, experiment):
-    """add_argument for `experiment`'s arguments, each default the function's own."""
-    defaults = {name: p.default for name, p in inspect.signature(experiment).parameters.items()}
-
-    def option(flag: str, kind, help: str | None = None):
-        default = defaults[flag.lstrip("-").replace("-", "_")]
-        parser.add_argument(flag, type=kind, default=list(default) if isinstance(default, tuple) else default, help=help)
-
-    return option
 
 
 def main(argv=None) -> int:
@@ -413,43 +411,13 @@ def main(argv=None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="any other FMU parameter")
     parser.add_argument("--format", choices=("png", "svg"), default="png", help="plot file type")
     sub = parser.add_subparsers(dest="experiment", required=True)
-    for kind, experiment in (("pulse", pulse), ("step", step)):
-        s = sub.add_parser(kind, help=f"{kind} push on M_p")
-        option = _options(s, experiment)
-        option("--amplitude", float, "[N.m]")
-        if kind == "pulse":
-            option("--duration", float, "[s]")
-        option("--onset", float, "[s]")
-        option("--t-end", float)
-        option("--h", float, "communication step [s]")
-    option = _options(sub.add_parser("sine", help="sinusoidal torque, one run per frequency"), sine)
-    option("--frequencies", _floats, "comma-separated [Hz]")
-    option("--amplitude", float, "[N.m]")
-    option("--periods", int)
-    option("--settle", float, "transient to discard [s]")
-    option("--h", float)
-    option = _options(sub.add_parser("prts", help="pseudo-random ternary sequence torque"), prts)
-    option("--amplitude", float, "[N.m]")
-    option("--state-duration", float, "[s]")
-    option("--stages", int, "shift-register stages (length 3^n - 1)")
-    option("--periods", int)
-    option("--max-frequency", float, "[Hz]")
-    option("--h", float)
-    option = _options(sub.add_parser("noise", help="quiet stance: band-limited noise on du_ta, du_sol"), noise)
-    option("--rms", float)
-    option("--cutoff", float, "[Hz]")
-    option("--t-end", float)
-    option("--seed", int)
-    option("--h", float)
-    option = _options(sub.add_parser("gain-change", help="raise kp mid-run to provoke clonus, then lower it"),
-                      gain_change)
-    option("--low-kp", float)
-    option("--high-kp", float)
-    option("--raise-at", float)
-    option("--lower-at", float)
-    option("--t-end", float)
-    option("--kick", float, "seed push [N.m]")
-    option("--h", float)
+    for name, (experiment, help, options) in COMMANDS.items():
+        command = sub.add_parser(name, help=help)
+        defaults = {arg: p.default for arg, p in inspect.signature(experiment).parameters.items()}
+        for flag, kind, option_help in options:
+            value = defaults[flag[2:].replace("-", "_")]
+            command.add_argument(flag, type=kind, default=list(value) if isinstance(value, tuple) else value,
+                                 help=option_help)
     args = parser.parse_args(argv)
     global FIGURE_FORMAT
     FIGURE_FORMAT = args.format
@@ -469,21 +437,36 @@ def main(argv=None) -> int:
 
 
 def _run_experiment(args, common: dict) -> None:
-    e = args.experiment
-    if e == "pulse":
-        pulse(args.amplitude, args.duration, args.onset, args.t_end, args.h, kp=args.kp, **common)
-    elif e == "step":
-        step(args.amplitude, args.onset, args.t_end, args.h, kp=args.kp, **common)
-    elif e == "sine":
-        sine(args.frequencies, args.amplitude, args.periods, args.settle, args.h, kp=args.kp, **common)
-    elif e == "prts":
-        prts(args.amplitude, args.state_duration, args.periods, args.stages, args.max_frequency, args.h,
-             kp=args.kp, **common)
-    elif e == "noise":
-        noise(args.rms, args.cutoff, args.t_end, args.h, args.seed, kp=args.kp, **common)
-    elif e == "gain-change":
-        gain_change(args.low_kp, args.high_kp, args.raise_at, args.lower_at, args.t_end, args.kick, h=args.h,
-                    **common)
+    experiment, _, options = COMMANDS[args.experiment]
+    kwargs = {flag[2:].replace("-", "_"): getattr(args, flag[2:].replace("-", "_")) for flag, _, _ in options}
+    if "kp" in inspect.signature(experiment).parameters:
+        kwargs["kp"] = args.kp
+    experiment(**kwargs, **common)
+
+
+#: The command line's experiments: name -> (function, help, its options (flag, type, help));
+#: each option's default is the function's own.
+COMMANDS = {
+    "pulse": (pulse, "pulse push on M_p", (("--amplitude", float, "[N.m]"), ("--duration", float, "[s]"),
+                                           ("--onset", float, "[s]"), ("--t-end", float, None),
+                                           ("--h", float, "communication step [s]"))),
+    "step": (step, "step push on M_p", (("--amplitude", float, "[N.m]"), ("--onset", float, "[s]"),
+                                        ("--t-end", float, None), ("--h", float, "communication step [s]"))),
+    "sine": (sine, "sinusoidal torque, one run per frequency",
+             (("--frequencies", _floats, "comma-separated [Hz]"), ("--amplitude", float, "[N.m]"),
+              ("--periods", int, None), ("--settle", float, "transient to discard [s]"), ("--h", float, None))),
+    "prts": (prts, "pseudo-random ternary sequence torque",
+             (("--amplitude", float, "[N.m]"), ("--state-duration", float, "[s]"),
+              ("--stages", int, "shift-register stages (length 3^n - 1)"), ("--periods", int, None),
+              ("--max-frequency", float, "[Hz]"), ("--h", float, None))),
+    "noise": (noise, "quiet stance: band-limited noise on du_ta, du_sol",
+              (("--rms", float, None), ("--cutoff", float, "[Hz]"), ("--t-end", float, None), ("--seed", int, None),
+               ("--h", float, None))),
+    "gain-change": (gain_change, "raise kp mid-run to provoke clonus, then lower it",
+                    (("--low-kp", float, None), ("--high-kp", float, None), ("--raise-at", float, None),
+                     ("--lower-at", float, None), ("--t-end", float, None), ("--kick", float, "seed push [N.m]"),
+                     ("--h", float, None))),
+}
 
 
 if __name__ == "__main__":

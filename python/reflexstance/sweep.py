@@ -54,6 +54,13 @@ from .fmu import fmu_path
 from .runs import REPO_ROOT, choose_backend, native_available, plan
 
 _WORKER_FMUS: dict[str, str] = {}
+#: Each experiment of a sweep: a push of amplitude [N.m] for duration [s] from ONSET, run to
+#: t_end [s] in communication steps of h [s] (the defaults of every function here and of the
+#: command line).
+TASK = dict(amplitude=1.0, duration=0.1, t_end=8.0, h=2e-3)
+ONSET = 1.0
+#: The delays of a sweep unless given [s].
+TAUS = (0.05,)
 COLUMNS = ("kp", "kv", "tau", "status", "peak_sway_rad", "settling_time_s", "late_amplitude_rad", "sigma_fit",
            "omega_fit", "lambda_re", "lambda_im", "kp_min", "K_ankle", "fell_at")
 
@@ -68,8 +75,9 @@ def _local_fmu(fmu_bytes: bytes) -> str:
     return _WORKER_FMUS[digest]
 
 
-def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = 1.0,
-               duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, backend: str | None = None) -> dict:
+def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None, amplitude: float = TASK["amplitude"],
+               duration: float = TASK["duration"], t_end: float = TASK["t_end"], h: float = TASK["h"],
+               backend: str | None = None) -> dict:
     """One row, on the FMU given as bytes or, without one, on the native module where it is
     installed; a failure (bad parameters, the model refusing) is a row with status
     'error: ...' rather than an exception that would stop the whole gather."""
@@ -86,7 +94,7 @@ def pulse_task(kp: float, kv: float, tau: float, fmu_bytes: bytes | None = None,
         from .fmu import run
 
         params = dict(kp=float(kp), kv=float(kv), tau=float(tau))
-        res = run(t_end, h, inputs=experiments.push_input(amplitude, duration, 1.0), params=params, outputs=("theta",),
+        res = run(t_end, h, inputs=experiments.push_input(amplitude, duration, ONSET), params=params, outputs=("theta",),
                   fmu=path, backend=backend, stop_on_fall=False)
         return summary_row(kp, kv, tau, res, amplitude, duration, t_end, h)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -99,14 +107,14 @@ def summary_row(kp: float, kv: float, tau: float, res, amplitude: float, duratio
     core where it is installed (`_native.pulse_row`), else in Python (`row_of`)."""
     if not native_available():
         from . import experiments
-        s = experiments.push_summary("pulse", res, amplitude, duration, 1.0, t_end, h,
+        s = experiments.push_summary("pulse", res, amplitude, duration, ONSET, t_end, h,
                                      dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
         return row_of(kp, kv, tau, s, t_end)
     from . import _native
 
     c = res.calculated
     status, floats = _native.pulse_row(np.asarray(res["theta"], np.float64).tolist(), h, res.fell_at, amplitude,
-                                       duration, 1.0, t_end, float(kp), float(kv), float(tau),
+                                       duration, ONSET, t_end, float(kp), float(kv), float(tau),
                                        (c["lambda_re"], c["lambda_im"], c["kp_min"], c["K_ankle"]))
     return dict(kp=kp, kv=kv, tau=tau, status=status, **dict(zip(_native.row_fields(), floats)))
 
@@ -118,8 +126,8 @@ def error_row(kp: float, kv: float, tau: float, error: Exception) -> dict:
 
 
 def _check_t_end(t_end: float, duration: float) -> None:
-    if t_end < 1.0 + duration + 4.0:
-        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {1.0 + duration} s)")
+    if t_end < ONSET + duration + 4.0:
+        raise ValueError(f"t_end = {t_end} s: the clonus test needs 4 s after the push (ends at {ONSET + duration} s)")
 
 
 def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
@@ -146,8 +154,9 @@ def row_of(kp: float, kv: float, tau: float, s: dict, t_end: float) -> dict:
 CHUNK = 25
 
 
-def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3,
-                threads: int | None = None, progress: bool | None = False, summaries: str = "native") -> list[dict]:
+def native_rows(grid, amplitude: float = TASK["amplitude"], duration: float = TASK["duration"],
+                t_end: float = TASK["t_end"], h: float = TASK["h"], threads: int | None = None,
+                progress: bool | None = False, summaries: str = "native") -> list[dict]:
     """The rows of (tau, kp, kv) points in grid order, on the native module: each experiment
     simulated (held steps of h, theta recorded) and summarised in the native core
     (`_native.pulse_rows`, `threads` threads, the GIL released). `summaries="python"` makes
@@ -164,7 +173,7 @@ def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: floa
         raise ValueError(f"summaries = {summaries!r}: 'native' or 'python'")
     from . import _native, experiments
 
-    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, ONSET), ())
     columns = [(name, np.asarray(column, np.float64).tolist()) for name, column in values.items()]
     fields = _native.row_fields()
     rows: list[dict] = []
@@ -173,7 +182,7 @@ def native_rows(grid, amplitude: float = 1.0, duration: float = 0.1, t_end: floa
         for first in range(0, len(grid), max(size, 1)):
             chunk = grid[first:first + size]
             starts = [[("kp", kp), ("kv", kv), ("tau", tau)] for tau, kp, kv in chunk]
-            done = _native.pulse_rows(starts, n, h, columns, amplitude, duration, 1.0, t_end, 1e-9, threads)
+            done = _native.pulse_rows(starts, n, h, columns, amplitude, duration, ONSET, t_end, 1e-9, threads)
             for (tau, kp, kv), (row, _reason) in zip(chunk, done):
                 if row is None:  # refused or failed: the Python path's row says why, in its words
                     rows.append(_python_rows([(tau, kp, kv)], amplitude, duration, t_end, h, 1)[0])
@@ -192,7 +201,7 @@ def _native_chunk(chunk, amplitude: float, duration: float, t_end: float, h: flo
 def _python_rows(grid, amplitude: float, duration: float, t_end: float, h: float, threads: int | None) -> list[dict]:
     from . import experiments, native
 
-    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, 1.0), ())
+    n, values, _ = plan(t_end, h, experiments.push_input(amplitude, duration, ONSET), ())
     jobs = []
     for tau in dict.fromkeys(t for t, _, _ in grid):
         members = [(i, kp, kv) for i, (t, kp, kv) in enumerate(grid) if t == tau]
@@ -223,7 +232,7 @@ def _summary_row(job) -> dict:
         return error_row(kp, kv, tau, run)
     from . import experiments
     try:
-        s = experiments.push_summary("pulse", run, amplitude, duration, 1.0, t_end, h,
+        s = experiments.push_summary("pulse", run, amplitude, duration, ONSET, t_end, h,
                                      dict(kp=float(kp), kv=float(kv), tau=float(tau)), out=None)
         return row_of(kp, kv, tau, s, t_end)
     except Exception as e:  # noqa: BLE001 (reported in the table)
@@ -239,8 +248,8 @@ def _package_zip() -> Path:
     return path
 
 
-def sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers: int = 2, fmu=None, amplitude: float = 1.0,
-          duration: float = 0.1, t_end: float = 8.0, h: float = 2e-3, ship_code: bool = True,
+def sweep(kps, kvs, taus=TAUS, scheduler=None, n_workers: int = 2, fmu=None, amplitude: float = TASK["amplitude"],
+          duration: float = TASK["duration"], t_end: float = TASK["t_end"], h: float = TASK["h"], ship_code: bool = True,
           backend: str | None = None, wheel=None, as_frame: bool = False, progress: bool | None = None):
     """Runs every (kp, kv, tau) pulse experiment; returns the rows in grid order (tau
     slowest, kv fastest), as dicts or, with `as_frame=True`, a DataFrame (the `frames` extra).
@@ -337,7 +346,7 @@ def chart_curves(taus) -> dict | None:
 plot_map = report.sweep_map
 
 
-def run_sweep(kps, kvs, taus=(0.05,), scheduler=None, n_workers=2, out="out/sweep", quiet=False, table=None,
+def run_sweep(kps, kvs, taus=TAUS, scheduler=None, n_workers=2, out="out/sweep", quiet=False, table=None,
               progress=None, **task) -> dict:
     """sweep + its table (`table`, default out/sweep.csv; .csv or .parquet) + sweep.png (+ a
     printed table); returns rows, the chart used and the table's path."""
@@ -370,11 +379,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m reflexstance.sweep", description=__doc__.splitlines()[0])
     p.add_argument("--kp", type=floats, default=[30.0, 80.0, 130.0])
     p.add_argument("--kv", type=floats, default=[5.0, 15.0, 25.0])
-    p.add_argument("--tau", type=floats, default=[0.05])
+    p.add_argument("--tau", type=floats, default=list(TAUS))
     p.add_argument("--scheduler", default=None, help="address of a running dask scheduler (default: LocalCluster)")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (native: threads)")
-    p.add_argument("--amplitude", type=float, default=1.0, help="push [N.m] for 0.1 s at 1 s")
-    p.add_argument("--t-end", type=float, default=8.0)
+    p.add_argument("--amplitude", type=float, default=TASK["amplitude"],
+                   help=f"push [N.m] for {TASK['duration']:g} s at {ONSET:g} s")
+    p.add_argument("--t-end", type=float, default=TASK["t_end"])
     p.add_argument("--fmu", default=None, help="run on this FMU through fmpy (implies --backend fmu)")
     p.add_argument("--backend", choices=("native", "fmu"), default=None,
                    help="native (the default where the module is installed) or fmu (fmpy on Dask)")

@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod cross_check;
 pub mod cycle;
 pub mod elf;
+pub mod error;
 pub mod importer;
 pub mod merge;
 pub mod options;
@@ -12,10 +13,13 @@ pub mod pack;
 pub mod pack_command;
 pub mod platform;
 pub mod portable;
+pub mod progress;
 pub mod pulse;
 pub mod simulate;
 
 use clap::error::ErrorKind;
+use error::CliError;
+use progress::Ui;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -26,6 +30,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Commands,
+    /// no progress bars on stderr (they are drawn only when stderr is a terminal; warnings
+    /// are always printed)
+    #[arg(long, short = 'q', global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -74,8 +82,9 @@ pub fn main(args: Vec<String>) -> ExitCode {
             };
         }
     };
-    let result = match &cli.command {
-        Commands::Pack(options) => pack_command::run_pack(options),
+    let ui = Ui::new(cli.quiet);
+    let result: Result<(), CliError> = match &cli.command {
+        Commands::Pack(options) => pack_command::run_pack(options, &ui).map_err(CliError::from),
         Commands::ModelDescription { ankle: false } => {
             print!("{}", reflex_sim::model_description::generate());
             Ok(())
@@ -93,14 +102,14 @@ pub fn main(args: Vec<String>) -> ExitCode {
             Ok(())
         }
         Commands::Parameters => emit(&reflex_model::params::markdown_table()),
-        Commands::Pulse(options) => pulse::run_pulse(options),
+        Commands::Pulse(options) => pulse::run_pulse(options).map_err(CliError::from),
         Commands::Simulate(options) => simulate::run_simulate(options),
-        Commands::Roots(options) => analysis::run_roots(options),
+        Commands::Roots(options) => analysis::run_roots(options, &ui),
         Commands::Chart(options) => analysis::run_chart(options),
-        Commands::Figures(options) => analysis::run_figures(options),
+        Commands::Figures(options) => analysis::run_figures(options, &ui),
         Commands::Cycle(options) => cycle::run_cycle(options),
-        Commands::CycleBranch(options) => cycle::run_cycle_branch(options),
-        Commands::CycleMap(options) => cycle::run_cycle_map(options),
+        Commands::CycleBranch(options) => cycle::run_cycle_branch(options, &ui),
+        Commands::CycleMap(options) => cycle::run_cycle_map(options, &ui),
         Commands::Completions { shell } => {
             clap_complete::generate(*shell, &mut Cli::command(), "reflex-stance", &mut std::io::stdout());
             Ok(())
@@ -116,14 +125,19 @@ pub fn main(args: Vec<String>) -> ExitCode {
 }
 
 /// Writes to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
-pub(crate) fn emit(text: &str) -> Result<(), String> {
+pub(crate) fn emit(text: &str) -> Result<(), CliError> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(format!("cannot write to stdout: {e}")),
+        Err(e) => Err(CliError::Stdout(e)),
     }
+}
+
+/// Writes `value` to stdout as pretty JSON (one object, a final newline).
+pub(crate) fn emit_json(value: &impl serde::Serialize) -> Result<(), CliError> {
+    emit(&(serde_json::to_string_pretty(value)? + "\n"))
 }
 
 /// A rightmost characteristic root as the commands print it ("a +- bj" or "a (real)", in

@@ -101,10 +101,13 @@ fn the_swept_gains_cannot_be_set_where_the_command_sweeps_them() {
     refused(&["chart", "--set", "kv=3"], "kp and kv are the chart's axes");
     refused(&["chart", "--kp", "100"], "unexpected argument '--kp'");
     refused(&["cycle-map", "--set", "kv=3"], "kp and kv are the map's axes");
-    // Other parameters still reach the chart (fold gain with a heavier body).
+    // Other parameters still reach the chart: with a heavier body the fold gain is the
+    // library's for that body (and above the default body's 11.7342 1/m: more gravity to hold).
     let (code, out, err) = run(&["chart", "--set", "mass=90", "--no-regions"]);
     assert_eq!(code, 0, "{err}");
-    assert!(!out.contains("kp_min = 11.7342"), "{out}");
+    let heavier = reflex_analysis::ReflexLoop::new(&reflex_model::Params { mass: 90.0, ..Default::default() }).unwrap().fold_kp().unwrap();
+    assert!(heavier > 11.7342, "{heavier}");
+    assert!(out.contains(&format!("fold line kp_min = {heavier:.4} 1/m")), "{out}");
 }
 
 #[test]
@@ -175,6 +178,40 @@ fn the_native_simulation_takes_delays_beyond_the_fmus_history() {
     for tau in ["1.5", "5", "100"] {
         assert_eq!(peak(tau), reference, "tau {tau}");
     }
-    let (_, _, err) = run(&["cycle", "--tau", "2"]);
+    // `cycle` simulates with a history as long as its delay too: with tau = 2 s no reflex
+    // acts before t = 2 s, so the open loop falls first, and that is what it reports.
+    let (code, _, err) = run(&["cycle", "--tau", "2"]);
+    assert_eq!(code, 1, "{err}");
     assert!(!err.contains("exceeds the history"), "{err}");
+    let fell_at: f64 = err
+        .split("theta_fall = 0.5 rad at t = ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no fall time in {err}"));
+    assert!(fell_at > 0.0 && fell_at < 2.0, "fell at {fell_at} s, before the first reflex at 2 s");
+}
+
+#[test]
+fn commands_that_pack_the_fmu_can_run_at_once() {
+    // `pulse` packs target/fmu/ReflexStance.fmu before it loads it; run at the same time (two
+    // terminals, or these tests in parallel) one could open the archive while another was
+    // rewriting it in place, and fail on a truncated zip. The archive is now renamed into
+    // place when complete.
+    // Staggered starts, so that some read while others write.
+    let runs: Vec<_> = (0..8)
+        .map(|i| {
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(15 * i));
+                let dir = std::env::temp_dir().join(format!("reflex_pack_race_{}_{i}", std::process::id()));
+                let dir = dir.to_string_lossy().into_owned();
+                run(&["pulse", "--stop-time", "1.5", "--out-dir", &dir])
+            })
+        })
+        .collect();
+    for handle in runs {
+        let (code, out, err) = handle.join().unwrap();
+        assert_eq!(code, 0, "{out}{err}");
+        assert!(out.contains("peak sway"), "{out}");
+    }
 }

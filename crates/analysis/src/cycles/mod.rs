@@ -9,6 +9,8 @@
 //! * [`floquet`]: multipliers from the discretised monodromy operator (DDE-BIFTOOL's method).
 //! * [`continuation`]: pseudo-arclength continuation from a Hopf point, with detection of
 //!   folds of cycles, period doublings and tori.
+//! * [`report`]: what is reported about orbits, branches and the region-IV map, typed
+//!   and serialisable (the command line's JSON).
 //! * [`stance`]: the stance model as a [`DelaySystem`], Hopf points in kp, kv, tau or u,
 //!   orbits from a simulated trajectory, and what the CLI reports (period, Hz, amplitude,
 //!   peak forces).
@@ -23,13 +25,14 @@ pub mod continuation;
 pub mod floquet;
 pub mod mesh;
 pub mod normal_form;
+pub mod report;
 pub mod sparse;
 pub mod stance;
 pub mod system;
 
 pub use collocation::{correct, Corrected, NewtonOptions, PeriodicOrbit};
 pub use mesh::correct_adaptive;
-pub use continuation::{continue_from_hopf, Branch, BranchEvent, BranchPoint, ContinuationOptions, CycleBifurcation, HopfStart};
+pub use continuation::{continue_from_hopf, continue_from_hopf_observed, Branch, BranchEvent, BranchPoint, ContinuationOptions, CycleBifurcation, HopfStart};
 pub use floquet::{floquet_multipliers, Floquet, Multiplier};
 pub use mesh::MeshAdaptation;
 pub use system::{DelaySystem, Hutchinson};
