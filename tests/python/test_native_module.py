@@ -134,10 +134,36 @@ def test_out_of_range_parameter_reason_is_the_fmus(fmu_path):
         reflexstance.simulate(stop_time=1.0, output_interval=1e-3, start_values={"u": 2.0})
     # The FMU's own words for it (Params::validate), as its logger gives them to fmpy.
     messages = []
-    with pytest.raises(Exception):
-        simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=1.0, output_interval=1e-3,
-                     start_values={"u": 2.0}, logger=lambda *args: messages.append(args[-1].decode()), debug_logging=False)
+    try:
+        with pytest.raises(Exception):
+            simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=1.0, output_interval=1e-3,
+                         start_values={"u": 2.0}, logger=lambda *args: messages.append(args[-1].decode()),
+                         debug_logging=False)
+    finally:
+        restore_fmpy_logger()
     assert any(str(raised.value) in m for m in messages), (str(raised.value), messages)
+
+
+def restore_fmpy_logger():
+    """fmpy 0.3.32 routes every FMU's log through one process-wide proxy (fmpy/logging), and
+    `simulate_fmu(logger=...)` points that proxy at a callback that dies with the call: the
+    next FMU that logs through fmpy's default callbacks then calls freed memory (a segfault
+    in fmi2DoStep, seen in test_doors when garbage collection came late). Point it back at
+    fmpy's own printer, kept alive here (a fresh struct each time: the proxy overwrites the
+    logger field of the one it is given with itself)."""
+    from ctypes import byref
+
+    from fmpy.fmi1 import printLogMessage
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    from fmpy.logging import addLoggerProxy
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(printLogMessage)
+    _KEPT.append(callbacks)
+    addLoggerProxy(byref(callbacks))
+
+
+_KEPT: list = []  # the structs the proxy's printer lives in, for the life of the process
 
 
 def test_simulate_many_equals_one_by_one():
