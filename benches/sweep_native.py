@@ -38,11 +38,14 @@ def main() -> None:
     kps = np.linspace(20, 300, 40).tolist()
     kvs = np.linspace(2, 30, 25).tolist()
     t0 = time.perf_counter()
-    native = sweep.sweep(kps, kvs, (0.05,), n_workers=a.workers, backend="native")
+    native = sweep.sweep(kps, kvs, (0.05,), n_workers=a.workers, backend="native", progress=False)
     t_native = time.perf_counter() - t0
     fmu_kps = kps[:a.fmu_subset] if a.fmu_subset else kps
     t0 = time.perf_counter()
-    fmu = sweep.sweep(fmu_kps, kvs, (0.05,), n_workers=a.workers, fmu=os.environ.get("REFLEXSTANCE_FMU"))
+    # ship_code=False: the LocalCluster's workers import the package installed here, native
+    # module included, and summarise the FMU's runs in the native core as the native path does.
+    fmu = sweep.sweep(fmu_kps, kvs, (0.05,), n_workers=a.workers, fmu=os.environ.get("REFLEXSTANCE_FMU"),
+                      ship_code=False, progress=False)
     t_fmu = time.perf_counter() - t0
     scale = len(kps) / len(fmu_kps)
     equal = sum(same(x, y) for x, y in zip(native, fmu))

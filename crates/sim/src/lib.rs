@@ -12,8 +12,13 @@
 //! * [`sensitivity`]: a recorded, held input run through the model with the exact forward
 //!   sensitivities of the states to u, kp, kv, kf and tau (what reflexstance.identify fits with).
 
+//! * [`measures`] and [`push_summary`]: peak, settling time, decay fit and outcome of a
+//!   recorded push response (what a sweep row holds), computed where the run was made.
+
 pub mod ankle;
 pub mod cosimulation;
+pub mod measures;
+pub mod push_summary;
 pub mod model_description;
 pub mod model_description3;
 pub mod sensitivity;
