@@ -11,6 +11,7 @@ pub mod options;
 pub mod pack;
 pub mod pack_command;
 pub mod platform;
+pub mod platforms;
 pub mod portable;
 pub mod pulse;
 pub mod simulate;

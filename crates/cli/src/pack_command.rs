@@ -15,6 +15,12 @@ const USAGE: &str = "reflex-stance pack [-o PATH]
          Linux: a linux64 binary that needs glibc 2.17 at most (manylinux2014), built with
          cargo-zigbuild and zig (installed from PyPI into a cache if missing),
          default target/fmu/portable/ReflexStance.fmu
+       reflex-stance pack --all-platforms [-o DIR]
+       reflex-stance pack --target T [--target T ...] [-o DIR]
+         every FMU (ReflexStance, ReflexAnkle; FMI 2.0 and 3.0) with the binaries of x86-64 and
+         aarch64 Linux (glibc 2.17), x86-64 Windows, x86-64 and aarch64 macOS, or of the targets
+         T (x86_64-pc-windows-gnu or x86_64-windows, ...), cross-compiled here; default
+         target/fmu/all-platforms/ (docs/platforms.md)
        reflex-stance pack --merge A.fmu B.fmu ... -o OUT.fmu
          one FMU with the binaries of FMUs of the same model built on different platforms
        reflex-stance pack --cross-check DIR
@@ -34,6 +40,12 @@ pub struct PackArgs {
     /// one FMU with the binaries of the FMUs given
     #[arg(long)]
     merge: bool,
+    /// every FMU with the binaries of every platform (cross-compiled)
+    #[arg(long)]
+    all_platforms: bool,
+    /// every FMU with the binaries of this target (repeatable)
+    #[arg(long = "target", value_name = "T")]
+    targets: Vec<String>,
     /// the FMI Cross-Check package under DIR
     #[arg(long)]
     cross_check: bool,
@@ -47,6 +59,7 @@ pub struct PackArgs {
 enum PackRequest {
     Host { out: Option<PathBuf> },
     Portable { out: Option<PathBuf> },
+    Platforms { dir: Option<PathBuf>, targets: Vec<String> },
     Merge { inputs: Vec<PathBuf>, out: PathBuf },
     CrossCheck { dir: PathBuf },
 }
@@ -54,7 +67,12 @@ enum PackRequest {
 fn parse(args: &PackArgs) -> Result<PackRequest, String> {
     let out = args.out.clone();
     let operands = args.operands.clone();
-    let modes: Vec<&str> = [(args.portable, "--portable"), (args.merge, "--merge"), (args.cross_check, "--cross-check")]
+    let modes: Vec<&str> = [
+        (args.portable, "--portable"),
+        (args.merge, "--merge"),
+        (args.cross_check, "--cross-check"),
+        (args.all_platforms || !args.targets.is_empty(), if args.all_platforms { "--all-platforms" } else { "--target" }),
+    ]
         .into_iter()
         .filter_map(|(given, name)| given.then_some(name))
         .collect();
@@ -72,6 +90,12 @@ fn parse(args: &PackArgs) -> Result<PackRequest, String> {
     match mode {
         None => no_operands("").map(|_| PackRequest::Host { out }),
         Some("--portable") => no_operands(" --portable").map(|_| PackRequest::Portable { out }),
+        Some(mode @ ("--all-platforms" | "--target")) => {
+            if args.all_platforms && !args.targets.is_empty() {
+                return Err(format!("pack: --all-platforms and --target cannot be combined (--target chooses some)\n\n{USAGE}"));
+            }
+            no_operands(&format!(" {mode}")).map(|_| PackRequest::Platforms { dir: out, targets: args.targets.clone() })
+        }
         Some("--merge") => {
             let out = out.ok_or_else(|| format!("pack --merge: the merged FMU needs -o OUT.fmu\n\n{USAGE}"))?;
             if operands.len() < 2 {
@@ -120,6 +144,16 @@ pub fn run_pack(args: &PackArgs) -> Result<(), String> {
             let path = pack_fmu_with(&out, &library, super::portable::PORTABLE_PLATFORM)?;
             println!("packed {} (binaries/linux64 needs glibc {} at most)", path.display(), super::portable::GLIBC_VERSION);
         }
+        PackRequest::Platforms { dir, targets } => {
+            let targets = super::platforms::targets_named(&targets)?;
+            let dir = match dir {
+                Some(dir) => dir,
+                None => super::platforms::default_dir()?,
+            };
+            for line in super::platforms::pack_all(&dir, &targets)? {
+                println!("{line}");
+            }
+        }
         PackRequest::Merge { inputs, out } => {
             let folders = super::merge::merge_fmus(&inputs, &out)?;
             println!("merged {} FMUs into {}: binaries for {}", inputs.len(), out.display(), folders.join(", "));
@@ -156,6 +190,11 @@ mod tests {
             PackRequest::Merge { inputs: vec![PathBuf::from("a.fmu"), PathBuf::from("b.fmu")], out: "out.fmu".into() }
         );
         assert_eq!(parse("--cross-check xc").unwrap(), PackRequest::CrossCheck { dir: "xc".into() });
+        assert_eq!(parse("--all-platforms").unwrap(), PackRequest::Platforms { dir: None, targets: vec![] });
+        assert_eq!(
+            parse("--target x86_64-windows --target aarch64-linux -o d").unwrap(),
+            PackRequest::Platforms { dir: Some("d".into()), targets: vec!["x86_64-windows".into(), "aarch64-linux".into()] }
+        );
     }
 
     #[test]
@@ -164,6 +203,9 @@ mod tests {
             ("--merge a.fmu b.fmu", "needs -o"),
             ("--merge a.fmu -o o.fmu", "at least two"),
             ("--portable --merge a b -o c", "cannot be combined"),
+            ("--portable --all-platforms", "cannot be combined"),
+            ("--all-platforms --target x86_64-windows", "cannot be combined"),
+            ("--all-platforms stray", "unexpected arguments"),
             ("--cross-check", "one directory"),
             ("--cross-check a b", "one directory"),
             ("--cross-check d -o x", "no -o"),

@@ -38,7 +38,7 @@ pub fn tools_dir() -> Result<PathBuf, String> {
         .ok_or_else(|| "no cache directory for zig and cargo-zigbuild: set REFLEXSTANCE_TOOLS_DIR (or HOME)".into())
 }
 
-fn venv_bin(dir: &Path) -> PathBuf {
+pub(crate) fn venv_bin(dir: &Path) -> PathBuf {
     dir.join(if cfg!(windows) { "Scripts" } else { "bin" })
 }
 
@@ -75,7 +75,7 @@ fn check_rust_target() -> Result<(), String> {
 }
 
 /// `cargo-zigbuild` of the tools directory, installed there first if missing.
-fn zigbuild(dir: &Path) -> Result<PathBuf, String> {
+pub(crate) fn zigbuild(dir: &Path) -> Result<PathBuf, String> {
     let bin = venv_bin(dir);
     let zigbuild = bin.join(if cfg!(windows) { "cargo-zigbuild.exe" } else { "cargo-zigbuild" });
     let python = bin.join(if cfg!(windows) { "python.exe" } else { "python" });
