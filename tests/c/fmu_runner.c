@@ -24,6 +24,7 @@
      save                     get the FMU state and serialize it   -> save STATUS SIZE FNV1A64
      restore                  deserialize the saved bytes and set the state -> restore STATUS
      free                     terminate and free the instance      -> free STATUS
+     echo WORD...             -> the words (marks where a part of the script begins)
    Log lines: log STATUS CATEGORY MESSAGE */
 
 #include <inttypes.h>
@@ -209,7 +210,10 @@ int main(int argc, char **argv) {
         for (char *w = strtok(line, " \r\n"); w && n < 512; w = strtok(NULL, " \r\n")) words[n++] = w;
         if (n == 0) continue;
         const char *command = words[0];
-        if (!strcmp(command, "instantiate") && n == 2) {
+        if (!strcmp(command, "echo")) {
+            for (int i = 1; i < n; i++) printf(i > 1 ? " %s" : "%s", words[i]);
+            putchar('\n');
+        } else if (!strcmp(command, "instantiate") && n == 2) {
             if (version == 2)
                 instance = CALL(fmi2InstantiateTYPE, fmi2Instantiate)(words[1], fmi2CoSimulation, token, resources, &callbacks2,
                                                                    fmi2False, fmi2True);

@@ -70,7 +70,13 @@ pub fn merge_fmus(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, String>
     };
     let first_path = fmus[0].0;
     let first_xml = description(&fmus[0])?;
-    let guid_of = |xml: &str, path: &Path| attribute(xml, "guid").map(str::to_string).ok_or_else(|| format!("{}: {MODEL_DESCRIPTION} has no guid", path.display()));
+    // FMI 2.0's guid, FMI 3.0's instantiationToken: what the binary checks at instantiation.
+    let guid_of = |xml: &str, path: &Path| {
+        attribute(xml, "guid")
+            .or_else(|| attribute(xml, "instantiationToken"))
+            .map(str::to_string)
+            .ok_or_else(|| format!("{}: {MODEL_DESCRIPTION} has no guid (FMI 2.0) or instantiationToken (FMI 3.0)", path.display()))
+    };
     let first_guid = guid_of(&first_xml, first_path)?;
     for fmu in &fmus[1..] {
         let xml = description(fmu)?;

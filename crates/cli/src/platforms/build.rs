@@ -2,8 +2,7 @@
 //! `target/<triple>/release`, apart from the host build, so each is compiled once and then
 //! only when the sources change), and checks what was built.
 //!
-//! Linux and macOS link with cargo-zigbuild in one cargo run (cargo compiles the targets side
-//! by side); Windows with mingw-w64's gcc, Rust's default linker for `x86_64-pc-windows-gnu`.
+//! Linux and macOS link with cargo-zigbuild; Windows with mingw-w64's gcc, Rust's default linker for `x86_64-pc-windows-gnu`.
 //! The Windows DLL uses `msvcrt.dll` as its C runtime: it is the runtime Rust's standard
 //! library for the GNU target is compiled against and mingw-w64 links by default, and a
 //! component of every Windows since 2000 (System32), so the DLL needs no redistributable;
@@ -50,17 +49,21 @@ pub fn build(targets: &[Target]) -> Result<Built, String> {
     let lipo = toolchain::lipo(targets)?;
     let target_dir = super::super::pack::profile_dir()?.parent().ok_or("profile directory has no parent")?.to_path_buf();
 
-    let zig_targets: Vec<Target> = targets.iter().copied().filter(|t| matches!(t.linker, Linker::Zig { .. })).collect();
+    // One cargo run per target: in a run of several, cargo unifies the features the targets
+    // enable (e.g. x86-64-only SIMD features of a dependency are then on for aarch64 too), so
+    // a library would differ with the company it was built in; alone, `--target T` and
+    // `--all-platforms` build the same file, and neither rebuilds after the other.
     if let Some((zigbuild, path)) = &zigbuild {
-        let names: Vec<String> = zig_targets.iter().map(Target::build_triple).collect();
-        eprintln!("building the library for {} (cargo-zigbuild)", names.join(", "));
-        let mut command = Command::new(zigbuild);
-        command.arg("zigbuild").env("PATH", path);
-        for name in &names {
-            command.args(["--target", name]);
+        for target in targets.iter().filter(|t| matches!(t.linker, Linker::Zig { .. })) {
+            eprintln!("building the library for {} (cargo-zigbuild)", target.build_triple());
+            let mut command = Command::new(zigbuild);
+            command.arg("zigbuild").arg("--target").arg(target.build_triple()).env("PATH", path);
+            if let Some(minimum) = target.macos_minimum() {
+                command.env("MACOSX_DEPLOYMENT_TARGET", minimum);
+            }
+            library_args(&mut command, &target_dir);
+            run(&mut command, "building with cargo-zigbuild")?;
         }
-        library_args(&mut command, &target_dir);
-        run(&mut command, "building with cargo-zigbuild")?;
     }
     if let Some(gcc) = mingw {
         eprintln!("building the library for x86_64-pc-windows-gnu (mingw-w64)");

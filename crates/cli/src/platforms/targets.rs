@@ -91,6 +91,18 @@ impl Target {
         format!("{prefix}reflex_stance.{}", self.system.extension())
     }
 
+    /// The oldest macOS the library loads on (`MACOSX_DEPLOYMENT_TARGET`): Rust's own
+    /// minimum for the target (`rustc --print deployment-target`), 10.12 on Intel, 11.0 on
+    /// Apple silicon (the first macOS that runs on it). Without it zig would mark the
+    /// library for the newest macOS it knows (15.0).
+    pub fn macos_minimum(&self) -> Option<&'static str> {
+        match (self.system, self.arch) {
+            (System::Darwin, "x86_64") => Some("10.12"),
+            (System::Darwin, _) => Some("11.0"),
+            _ => None,
+        }
+    }
+
     /// The `--target` cargo-zigbuild is given: the triple, with the glibc version for Linux.
     pub fn build_triple(&self) -> String {
         match self.linker {
