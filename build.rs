@@ -19,6 +19,12 @@ fn attribute(xml: &str, name: &str) -> Option<String> {
 }
 
 fn main() {
+    // macOS: the library's install name (LC_ID_DYLIB) is where a program linking it would
+    // look, by default the build directory's absolute path; an FMU is only ever dlopen'ed by
+    // its path, so a neutral @rpath name keeps build paths out of the shipped binary.
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("macos") {
+        println!("cargo:rustc-cdylib-link-arg=-Wl,-install_name,@rpath/libreflex_stance.dylib");
+    }
     let manifest_dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
     let md_path = Path::new(&manifest_dir).join("modelDescription.xml");
     println!("cargo:rerun-if-changed={}", md_path.display());
