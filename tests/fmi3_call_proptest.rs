@@ -154,8 +154,9 @@ impl Run {
                 let mut v = f64::NAN;
                 let status = fmi3GetFloat64(c, &vr, 1, &mut v, 1);
                 let calculated = reflex_sim::variables::by_value_reference(vr).is_some_and(|v| v.causality == Causality::CalculatedParameter);
-                if status == fmi3Status::fmi3OK || (status == fmi3Status::fmi3Warning && !calculated) {
-                    assert!(v.is_finite(), "fmi3GetFloat64({vr}) gave {v} with {status:?}");
+                // NaN only for a calculated parameter that does not exist, and then with fmi3OK.
+                if status <= fmi3Status::fmi3Warning {
+                    assert!(v.is_finite() || (calculated && status == fmi3Status::fmi3OK), "fmi3GetFloat64({vr}) gave {v} with {status:?}");
                 }
                 (status, s)
             }

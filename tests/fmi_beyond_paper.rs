@@ -61,7 +61,7 @@ fn the_saturated_kp_min_message_says_no_fold_gain_once() {
     assert_eq!(fmu.set("kf", 2e-4), fmi2Status::fmi2OK);
     fmu.initialize();
     let (status, kp_min) = fmu.try_get("kp_min");
-    assert!(status == fmi2Status::fmi2Warning && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
+    assert!(status == fmi2Status::fmi2OK && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
     let message = fmu.last_message();
     assert_eq!(message.matches("no fold gain").count(), 1, "{message}");
     assert!(message.contains("kp_min") && message.contains("the excitation is clipped"), "{message}");
@@ -80,7 +80,7 @@ fn huge_values_are_written_in_exponent_form_in_the_messages() {
     assert!(message.contains("tau = 1e300 s") && message.len() < 200, "{message}");
     assert_eq!(fmu.set("kf", 1e308), fmi2Status::fmi2OK);
     fmu.initialize();
-    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Warning);
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2OK);
     let message = fmu.last_message();
     assert!(message.contains("kf = 1e308 1/N") && message.len() < 300, "{message}");
 }

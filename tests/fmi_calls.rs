@@ -283,14 +283,14 @@ fn calculated_parameters_follow_the_gains_or_fail_alone_with_a_reason() {
         assert_eq!(fmu.set("kp", kp), fmi2Status::fmi2OK);
         fmu.clear_log();
         match fmu.try_get("lambda_re") {
-            (fmi2Status::fmi2OK, lambda_re) => {
+            (fmi2Status::fmi2OK, lambda_re) if !lambda_re.is_nan() => {
                 assert!((lambda_re - re).abs() < 1e-3, "kp = {kp}: lambda_re = {lambda_re}");
                 assert!((fmu.get("lambda_im") - im).abs() < 1e-3, "kp = {kp}");
             }
             (status, value) => {
-                // The analysis has no answer: NaN with a warning and the reason, and
-                // everything else still readable.
-                assert!(status == fmi2Status::fmi2Warning && value.is_nan(), "got {value} with {status:?}");
+                // The analysis has no answer: NaN with fmi2OK and the reason logged as a
+                // warning, and everything else still readable.
+                assert!(status == fmi2Status::fmi2OK && value.is_nan(), "got {value} with {status:?}");
                 assert_logged(&fmu, fmi2Status::fmi2Warning, "returned as NaN: the stability analysis has no answer");
                 assert_eq!(fmu.get("kp"), kp);
                 assert!(fmu.get("F_sol") > 0.0);
@@ -319,7 +319,7 @@ fn saturated_reflexes_leave_the_rightmost_root_readable_and_only_kp_min_nan() {
     assert_eq!(fmu.get("lambda_im"), 0.0);
     fmu.clear_log();
     let (status, kp_min) = fmu.try_get("kp_min");
-    assert!(status == fmi2Status::fmi2Warning && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
+    assert!(status == fmi2Status::fmi2OK && kp_min.is_nan(), "kp_min = {kp_min} with {status:?}");
     assert_logged(&fmu, fmi2Status::fmi2Warning, "fmi2GetReal: kp_min is returned as NaN");
     assert_logged(&fmu, fmi2Status::fmi2Warning, "no effect");
     // Still readable afterwards, and a gain change recomputes.

@@ -101,7 +101,7 @@ fn a_session_with_debug_logging_logs_sentences_with_units() {
     assert_eq!(fmu.set("l_m0", 0.3), fmi2Status::fmi2Error, "fixed after initialization");
     let _ = fmu.get("lambda_re");
     assert_eq!(fmu.set("u", 0.0), fmi2Status::fmi2OK);
-    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Warning);
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2OK);
     assert_eq!(fmu.set("u", 0.15), fmi2Status::fmi2OK);
     assert_eq!(unsafe { fmi2GetReal(fmu.c, &9999, 1, &mut value) }, fmi2Status::fmi2Error);
     // Wrong communication points, past the stop time, too small.

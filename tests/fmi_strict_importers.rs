@@ -1,9 +1,9 @@
 //! The reading pattern of strict importers (fmusim, the FMU Compliance Checker): after
 //! initialization and at every output point they call fmi2GetReal on every Real variable
-//! of modelDescription.xml, and stop at the first fmi2Error. For parameter sets the FMU
-//! accepts, a calculated parameter the analysis cannot give (no fold gain at u = 0, an
-//! excitation on its clip at u = a_min or u = 1, ...) is answered NaN with fmi2Warning and
-//! a logged reason; no read is an error.
+//! of modelDescription.xml, and fmusim stops at the first status above fmi2OK. For
+//! parameter sets the FMU accepts, a calculated parameter the analysis cannot give (no fold
+//! gain at u = 0, an excitation on its clip at u = a_min or u = 1, ...) is answered NaN
+//! with fmi2OK and the reason logged under logStatusWarning; every read is fmi2OK.
 
 mod robust_common;
 
@@ -58,9 +58,8 @@ fn read_everything(fmu: &Fmu, case: &str, when: &str) -> Vec<String> {
         let mut value = 0.0;
         let status = unsafe { fmi2GetReal(fmu.c, vr, 1, &mut value) };
         let entries = fmu.entries();
-        assert!(status <= fmi2Status::fmi2Warning, "{case}, {when}: fmi2GetReal({name}) = {status:?}: {entries:?}");
+        assert_eq!(status, fmi2Status::fmi2OK, "{case}, {when}: fmi2GetReal({name}) = {status:?}: {entries:?}");
         if value.is_nan() {
-            assert_eq!(status, fmi2Status::fmi2Warning, "{case}, {when}: {name} is NaN with status OK");
             let reason = entries
                 .iter()
                 .find(|e| e.status == fmi2Status::fmi2Warning && e.message.contains(name.as_str()) && e.message.contains("NaN"))
@@ -76,8 +75,7 @@ fn read_everything(fmu: &Fmu, case: &str, when: &str) -> Vec<String> {
     let vrs: Vec<u32> = variables.iter().map(|(_, vr)| *vr).collect();
     let mut values = vec![0.0; vrs.len()];
     let status = unsafe { fmi2GetReal(fmu.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-    let expected = if unavailable.is_empty() { fmi2Status::fmi2OK } else { fmi2Status::fmi2Warning };
-    assert_eq!(status, expected, "{case}, {when}: all variables in one call");
+    assert_eq!(status, fmi2Status::fmi2OK, "{case}, {when}: all variables in one call");
     for ((name, _), (one, alone)) in variables.iter().zip(values.iter().zip(&singles)) {
         assert!(one.to_bits() == alone.to_bits() || (one.is_nan() && alone.is_nan()), "{case}, {when}: {name} = {one} in one call, {alone} alone");
     }
@@ -117,7 +115,7 @@ fn each_unavailable_value_is_explained_for_its_own_case() {
     let warning_about = |fmu: &Fmu, name: &str| -> String {
         fmu.clear_log();
         let (status, value) = fmu.try_get(name);
-        assert!(value.is_nan() && status == fmi2Status::fmi2Warning, "{name} = {value} with {status:?}");
+        assert!(value.is_nan() && status == fmi2Status::fmi2OK, "{name} = {value} with {status:?}");
         fmu.entries().into_iter().find(|e| e.status == fmi2Status::fmi2Warning).map(|e| e.text()).expect("a warning")
     };
     let fmu = Fmu::with_logging("lower clip", true);
@@ -148,16 +146,16 @@ fn the_first_unavailable_read_is_explained_even_with_logging_off() {
     assert_eq!(fmu.set("u", 0.0), fmi2Status::fmi2OK);
     fmu.initialize();
     fmu.clear_log();
-    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Warning);
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2OK);
     let entries = fmu.entries();
     assert_eq!(entries.len(), 1, "{entries:?}");
     assert!(entries[0].message.contains("kp_min") && entries[0].category == "logStatusWarning", "{entries:?}");
     fmu.clear_log();
-    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Warning);
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2OK);
     assert!(fmu.entries().is_empty(), "repeated: {:?}", fmu.entries());
     // A new parameter set without a fold gain is explained again.
     assert_eq!(fmu.set("u", 5e-6), fmi2Status::fmi2OK);
-    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2Warning);
+    assert_eq!(fmu.try_get("kp_min").0, fmi2Status::fmi2OK);
     assert_eq!(fmu.entries().len(), 1, "{:?}", fmu.entries());
 }
 

@@ -46,7 +46,7 @@ class StanceFMU(Slave):
         """The FMU's stability analysis of the current parameters: rightmost root
         lambda_re + i lambda_im [1/s], fold gain kp_min [1/m], static stiffness K_ankle [N.m/rad].
         A value the analysis has none for (kp_min at u = 0, all four with the excitation on
-        its clip) is NaN: the FMU answers it so, with fmi2Warning and the reason logged."""
+        its clip) is NaN: the FMU answers it so, with fmi2OK and the reason logged as a warning."""
         try:
             return dict(zip(CALCULATED, self.get(*CALCULATED)))
         except Exception:  # fmi2Error: parameters the FMU refuses, so no analysis at all

@@ -2,9 +2,10 @@
 //! analysis of the parameters in force, cached for the parameter set it was computed for
 //! (so it is recomputed after a tunable gain changes) and kept in FMU states. Where a value
 //! does not exist for a valid parameter set (no fold gain at u = 0, an excitation on its
-//! clip at u = a_min or u = 1, ...), it is answered as NaN with a warning saying why: strict
-//! importers read every variable at every output point and stop at an error, which is kept
-//! for calls that are wrong.
+//! clip at u = a_min or u = 1, ...), it is answered as NaN with status OK and a warning
+//! message saying why (see [`super::values`]): strict importers read every variable at
+//! every output point and stop at the first status above OK; errors are kept for calls that
+//! are wrong.
 
 use super::error::FmiError;
 use reflex_model::Params;

@@ -1,6 +1,15 @@
 //! Reading and writing the variables: values, input derivatives and output derivatives,
 //! each checked as a whole before anything changes (all or nothing), and never a NaN
 //! handed back without a warning saying why.
+//!
+//! A calculated parameter that does not exist for valid parameters (no fold gain at u = 0,
+//! no linearisation with the excitation on its clip, ...) is read as NaN with status OK, the
+//! reason logged under `logStatusWarning` (the first read per parameter set whatever the
+//! logging settings, every read with that category enabled). The read succeeds and its
+//! values are defined, NaN meaning "does not exist" (FMI 3.0, 2.2.3: fmi3OK "the call was
+//! successful, the output argument values are defined"); a warning status would end the run
+//! of importers that stop at the first status above OK (fmusim) at t = 0 for these
+//! parameter sets, the simulation itself being unaffected.
 
 use super::error::{FmiError, Status};
 use super::instance::Engine;
@@ -195,7 +204,7 @@ impl<S: Hosted> Engine<S> {
             _ => None,
         };
         self.explain_unavailable(function, &unavailable[..n_unavailable], analysis_failure);
-        Ok(Status::Warning)
+        Ok(Status::Ok)
     }
 
     /// Sets all values or none: every value is checked, then the parameter set as a whole

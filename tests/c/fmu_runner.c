@@ -25,6 +25,8 @@
      restore                  deserialize the saved bytes and set the state -> restore STATUS
      free                     terminate and free the instance      -> free STATUS
      echo WORD...             -> the words (marks where a part of the script begins)
+     strict                   from here on, end at the first call whose status is not OK, as
+                              fmusim does               -> strict stop CALL STATUS (exit 3)
    Log lines: log STATUS CATEGORY MESSAGE */
 
 #include <inttypes.h>
@@ -54,6 +56,17 @@ static const char *token;
 static const char *resources;
 static void *instance;
 static unsigned char *saved;
+static int strict;
+
+/* In strict mode, ends the run at the first status other than OK, as fmusim does. */
+static int checked(int status, const char *call) {
+    if (strict && status != 0) {
+        printf("strict stop %s %d\n", call, status);
+        fflush(stdout);
+        exit(3);
+    }
+    return status;
+}
 static size_t saved_size;
 
 static void *need(const char *name) {
@@ -105,13 +118,13 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
 static fmi2CallbackFunctions callbacks2 = {logger2, calloc, free, NULL, NULL};
 
 static int set_real(unsigned vr, double value) {
-    if (version == 2) return CALL(fmi2SetRealTYPE, fmi2SetReal)(instance, &vr, 1, &value);
-    return CALL(fmi3SetFloat64TYPE, fmi3SetFloat64)(instance, &vr, 1, &value, 1);
+    if (version == 2) return checked(CALL(fmi2SetRealTYPE, fmi2SetReal)(instance, &vr, 1, &value), "fmi2SetReal");
+    return checked(CALL(fmi3SetFloat64TYPE, fmi3SetFloat64)(instance, &vr, 1, &value, 1), "fmi3SetFloat64");
 }
 
 static int get_reals(const unsigned *vrs, size_t n, double *values) {
-    if (version == 2) return CALL(fmi2GetRealTYPE, fmi2GetReal)(instance, vrs, n, values);
-    return CALL(fmi3GetFloat64TYPE, fmi3GetFloat64)(instance, vrs, n, values, n);
+    if (version == 2) return checked(CALL(fmi2GetRealTYPE, fmi2GetReal)(instance, vrs, n, values), "fmi2GetReal");
+    return checked(CALL(fmi3GetFloat64TYPE, fmi3GetFloat64)(instance, vrs, n, values, n), "fmi3GetFloat64");
 }
 
 /* One step; on a status other than OK or a terminated simulation, says so and returns 0. */
@@ -131,6 +144,7 @@ static int step(double t, double h, long k) {
         status = CALL(fmi3DoStepTYPE, fmi3DoStep)(instance, t, h, fmi3True, &event, &terminate, &early, &last);
         terminated = terminate;
     }
+    checked(status, version == 2 ? "fmi2DoStep" : "fmi3DoStep");
     if (status != 0 || terminated) {
         printf("stop %ld %d %d", k, status, terminated);
         print_bits(last);
@@ -210,7 +224,9 @@ int main(int argc, char **argv) {
         for (char *w = strtok(line, " \r\n"); w && n < 512; w = strtok(NULL, " \r\n")) words[n++] = w;
         if (n == 0) continue;
         const char *command = words[0];
-        if (!strcmp(command, "echo")) {
+        if (!strcmp(command, "strict")) {
+            strict = 1;
+        } else if (!strcmp(command, "echo")) {
             for (int i = 1; i < n; i++) printf(i > 1 ? " %s" : "%s", words[i]);
             putchar('\n');
         } else if (!strcmp(command, "instantiate") && n == 2) {
@@ -227,13 +243,13 @@ int main(int argc, char **argv) {
         } else if (!strcmp(command, "init") && n == 3) {
             double tolerance = from_bits(words[1]), start = from_bits(words[2]);
             if (version == 2) {
-                int a = CALL(fmi2SetupExperimentTYPE, fmi2SetupExperiment)(instance, fmi2True, tolerance, start, fmi2False, 0.0);
-                int b = CALL(fmi2EnterInitializationModeTYPE, fmi2EnterInitializationMode)(instance);
-                int c = CALL(fmi2ExitInitializationModeTYPE, fmi2ExitInitializationMode)(instance);
+                int a = checked(CALL(fmi2SetupExperimentTYPE, fmi2SetupExperiment)(instance, fmi2True, tolerance, start, fmi2False, 0.0), "fmi2SetupExperiment");
+                int b = checked(CALL(fmi2EnterInitializationModeTYPE, fmi2EnterInitializationMode)(instance), "fmi2EnterInitializationMode");
+                int c = checked(CALL(fmi2ExitInitializationModeTYPE, fmi2ExitInitializationMode)(instance), "fmi2ExitInitializationMode");
                 printf("init %d %d %d\n", a, b, c);
             } else {
-                int a = CALL(fmi3EnterInitializationModeTYPE, fmi3EnterInitializationMode)(instance, fmi3True, tolerance, start, fmi3False, 0.0);
-                int b = CALL(fmi3ExitInitializationModeTYPE, fmi3ExitInitializationMode)(instance);
+                int a = checked(CALL(fmi3EnterInitializationModeTYPE, fmi3EnterInitializationMode)(instance, fmi3True, tolerance, start, fmi3False, 0.0), "fmi3EnterInitializationMode");
+                int b = checked(CALL(fmi3ExitInitializationModeTYPE, fmi3ExitInitializationMode)(instance), "fmi3ExitInitializationMode");
                 printf("init %d %d\n", a, b);
             }
         } else if (!strcmp(command, "get") && n >= 2) {
@@ -260,12 +276,13 @@ int main(int argc, char **argv) {
                 putchar('\n');
             }
         } else if (!strcmp(command, "save")) {
-            int status = save();
+            int status = checked(save(), "save");
             printf("save %d %lu %016" PRIx64 "\n", status, (unsigned long)saved_size, saved ? fnv1a(saved, saved_size) : 0);
         } else if (!strcmp(command, "restore")) {
-            printf("restore %d\n", restore());
+            printf("restore %d\n", checked(restore(), "restore"));
         } else if (!strcmp(command, "free")) {
-            int status = version == 2 ? CALL(fmi2TerminateTYPE, fmi2Terminate)(instance) : CALL(fmi3TerminateTYPE, fmi3Terminate)(instance);
+            int status = checked(version == 2 ? CALL(fmi2TerminateTYPE, fmi2Terminate)(instance) : CALL(fmi3TerminateTYPE, fmi3Terminate)(instance),
+                                 "terminate");
             if (version == 2) CALL(fmi2FreeInstanceTYPE, fmi2FreeInstance)(instance);
             else CALL(fmi3FreeInstanceTYPE, fmi3FreeInstance)(instance);
             instance = NULL;

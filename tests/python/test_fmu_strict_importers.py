@@ -1,10 +1,12 @@
 """The packed FMU read the way strict importers read it (fmusim, the FMU Compliance
 Checker): every Real variable of modelDescription.xml, after initialization and after a
 step, for parameter sets the FMU accepts but whose calculated parameters may not exist.
-No read may answer fmi2Error (those importers stop there); a value that does not exist is
-NaN with fmi2Warning and a logged reason. fmusim itself is not on PyPI (it ships in the
-Reference-FMUs release archives, which this machine cannot fetch), so its reading pattern
-is reproduced through the C API, and fmpy's simulate_fmu is run asking for every variable.
+fmusim ends a run at the first status above OK, so every read answers fmi2OK / fmi3OK; a
+value that does not exist is NaN with the reason logged under logStatusWarning. fmusim
+itself is not on PyPI (it ships in the Reference-FMUs release archives, which this machine
+cannot fetch), so its reading pattern is reproduced through the C API, by
+tests/c/fmu_runner.c in its strict mode (it ends at the first status other than OK, as
+fmusim does), and by fmpy's simulate_fmu asking for every variable.
 """
 import ctypes
 import math
@@ -51,18 +53,17 @@ def read_everything(slave, variables, where):
     for name, vr in variables:
         n = len(slave.messages)
         status, (value,) = raw_get_real(slave, [vr])
-        assert status in (FMI2_OK, FMI2_WARNING), (where, name, status, slave.messages[n:])
+        assert status == FMI2_OK, (where, name, status, slave.messages[n:])
         if math.isnan(value):
-            assert status == FMI2_WARNING, (where, name)
             reasons = [m for s, c, m in slave.messages[n:] if s == FMI2_WARNING and c == "logStatusWarning"
                        and name in m and "NaN" in m]
             assert reasons, (where, name, slave.messages[n:])
             unavailable.append(name)
         else:
-            assert math.isfinite(value) and status == FMI2_OK, (where, name, value, status)
+            assert math.isfinite(value), (where, name, value, status)
         singles.append(value)
     status, values = raw_get_real(slave, [vr for _, vr in variables])
-    assert status == (FMI2_WARNING if unavailable else FMI2_OK), where
+    assert status == FMI2_OK, where
     np.testing.assert_array_equal(values, singles, err_msg=where)  # NaN equals NaN here
     return unavailable
 
@@ -152,3 +153,51 @@ def test_resource_locations_as_importers_write_them(model_description, unzip_dir
         assert any("'fmu/resources' cannot be a location" in m and "relative path" in m for m in messages), messages
     finally:
         slave.freeLibrary()
+
+
+@pytest.mark.parametrize("version", (2, 3))
+@pytest.mark.parametrize("case", EDGE_CASES)
+def test_an_importer_that_stops_at_the_first_status_above_ok_runs_every_edge_case(fmu_path, case, version, tmp_path):
+    """fmu_runner in strict mode (as fmusim: the run ends at the first status other than
+    OK, initialization included) reads every Real variable after initialization and at
+    every output point of 0.5 s: it runs to the end, NaN only where a calculated parameter
+    does not exist, with the reason logged as a warning."""
+    import shutil
+    import struct
+    import subprocess
+    import zipfile
+    from fmpy import read_model_description
+    from conftest import REPO_ROOT
+
+    fmu = fmu_path if version == 2 else fmu_path.parent / "fmi3" / fmu_path.name
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(tmp_path / "fmu")
+    description = read_model_description(str(fmu))
+    library = next((tmp_path / "fmu" / "binaries").glob(f"{'linux64' if version == 2 else 'x86_64-linux'}/*.so"))
+    runner = tmp_path / "runner"
+    c_dir = REPO_ROOT / "tests" / "c"
+    subprocess.run([shutil.which("gcc") or "cc", "-std=c99", "-O1", "-D_POSIX_C_SOURCE=200809L", f"-I{c_dir}",
+                    str(c_dir / "fmu_runner.c"), "-o", str(runner), "-ldl"], check=True)
+    bits = lambda x: format(struct.unpack("<Q", struct.pack("<d", x))[0], "016x")
+    real = "Real" if version == 2 else "Float64"
+    vrs = {v.name: v.valueReference for v in description.modelVariables if v.type == real}
+    assert len(vrs) > 40
+    everything = " ".join(str(vr) for vr in vrs.values())
+    script = ["strict", "instantiate strict"] + [f"set {vrs[n]} {bits(x)}" for n, x in EDGE_CASES[case].items()] + [
+        f"init {bits(1e-6)} {bits(0.0)}", f"get {everything}", f"steps {bits(0.0)} {bits(0.01)} 0 50 {everything}", "free"]
+    token = description.guid if version == 2 else description.instantiationToken
+    location = (tmp_path / "fmu" / "resources").as_uri() if version == 2 else f"{tmp_path / 'fmu' / 'resources'}/"
+    run = subprocess.run([str(runner), str(library), str(version), token, location], input="\n".join(script) + "\n",
+                         capture_output=True, text=True, timeout=120)
+    lines = run.stdout.splitlines()
+    assert run.returncode == 0 and not any(line.startswith("strict stop") for line in lines), (case, lines[-5:])
+    rows = [line.split() for line in lines if line.startswith(("get", "row"))]
+    assert len(rows) == 51 and lines[-1] == "free 0", lines[-3:]
+    names = list(vrs)
+    value = lambda text: struct.unpack("<d", struct.pack("<Q", int(text, 16)))[0]
+    nan_names = {names[i] for row in rows for i, word in enumerate(row[-len(names):]) if math.isnan(value(word))}
+    assert nan_names <= CALCULATED, (case, nan_names)
+    if case in ("u = 0", "u = a_min", "u = 1", "SC = 1e10"):
+        assert nan_names, f"{case}: every calculated parameter exists?"
+        reasons = [line for line in lines if line.startswith("log 1 logStatusWarning") and "NaN" in line]
+        assert reasons, (case, [line for line in lines if line.startswith("log")][:5])

@@ -116,11 +116,11 @@ before the start time is this initial state. Drive the perturbation moment <code
 and read the sway <code>theta</code> (rad). <code>kp</code>, <code>kv</code>, <code>kf</code>,
 <code>u</code> are tunable during the run. The calculated parameters <code>lambda_re</code>,
 <code>lambda_im</code> report the rightmost characteristic root of the upright equilibrium,
-<code>kp_min</code> the fold gain (NaN with <code>fmi2Warning</code> and the reason logged where
+<code>kp_min</code> the fold gain (NaN with <code>fmi2OK</code> and the reason logged as a warning where
 the reflexes cannot act, e.g. <code>u</code> = 0), <code>K_ankle</code> the total static ankle
 stiffness. Where the excitation sits exactly on its clip at the equilibrium (<code>u</code> = 1
 or <code>u</code> = <code>a_min</code> with <code>kf</code> = 0) no linearisation exists and all
-four are NaN with <code>fmi2Warning</code> and the reason, as they are for <code>SC</code> above
+four are NaN with <code>fmi2OK</code> and the reason, as they are for <code>SC</code> above
 about 1e9 (the rounding of the equilibrium, amplified by the switch, would move the roots);
 the simulation is unaffected.
 When |theta| reaches <code>theta_fall</code> the body has fallen: <code>fmi2DoStep</code> returns
