@@ -2,7 +2,8 @@
 # The whole test suite, from a fresh clone: builds the FMU, installs the Python test tools in
 # .venv (fmpy, fmu-manipulation-toolbox, jitcdde, ...), runs the Rust tests, then the Python
 # tests that load the packed FMU the way users do (test_fmu_portable.py builds the glibc-2.17
-# FMU with cargo-zigbuild and zig, installed from PyPI into ~/.cache/reflexstance the first time).
+# FMU with cargo-zigbuild and zig, installed from PyPI into ~/.cache/reflexstance the first time;
+# test_fmu_platforms.py the FMUs for every platform, run under wine64 and qemu-aarch64).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -38,19 +39,41 @@ BINDGEN_EXTRA_CLANG_ARGS="-I$(dirname "$(gcc -print-file-name=include/stddef.h)"
     cargo run --quiet --manifest-path tests/fmi3_importer/Cargo.toml -- \
     target/fmu/fmi3/ReflexStance.fmu resources/reference/pulse_kp50_kv10.csv
 
+echo "== other platforms: cross toolchains, wine64, qemu-user (Debian packages, installed once)"
+# pack --all-platforms links the Windows DLL with mingw-w64 and the universal macOS library with
+# llvm-lipo; tests/python/test_fmu_platforms.py runs the DLL under wine64 and the aarch64 library
+# under qemu-aarch64 with the cross sysroot. Cost: 48 s to install from nothing, 0 s after.
+missing=()
+command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+command -v wine64 >/dev/null || [[ -x /usr/lib/wine/wine64 ]] || missing+=(wine64)
+command -v qemu-aarch64 >/dev/null || missing+=(qemu-user)
+command -v aarch64-linux-gnu-gcc >/dev/null || missing+=(gcc-aarch64-linux-gnu)
+[[ -e /usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1 ]] || missing+=(libc6-dev-arm64-cross)
+command -v llvm-lipo >/dev/null || compgen -G "/usr/lib/llvm-*/bin/llvm-lipo" >/dev/null || missing+=(llvm)
+if [[ ${#missing[@]} -gt 0 ]]; then
+    echo "installing ${missing[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+echo "== the Python wheels (maturin --zig: manylinux2014 x86-64 and aarch64; Windows with mingw-w64)"
+bash tools/build_wheels.sh x86_64-unknown-linux-gnu aarch64-unknown-linux-gnu x86_64-pc-windows-gnu
+
 echo "== Python tests on the packed FMU"
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv/bin/python -m pytest tests/python -q
 
-# The native module in a venv of its own, as a user installs it (`pip install ./python`:
-# maturin builds crates/python into the workspace's target dir). Not in .venv, whose
+# The native module in a venv of its own, as a user installs it: pip installs the x86-64 wheel
+# built above, on a PATH without cargo (so nothing is compiled here). Not in .venv, whose
 # experiment tests import reflexstance from the source tree; there this file skips itself.
 # Versions pinned by the suite's requirements (fmpy 0.3.32: the stepping rules copied).
 # Cost: 66-83 s from no .venv-native (mostly installing numpy, scipy, matplotlib, fmpy), 7 s
 # with it kept; the 38 tests take about 10 s (test_native_experiments runs experiments and
 # sweep rows through both paths; test_doors one push through every door).
-echo "== the native Python module (pip install ./python) against the packed FMU"
+echo "== the native Python module (pip install of the wheel) against the packed FMU"
 if [[ ! -x .venv-native/bin/python ]]; then
     python3 -m venv .venv-native
 fi
-.venv-native/bin/python -m pip install --quiet --disable-pip-version-check ./python pytest -c tests/python/requirements.txt
+wheel=$(ls target/wheels/reflexstance-*-cp310-abi3-manylinux*_x86_64.whl | tail -n 1)
+PATH=/usr/local/bin:/usr/bin:/bin .venv-native/bin/python -m pip install --quiet --disable-pip-version-check "$wheel" pytest -c tests/python/requirements.txt
+# The same version number as an installed one: installed again, the wheel may be newer.
+PATH=/usr/local/bin:/usr/bin:/bin .venv-native/bin/python -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps "$wheel"
 REFLEXSTANCE_FMU="$PWD/target/fmu/ReflexStance.fmu" .venv-native/bin/python -m pytest tests/python/test_native_module.py tests/python/test_native_experiments.py tests/python/test_doors.py -q

@@ -23,6 +23,9 @@ for target in "${targets[@]}"; do
         || { echo "installing the Rust standard library for $target (once): rustup target add $target"; rustup target add "$target"; }
     case "$target" in
         *-linux-gnu) flags=(--zig --compatibility manylinux2014) ;;
+        # No Windows Python here to link against: pyo3 writes the stable ABI's python3.dll
+        # import library itself (its generate-import-lib feature, with mingw-w64's dlltool).
+        *-windows-gnu) flags=(--features pyo3/generate-import-lib) ;;
         *) flags=() ;;
     esac
     # maturin runs zig as `python -m ziglang`: the tools venv first on PATH.
