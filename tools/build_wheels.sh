@@ -28,6 +28,9 @@ for target in "${targets[@]}"; do
         *-windows-gnu) flags=(--features pyo3/generate-import-lib) ;;
         *) flags=() ;;
     esac
-    # maturin runs zig as `python -m ziglang`: the tools venv first on PATH.
-    (cd python && PATH="$TOOLS/bin:$PATH" "$TOOLS/bin/maturin" build --release --quiet --target "$target" "${flags[@]}" --out ../target/wheels)
+    # maturin runs zig as `python -m ziglang`: the tools venv first on PATH. Its own target
+    # directory: maturin's environment for cargo differs from cargo-zigbuild's and from a
+    # plain `cargo build`, and in a shared one each would rebuild every crate after the other.
+    (cd python && PATH="$TOOLS/bin:$PATH" CARGO_TARGET_DIR=../target/wheel-build "$TOOLS/bin/maturin" build --release --quiet \
+        --target "$target" "${flags[@]}" --out ../target/wheels)
 done
