@@ -31,6 +31,7 @@ nav:
       - FMI 2.0 and 3.0: fmus.md
       - Coupling ReflexAnkle with a body: coupling.md
       - Bodies from MuJoCo and OpenSim: bodies.md
+      - Every platform, one FMU; the wheels: platforms.md
   - Analysis:
       - Stability and bifurcations: analysis.md
       - Limit cycles (clonus): cycles.md

@@ -4,8 +4,8 @@ threaded native sweep, bit for bit (NaN = NaN), errors included.
 
 The workers are separate `dask worker` processes of another interpreter, the suite's .venv
 (fmpy, numpy, scipy, dask; reflexstance only as the source tree, which they do not see):
-$REFLEXSTANCE_WORKER_PYTHON. The wheel is the one `pip install ./python` built for
-.venv-native (maturin leaves it in target/wheels/; $REFLEXSTANCE_WHEEL): the test checks that
+$REFLEXSTANCE_WORKER_PYTHON. The wheel is $REFLEXSTANCE_WHEEL (tests/run.sh: the x86-64 one it installs in
+.venv-native), else the newest in target/wheels/ built for this machine: the test checks that
 its native library is the one installed here, so the workers run the code tested here.
 
 Needs the native module and dask.distributed (tests/run.sh runs it in .venv-native).
@@ -54,7 +54,10 @@ def wheel() -> Path:
 
 
 def _newest_wheel():
-    wheels = sorted((REPO_ROOT / "target" / "wheels").glob("reflexstance-*.whl"), key=lambda p: p.stat().st_mtime)
+    # target/wheels/ may hold other platforms' wheels too (tools/build_wheels.sh): this machine's only.
+    import platform
+    wheels = sorted((REPO_ROOT / "target" / "wheels").glob(f"reflexstance-*linux*_{platform.machine()}.whl"),
+                    key=lambda p: p.stat().st_mtime)
     return wheels[-1] if wheels else None
 
 
