@@ -86,8 +86,9 @@ fn is_calculated(vr: u32) -> bool {
         .is_some_and(|v| v.causality == reflex_sim::variables::Causality::CalculatedParameter)
 }
 
-/// Reads every variable; whatever is handed back with fmi2OK must be finite, and a NaN
-/// only comes with fmi2Warning for a calculated parameter the analysis has no value for.
+/// Reads every variable; whatever is handed back with fmi2OK or fmi2Warning must be finite,
+/// but for a calculated parameter the analysis has no value for: that one is NaN (with
+/// fmi2OK and its reason logged, so that importers that stop at the first status above OK run on).
 unsafe fn read_all(c: fmi2Component) {
     for variable in VARIABLES {
         if !READ_CALCULATED_PARAMETERS && is_calculated(variable.value_reference()) {
@@ -96,7 +97,7 @@ unsafe fn read_all(c: fmi2Component) {
         let vr = variable.value_reference();
         let mut value = f64::NAN;
         let status = fmi2GetReal(c, &vr, 1, &mut value);
-        let unavailable = status == fmi2Status::fmi2Warning && value.is_nan() && is_calculated(vr);
+        let unavailable = status <= fmi2Status::fmi2Warning && value.is_nan() && is_calculated(vr);
         if status <= fmi2Status::fmi2Warning && !unavailable {
             assert!(value.is_finite(), "fmi2GetReal({}) gave {value} with {status:?}", variable.name);
         }
@@ -220,7 +221,7 @@ pub fn instantiate_and_set(data: &[u8]) {
                 let mut back = vec![f64::NAN; vrs.len()];
                 let status = fmi2GetReal(c, vrs.as_ptr(), vrs.len(), back.as_mut_ptr());
                 if status <= fmi2Status::fmi2Warning {
-                    let unavailable = |(&vr, v): (&u32, &f64)| status == fmi2Status::fmi2Warning && v.is_nan() && is_calculated(vr);
+                    let unavailable = |(&vr, v): (&u32, &f64)| status <= fmi2Status::fmi2Warning && v.is_nan() && is_calculated(vr);
                     assert!(vrs.iter().zip(&back).all(|pair| pair.1.is_finite() || unavailable(pair)), "fmi2GetReal gave {back:?}");
                 }
             }
@@ -376,7 +377,7 @@ pub fn deserialize_state3(data: &[u8]) {
                     let vr = variable.value_reference();
                     let mut value = f64::NAN;
                     let status = fmi3GetFloat64(c, &vr, 1, &mut value, 1);
-                    let unavailable = status == fmi3Status::fmi3Warning && value.is_nan() && is_calculated(vr);
+                    let unavailable = status <= fmi3Status::fmi3Warning && value.is_nan() && is_calculated(vr);
                     if status <= fmi3Status::fmi3Warning && !unavailable {
                         assert!(value.is_finite(), "fmi3GetFloat64({}) gave {value} with {status:?}", variable.name);
                     }
