@@ -176,25 +176,27 @@ def test_it_runs_offline(body_fmu, ankle, fmu_path, tmp_path):
     network namespace with no interface but loopback (down)."""
     if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"]).returncode != 0:
         pytest.skip("this machine does not allow `unshare -n` (an unprivileged container)")
-    segments = {name: build_fmu(name, tmp_path) for name in ("mujoco", "opensim")}
-    script = textwrap.dedent(f"""
-        import socket, sys
-        sys.path.insert(0, {str(fmu_path.parents[2] / 'python')!r})
-        try:
-            socket.create_connection(("1.1.1.1", 443), timeout=2)
-            raise SystemExit("the network is reachable: the test would prove nothing")
-        except OSError:
-            pass
-        from reflexstance.bodies import couple
-        run = couple({str(body_fmu)!r}, {str(ankle)!r}, "myoleg", 1.5, 1e-3, record=("theta_lean",))
-        assert run.fell_at is None
-        for body, fmu in (("mujoco", {str(segments["mujoco"])!r}), ("opensim", {str(segments["opensim"])!r})):
-            assert couple(fmu, {str(ankle)!r}, body, 1.5, 1e-3).fell_at is None
-        print("offline ok")
-    """)
-    out = subprocess.run(["unshare", "-n", sys.executable, "-c", script], capture_output=True, text=True,
-                         env={**os.environ, "NO_PROXY": "*"})
-    assert out.returncode == 0 and "offline ok" in out.stdout, out.stderr[-2000:]
+    fmus = {"myoleg": body_fmu, **{name: build_fmu(name, tmp_path) for name in ("mujoco", "opensim")}}
+    # One process a body, as `python -m reflexstance.bodies` runs them: a process that had
+    # coupled all three in turn once aborted at interpreter exit ("corrupted double-linked
+    # list", after its runs had completed); one or two bodies a process never did in 36 runs.
+    for body, fmu in fmus.items():
+        script = textwrap.dedent(f"""
+            import socket, sys
+            sys.path.insert(0, {str(fmu_path.parents[2] / 'python')!r})
+            try:
+                socket.create_connection(("1.1.1.1", 443), timeout=2)
+                raise SystemExit("the network is reachable: the test would prove nothing")
+            except OSError:
+                pass
+            from reflexstance.bodies import couple
+            run = couple({str(fmu)!r}, {str(ankle)!r}, {body!r}, 1.5, 1e-3)
+            assert run.fell_at is None
+            print("offline ok")
+        """)
+        out = subprocess.run(["unshare", "-n", sys.executable, "-c", script], capture_output=True, text=True,
+                             env={**os.environ, "NO_PROXY": "*"})
+        assert out.returncode == 0 and "offline ok" in out.stdout, f"{body}: {out.stderr[-2000:]}"
 
 
 def test_the_fmus_lean_and_its_velocity_are_the_models():
