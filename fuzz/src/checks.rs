@@ -97,7 +97,7 @@ unsafe fn read_all(c: fmi2Component) {
         let vr = variable.value_reference();
         let mut value = f64::NAN;
         let status = fmi2GetReal(c, &vr, 1, &mut value);
-        let unavailable = status <= fmi2Status::fmi2Warning && value.is_nan() && is_calculated(vr);
+        let unavailable = value.is_nan() && is_calculated(vr);
         if status <= fmi2Status::fmi2Warning && !unavailable {
             assert!(value.is_finite(), "fmi2GetReal({}) gave {value} with {status:?}", variable.name);
         }
@@ -221,7 +221,7 @@ pub fn instantiate_and_set(data: &[u8]) {
                 let mut back = vec![f64::NAN; vrs.len()];
                 let status = fmi2GetReal(c, vrs.as_ptr(), vrs.len(), back.as_mut_ptr());
                 if status <= fmi2Status::fmi2Warning {
-                    let unavailable = |(&vr, v): (&u32, &f64)| status <= fmi2Status::fmi2Warning && v.is_nan() && is_calculated(vr);
+                    let unavailable = |(&vr, v): (&u32, &f64)| v.is_nan() && is_calculated(vr);
                     assert!(vrs.iter().zip(&back).all(|pair| pair.1.is_finite() || unavailable(pair)), "fmi2GetReal gave {back:?}");
                 }
             }
@@ -377,7 +377,7 @@ pub fn deserialize_state3(data: &[u8]) {
                     let vr = variable.value_reference();
                     let mut value = f64::NAN;
                     let status = fmi3GetFloat64(c, &vr, 1, &mut value, 1);
-                    let unavailable = status <= fmi3Status::fmi3Warning && value.is_nan() && is_calculated(vr);
+                    let unavailable = value.is_nan() && is_calculated(vr);
                     if status <= fmi3Status::fmi3Warning && !unavailable {
                         assert!(value.is_finite(), "fmi3GetFloat64({}) gave {value} with {status:?}", variable.name);
                     }
